@@ -1,0 +1,154 @@
+//! The three controllers of the paper, each computing wheel speeds from one
+//! vehicle's own measurements.
+//!
+//! - [`exact`]: the potential-field law of §3 (eqs. 3.4–3.5) with wheel-speed scaling.
+//! - [`fuzzy`]: the 75-rule zero-order Sugeno approximation of §4.
+//! - [`kalman`]: the exact law fed by an extended Kalman filter's goal bearing (§7).
+//!
+//! [`ControlLaw`] holds what is shared by every vehicle of a run (parameters, the
+//! fuzzy rule table); [`VehicleController`] holds what each vehicle owns (the EKF
+//! state), so a hundred thousand vehicles share one rule table.
+
+pub mod exact;
+pub mod fuzzy;
+pub mod fuzzy_export;
+pub mod kalman;
+
+use crate::kinematics::{Pose, WheelSpeeds};
+use crate::params::VehicleParams;
+use crate::sensing::Measurement;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+pub use exact::ExactController;
+pub use fuzzy::{AndMethod, FuzzyController};
+pub use kalman::{KalmanConfig, KalmanFilter};
+
+/// Which controller a vehicle runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ControllerKind {
+    /// The exact potential-field controller (paper §3).
+    Exact,
+    /// The 75-rule Sugeno fuzzy controller (paper §4).
+    Fuzzy,
+    /// The exact controller on an EKF estimate of the goal bearing (paper §7).
+    Kalman,
+}
+
+impl ControllerKind {
+    /// All three, in the paper's order of presentation.
+    pub const ALL: [ControllerKind; 3] =
+        [ControllerKind::Exact, ControllerKind::Fuzzy, ControllerKind::Kalman];
+
+    /// The lowercase name used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerKind::Exact => "exact",
+            ControllerKind::Fuzzy => "fuzzy",
+            ControllerKind::Kalman => "kalman",
+        }
+    }
+}
+
+impl fmt::Display for ControllerKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for ControllerKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "exact" => Ok(ControllerKind::Exact),
+            "fuzzy" => Ok(ControllerKind::Fuzzy),
+            "kalman" => Ok(ControllerKind::Kalman),
+            other => Err(format!("unknown controller '{other}' (expected exact, fuzzy or kalman)")),
+        }
+    }
+}
+
+/// What every vehicle of a run shares: parameters and the fuzzy rule table.
+#[derive(Debug, Clone)]
+pub struct ControlLaw {
+    exact: ExactController,
+    fuzzy: FuzzyController,
+    kalman: KalmanConfig,
+    sample_period_s: f64,
+}
+
+/// One vehicle's own controller state.
+#[derive(Debug, Clone, PartialEq)]
+pub enum VehicleController {
+    /// Stateless exact controller.
+    Exact,
+    /// Stateless fuzzy controller.
+    Fuzzy,
+    /// Kalman controller with its filter state.
+    Kalman(KalmanFilter),
+}
+
+impl VehicleController {
+    /// Which controller this is.
+    pub fn kind(&self) -> ControllerKind {
+        match self {
+            VehicleController::Exact => ControllerKind::Exact,
+            VehicleController::Fuzzy => ControllerKind::Fuzzy,
+            VehicleController::Kalman(_) => ControllerKind::Kalman,
+        }
+    }
+}
+
+impl ControlLaw {
+    /// The law for a run with these parameters, fuzzy AND method, EKF tuning and sample period.
+    pub fn new(
+        params: VehicleParams,
+        and: AndMethod,
+        kalman: KalmanConfig,
+        sample_period_s: f64,
+    ) -> Self {
+        let exact = ExactController::new(params);
+        let fuzzy = FuzzyController::new(&exact, and);
+        Self { exact, fuzzy, kalman, sample_period_s }
+    }
+
+    /// The exact controller.
+    pub fn exact(&self) -> &ExactController {
+        &self.exact
+    }
+
+    /// The fuzzy controller.
+    pub fn fuzzy(&self) -> &FuzzyController {
+        &self.fuzzy
+    }
+
+    /// The vehicle parameters.
+    pub fn params(&self) -> &VehicleParams {
+        self.exact.params()
+    }
+
+    /// A fresh controller of `kind` for a vehicle starting at `initial_pose_rel_goal`
+    /// (its pose in a frame with the goal at the origin; only the EKF uses it).
+    pub fn spawn(&self, kind: ControllerKind, initial_pose_rel_goal: Pose) -> VehicleController {
+        match kind {
+            ControllerKind::Exact => VehicleController::Exact,
+            ControllerKind::Fuzzy => VehicleController::Fuzzy,
+            ControllerKind::Kalman => {
+                VehicleController::Kalman(KalmanFilter::new(&self.kalman, initial_pose_rel_goal))
+            }
+        }
+    }
+
+    /// This sample's wheel speeds for one vehicle.
+    pub fn command(&self, state: &mut VehicleController, m: &Measurement) -> WheelSpeeds {
+        match state {
+            VehicleController::Exact => self.exact.command(m.goal_bearing, m.contact),
+            VehicleController::Fuzzy => self.fuzzy.command(m),
+            VehicleController::Kalman(filter) => {
+                filter.step(&self.exact, &self.kalman, self.sample_period_s, m)
+            }
+        }
+    }
+}

@@ -1,0 +1,145 @@
+//! `scentswarm bench`: figures for the controllers and the in-process simulation.
+//!
+//! Controllers: nanoseconds per evaluation over 4096 pre-drawn random inputs,
+//! the median of 7 rounds. Simulation: vehicle-samples per second of the
+//! `random` scenario on one thread, for each swarm size, after 5 warm-up samples.
+
+use crate::cli::{BenchArgs, BenchTarget};
+use anyhow::Context;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use scentswarm_common::controller::fuzzy::FuzzyInputs;
+use scentswarm_common::controller::{
+    AndMethod, ControlLaw, ControllerKind, FuzzyController, KalmanConfig,
+};
+use scentswarm_common::scenario::{Overrides, builtin};
+use scentswarm_common::{Measurement, NeighbourContact, Pose, VehicleParams};
+use scentswarm_world::Simulation;
+use scentswarm_world::record::NullRecorder;
+use std::hint::black_box;
+use std::process::ExitCode;
+use std::time::Instant;
+
+const INPUTS: usize = 4096;
+
+fn median(mut xs: Vec<f64>) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    xs[xs.len() / 2]
+}
+
+/// Median nanoseconds per call of `f` over the inputs.
+fn time_per_call<T>(inputs: &[T], mut f: impl FnMut(&T) -> f64) -> f64 {
+    // Enough repetitions for about 50 ms a round.
+    let mut reps = 1;
+    loop {
+        let start = Instant::now();
+        for _ in 0..reps {
+            for x in inputs {
+                black_box(f(black_box(x)));
+            }
+        }
+        if start.elapsed().as_secs_f64() > 0.05 {
+            break;
+        }
+        reps *= 2;
+    }
+    let rounds = (0..7)
+        .map(|_| {
+            let start = Instant::now();
+            for _ in 0..reps {
+                for x in inputs {
+                    black_box(f(black_box(x)));
+                }
+            }
+            start.elapsed().as_secs_f64() * 1e9 / (reps * inputs.len()) as f64
+        })
+        .collect();
+    median(rounds)
+}
+
+fn bench_controllers() {
+    let mut rng = ChaCha8Rng::seed_from_u64(42);
+    let fuzzy_inputs: Vec<FuzzyInputs> = (0..INPUTS)
+        .map(|_| FuzzyInputs {
+            goal_bearing_deg: 360.0 * rng.random::<f64>(),
+            neighbour_bearing_deg: 360.0 * rng.random::<f64>(),
+            neighbour_range_m: 1.5 + 8.5 * rng.random::<f64>(),
+        })
+        .collect();
+    let measurements: Vec<Measurement> = fuzzy_inputs
+        .iter()
+        .map(|x| Measurement {
+            goal_bearing: x.goal_bearing_deg.to_radians(),
+            contact: Some(NeighbourContact {
+                range_m: x.neighbour_range_m,
+                bearing: x.neighbour_bearing_deg.to_radians(),
+            }),
+        })
+        .collect();
+    let params = VehicleParams::default();
+    let law = ControlLaw::new(params, AndMethod::Prod, KalmanConfig::default(), 1.0);
+    let fuzzy = law.fuzzy().clone();
+    let fuzzy_min = FuzzyController::new(law.exact(), AndMethod::Min);
+    let sum = |w: scentswarm_common::WheelSpeeds| w.left + w.right;
+
+    println!("controller evaluation (ns per call, median of 7 rounds over {INPUTS} random inputs)");
+    let fast = time_per_call(&fuzzy_inputs, |x| sum(fuzzy.evaluate_fast(x)));
+    println!("  fuzzy, fast path (trilinear)       {fast:8.1} ns   target ≤ 20 ns");
+    let rules = time_per_call(&fuzzy_inputs, |x| sum(fuzzy.evaluate_rules(x)));
+    println!("  fuzzy, 75 rules, product AND       {rules:8.1} ns   target ≤ 1000 ns");
+    let rules_min = time_per_call(&fuzzy_inputs, |x| sum(fuzzy_min.evaluate_rules(x)));
+    println!("  fuzzy, 75 rules, min AND           {rules_min:8.1} ns");
+    let via_measurement = time_per_call(&measurements, |m| sum(fuzzy.command(m)));
+    println!("  fuzzy, from a measurement (radians){via_measurement:8.1} ns");
+    let exact = time_per_call(&measurements, |m| sum(law.exact().command(m.goal_bearing, m.contact)));
+    println!("  exact                              {exact:8.1} ns");
+    let mut ekf = law.spawn(ControllerKind::Kalman, Pose { x_c: -20.0, y_c: -20.0, theta: 0.0 });
+    let kalman = time_per_call(&measurements, |m| sum(law.command(&mut ekf, m)));
+    println!("  kalman (EKF update + predict)      {kalman:8.1} ns");
+}
+
+fn bench_sim(a: &BenchArgs) -> anyhow::Result<()> {
+    println!(
+        "\nin-process simulation, random scenario, {} controller, paper noise, one thread",
+        ControllerKind::from(a.controller)
+    );
+    println!("  {:>8}  {:>14}  {:>14}  {:>10}", "N", "vehicle-samples/s", "ns/vehicle-sample", "ms/sample");
+    for &n in &a.agents {
+        let mut s = builtin::random(n).with_context(|| format!("random scenario with {n} vehicles"))?;
+        s.apply(&Overrides { controller: Some(a.controller.into()), ..Overrides::default() })?;
+        let mut sim = Simulation::new(&s);
+        let mut rec = NullRecorder;
+        for _ in 0..5 {
+            sim.step(&mut rec)?;
+        }
+        let start = Instant::now();
+        for _ in 0..a.samples {
+            sim.step(&mut rec)?;
+        }
+        let secs = start.elapsed().as_secs_f64();
+        let vs = f64::from(n) * a.samples as f64;
+        println!(
+            "  {:>8}  {:>17.3e}  {:>17.1}  {:>10.3}",
+            n,
+            vs / secs,
+            secs * 1e9 / vs,
+            secs * 1e3 / a.samples as f64
+        );
+    }
+    println!("  target: ≥ 5e6 vehicle-samples/s at N = 100000");
+    Ok(())
+}
+
+/// Runs `bench`.
+pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
+    if cfg!(debug_assertions) {
+        eprintln!("warning: this is a debug build; build with --release for real figures");
+    }
+    if matches!(a.target, BenchTarget::Controllers | BenchTarget::All) {
+        bench_controllers();
+    }
+    if matches!(a.target, BenchTarget::Sim | BenchTarget::All) {
+        bench_sim(a)?;
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,351 @@
+//! Run metrics (spec §4): convergence, separation and collisions, smoothness,
+//! overshoot and link losses, accumulated sample by sample.
+
+use scentswarm_common::{Point, Pose, WheelSpeeds};
+use serde::Serialize;
+use std::collections::BTreeSet;
+
+/// Distance from the goal that counts as arrived, metres.
+pub const ARRIVAL_RADIUS_M: f64 = 2.0;
+/// Success needs the mean final distance to be at most this share of the mean initial one.
+pub const SUCCESS_DISTANCE_RATIO: f64 = 0.25;
+
+/// Per-vehicle figures.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct VehicleMetrics {
+    /// Distance of P to the goal at t = 0, m.
+    pub initial_distance_m: f64,
+    /// Distance of P to the goal at the end, m.
+    pub final_distance_m: f64,
+    /// First sample time with P within 2 m of the goal, s.
+    pub time_to_2m_s: Option<f64>,
+    /// Length of P's path (chords between samples), m.
+    pub path_length_m: f64,
+    /// Total |Δθ| over the run, rad.
+    pub total_turn_rad: f64,
+    /// Mean over samples of ½(|Δu1| + |Δu2|), m/s.
+    pub mean_abs_du_m_s: f64,
+    /// Mean ½(|Δu1| + |Δu2|) over the samples before first arrival (the whole run if none), m/s.
+    pub approach_mean_abs_du_m_s: f64,
+    /// |Δθ| per metre of P's path before first arrival (the whole run if none), rad/m.
+    pub approach_turn_per_metre_rad_m: f64,
+    /// max over t of (P(t) − g)·d̂₀, d̂₀ the unit vector from P(0) to the goal, m.
+    pub overshoot_m: f64,
+    /// RMS distance to the goal from first arrival on, m.
+    pub rms_after_arrival_m: Option<f64>,
+    /// Samples lost on the way to the vehicle.
+    pub lost_samples: u64,
+    /// Commands lost on the way to the world.
+    pub lost_commands: u64,
+    /// Times the world stopped the vehicle for want of commands.
+    pub stale_stops: u64,
+}
+
+/// Smoothness sums over the samples before first arrival.
+#[derive(Debug, Clone, Copy, Default)]
+struct Approach {
+    du_sum: f64,
+    du_count: u64,
+    path: f64,
+    turn: f64,
+}
+
+#[derive(Debug, Clone)]
+struct VehicleAcc {
+    initial: f64,
+    current: f64,
+    toward_goal: (f64, f64),
+    arrival: Option<f64>,
+    path: f64,
+    turn: f64,
+    du_sum: f64,
+    du_count: u64,
+    prev_cmd: Option<WheelSpeeds>,
+    approach: Approach,
+    overshoot: f64,
+    after_sq: f64,
+    after_count: u64,
+    lost_samples: u64,
+    lost_commands: u64,
+    stale_stops: u64,
+}
+
+/// Accumulates metrics as the world steps.
+#[derive(Debug, Clone)]
+pub struct MetricsAccumulator {
+    goal: Point,
+    vehicles: Vec<VehicleAcc>,
+    min_separation: Option<f64>,
+    collided_pairs: BTreeSet<(u32, u32)>,
+    collision_events: u64,
+    last_t: f64,
+}
+
+/// Swarm-wide figures.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Number of vehicles.
+    pub vehicles: usize,
+    /// Simulated time covered, s.
+    pub duration_s: f64,
+    /// Mean initial distance of P to the goal, m.
+    pub mean_initial_distance_m: f64,
+    /// Mean final distance of P to the goal, m.
+    pub mean_final_distance_m: f64,
+    /// Largest final distance, m.
+    pub max_final_distance_m: f64,
+    /// Vehicles that came within 2 m of the goal.
+    pub arrived: usize,
+    /// Mean time to within 2 m over those that arrived, s.
+    pub mean_time_to_2m_s: Option<f64>,
+    /// Time until every vehicle had been within 2 m, s (none if some never were).
+    pub max_time_to_2m_s: Option<f64>,
+    /// Least distance between two centres (checked every 0.05 s for close pairs), m.
+    pub min_separation_m: Option<f64>,
+    /// Pairs whose body discs overlapped at some time.
+    pub collisions: usize,
+    /// Times two discs began to overlap.
+    pub collision_events: u64,
+    /// Mean over vehicles and samples of ½(|Δu1| + |Δu2|), m/s.
+    pub mean_abs_du_m_s: f64,
+    /// Total |Δθ| per metre travelled by P, over the swarm, rad/m.
+    pub turn_per_metre_rad_m: f64,
+    /// Mean ½(|Δu1| + |Δu2|) over samples before each vehicle's first arrival, m/s.
+    pub approach_mean_abs_du_m_s: f64,
+    /// |Δθ| per metre of P's path before each vehicle's first arrival, rad/m.
+    pub approach_turn_per_metre_rad_m: f64,
+    /// Mean over vehicles of path length / initial distance.
+    pub path_ratio: f64,
+    /// Mean over vehicles of the overshoot, m.
+    pub mean_overshoot_m: f64,
+    /// Largest overshoot, m.
+    pub max_overshoot_m: f64,
+    /// Mean over arrived vehicles of the RMS distance after first arrival, m.
+    pub mean_rms_after_arrival_m: Option<f64>,
+    /// Samples lost on the way to vehicles.
+    pub lost_samples: u64,
+    /// Commands lost on the way to the world.
+    pub lost_commands: u64,
+    /// Vehicles stopped for want of commands.
+    pub stale_stops: u64,
+    /// No collision and mean final distance ≤ 25% of mean initial distance.
+    pub success: bool,
+}
+
+/// What metrics.json holds.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunMetrics {
+    /// Swarm-wide figures.
+    pub summary: Summary,
+    /// Per-vehicle figures, in scenario order, with ids.
+    pub vehicles: Vec<(u32, VehicleMetrics)>,
+}
+
+/// a / b, or 0 when b is 0.
+fn ratio(a: f64, b: f64) -> f64 {
+    if b > 0.0 { a / b } else { 0.0 }
+}
+
+impl MetricsAccumulator {
+    /// Starts accumulating from the initial controlled points.
+    pub fn new(points: &[Point], goal: Point) -> Self {
+        let vehicles = points
+            .iter()
+            .map(|p| {
+                let d = p.distance(goal);
+                let toward = if d > 0.0 { ((goal.x - p.x) / d, (goal.y - p.y) / d) } else { (0.0, 0.0) };
+                VehicleAcc {
+                    initial: d,
+                    current: d,
+                    toward_goal: toward,
+                    arrival: None,
+                    path: 0.0,
+                    turn: 0.0,
+                    du_sum: 0.0,
+                    du_count: 0,
+                    prev_cmd: None,
+                    approach: Approach::default(),
+                    overshoot: -d,
+                    after_sq: 0.0,
+                    after_count: 0,
+                    lost_samples: 0,
+                    lost_commands: 0,
+                    stale_stops: 0,
+                }
+            })
+            .collect();
+        Self {
+            goal,
+            vehicles,
+            min_separation: None,
+            collided_pairs: BTreeSet::new(),
+            collision_events: 0,
+            last_t: 0.0,
+        }
+    }
+
+    /// Least centre distance seen so far, m.
+    pub fn min_separation_m(&self) -> Option<f64> {
+        self.min_separation
+    }
+
+    /// Pairs that have collided so far.
+    pub fn collisions(&self) -> usize {
+        self.collided_pairs.len()
+    }
+
+    /// Mean distance of P to the goal now, m.
+    pub fn mean_distance_m(&self) -> f64 {
+        if self.vehicles.is_empty() {
+            return 0.0;
+        }
+        self.vehicles.iter().map(|v| v.current).sum::<f64>() / self.vehicles.len() as f64
+    }
+
+    pub(crate) fn observe_separation(&mut self, d: f64) {
+        if d.is_finite() {
+            self.min_separation = Some(self.min_separation.map_or(d, |m| m.min(d)));
+        }
+    }
+
+    pub(crate) fn observe_collision(&mut self, pair: (u32, u32)) {
+        self.collided_pairs.insert(pair);
+        self.collision_events += 1;
+    }
+
+    /// Distances at a sample instant.
+    pub(crate) fn observe_instant(&mut self, t: f64, points: &[Point], min_centre_distance: f64) {
+        self.observe_separation(min_centre_distance);
+        self.last_t = t;
+        let g = self.goal;
+        for (v, p) in self.vehicles.iter_mut().zip(points) {
+            let d = p.distance(g);
+            v.current = d;
+            let proj = (p.x - g.x) * v.toward_goal.0 + (p.y - g.y) * v.toward_goal.1;
+            v.overshoot = v.overshoot.max(proj);
+            if v.arrival.is_none() && d <= ARRIVAL_RADIUS_M {
+                v.arrival = Some(t);
+            }
+            if v.arrival.is_some() {
+                v.after_sq += d * d;
+                v.after_count += 1;
+            }
+        }
+    }
+
+    /// The commands held over the coming interval.
+    pub(crate) fn observe_commands(&mut self, held: &[WheelSpeeds]) {
+        for (v, w) in self.vehicles.iter_mut().zip(held) {
+            if let Some(prev) = v.prev_cmd {
+                let du = 0.5 * ((w.left - prev.left).abs() + (w.right - prev.right).abs());
+                v.du_sum += du;
+                v.du_count += 1;
+                if v.arrival.is_none() {
+                    v.approach.du_sum += du;
+                    v.approach.du_count += 1;
+                }
+            }
+            v.prev_cmd = Some(*w);
+        }
+    }
+
+    /// One vehicle's motion over an interval.
+    pub(crate) fn observe_motion(&mut self, i: usize, from: &Pose, to: &Pose, p0: Point, p1: Point) {
+        let v = &mut self.vehicles[i];
+        let (ds, dth) = (p0.distance(p1), (to.theta - from.theta).abs());
+        v.path += ds;
+        v.turn += dth;
+        if v.arrival.is_none() {
+            v.approach.path += ds;
+            v.approach.turn += dth;
+        }
+    }
+
+    /// Counts a lost sample, lost command or stale stop for vehicle `i`.
+    pub fn count_loss(&mut self, i: usize, sample: bool, command: bool, stale: bool) {
+        let v = &mut self.vehicles[i];
+        v.lost_samples += u64::from(sample);
+        v.lost_commands += u64::from(command);
+        v.stale_stops += u64::from(stale);
+    }
+
+    /// The figures so far; `ids` in scenario order.
+    pub fn finish(&self, ids: &[u32]) -> RunMetrics {
+        let n = self.vehicles.len();
+        let per: Vec<(u32, VehicleMetrics)> = ids
+            .iter()
+            .zip(&self.vehicles)
+            .map(|(&id, v)| {
+                (
+                    id,
+                    VehicleMetrics {
+                        initial_distance_m: v.initial,
+                        final_distance_m: v.current,
+                        time_to_2m_s: v.arrival,
+                        path_length_m: v.path,
+                        total_turn_rad: v.turn,
+                        mean_abs_du_m_s: ratio(v.du_sum, v.du_count as f64),
+                        approach_mean_abs_du_m_s: ratio(v.approach.du_sum, v.approach.du_count as f64),
+                        approach_turn_per_metre_rad_m: ratio(v.approach.turn, v.approach.path),
+                        overshoot_m: v.overshoot,
+                        rms_after_arrival_m: (v.after_count > 0)
+                            .then(|| (v.after_sq / v.after_count as f64).sqrt()),
+                        lost_samples: v.lost_samples,
+                        lost_commands: v.lost_commands,
+                        stale_stops: v.stale_stops,
+                    },
+                )
+            })
+            .collect();
+        let mean = |f: &dyn Fn(&VehicleMetrics) -> f64| {
+            if n == 0 { 0.0 } else { per.iter().map(|(_, m)| f(m)).sum::<f64>() / n as f64 }
+        };
+        let max = |f: &dyn Fn(&VehicleMetrics) -> f64| {
+            per.iter().map(|(_, m)| f(m)).fold(f64::NEG_INFINITY, f64::max)
+        };
+        let arrivals: Vec<f64> = per.iter().filter_map(|(_, m)| m.time_to_2m_s).collect();
+        let rms: Vec<f64> = per.iter().filter_map(|(_, m)| m.rms_after_arrival_m).collect();
+        let sum = |f: &dyn Fn(&VehicleAcc) -> f64| self.vehicles.iter().map(f).sum::<f64>();
+        let du_total: f64 = self.vehicles.iter().map(|v| v.du_sum).sum();
+        let du_count: u64 = self.vehicles.iter().map(|v| v.du_count).sum();
+        let path_total: f64 = self.vehicles.iter().map(|v| v.path).sum();
+        let turn_total: f64 = self.vehicles.iter().map(|v| v.turn).sum();
+        let mean_initial = mean(&|m| m.initial_distance_m);
+        let mean_final = mean(&|m| m.final_distance_m);
+        let collisions = self.collided_pairs.len();
+        let summary = Summary {
+            vehicles: n,
+            duration_s: self.last_t,
+            mean_initial_distance_m: mean_initial,
+            mean_final_distance_m: mean_final,
+            max_final_distance_m: max(&|m| m.final_distance_m),
+            arrived: arrivals.len(),
+            mean_time_to_2m_s: (!arrivals.is_empty())
+                .then(|| arrivals.iter().sum::<f64>() / arrivals.len() as f64),
+            max_time_to_2m_s: (arrivals.len() == n && n > 0)
+                .then(|| arrivals.iter().copied().fold(0.0, f64::max)),
+            min_separation_m: self.min_separation,
+            collisions,
+            collision_events: self.collision_events,
+            mean_abs_du_m_s: ratio(du_total, du_count as f64),
+            turn_per_metre_rad_m: ratio(turn_total, path_total),
+            approach_mean_abs_du_m_s: ratio(
+                sum(&|v| v.approach.du_sum),
+                sum(&|v| v.approach.du_count as f64),
+            ),
+            approach_turn_per_metre_rad_m: ratio(sum(&|v| v.approach.turn), sum(&|v| v.approach.path)),
+            path_ratio: mean(&|m| {
+                if m.initial_distance_m > 0.0 { m.path_length_m / m.initial_distance_m } else { 0.0 }
+            }),
+            mean_overshoot_m: mean(&|m| m.overshoot_m),
+            max_overshoot_m: max(&|m| m.overshoot_m),
+            mean_rms_after_arrival_m: (!rms.is_empty())
+                .then(|| rms.iter().sum::<f64>() / rms.len() as f64),
+            lost_samples: per.iter().map(|(_, m)| m.lost_samples).sum(),
+            lost_commands: per.iter().map(|(_, m)| m.lost_commands).sum(),
+            stale_stops: per.iter().map(|(_, m)| m.stale_stops).sum(),
+            success: collisions == 0 && mean_final <= SUCCESS_DISTANCE_RATIO * mean_initial,
+        };
+        RunMetrics { summary, vehicles: per }
+    }
+}

@@ -1,0 +1,106 @@
+//! The in-process simulation: the [`World`] with every vehicle's controller run
+//! in the same process, sample by sample. A lockstep distributed run without
+//! faults produces the same trajectory bit for bit.
+
+use crate::engine::{Event, World};
+use crate::metrics::RunMetrics;
+use crate::record::Recorder;
+use scentswarm_common::WheelSpeeds;
+use scentswarm_common::controller::{ControlLaw, VehicleController};
+use scentswarm_common::scenario::Scenario;
+use std::io;
+
+/// A scenario run with in-process controllers.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    world: World,
+    law: ControlLaw,
+    controllers: Vec<VehicleController>,
+    samples: u64,
+    name: String,
+    seed: u64,
+}
+
+/// The control law a scenario's vehicles share.
+pub fn control_law(s: &Scenario) -> ControlLaw {
+    ControlLaw::new(s.params, s.fuzzy_and, s.kalman, s.sample_period_s)
+}
+
+impl Simulation {
+    /// A simulation at t = 0.
+    pub fn new(s: &Scenario) -> Self {
+        let law = control_law(s);
+        let controllers = s
+            .vehicles
+            .iter()
+            .map(|v| law.spawn(v.controller, s.pose_relative_to_goal(&v.pose)))
+            .collect();
+        Self {
+            world: World::new(s),
+            law,
+            controllers,
+            samples: s.sample_count(),
+            name: s.name.clone(),
+            seed: s.seed,
+        }
+    }
+
+    /// The world.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// Each vehicle's controller state.
+    pub fn controllers(&self) -> &[VehicleController] {
+        &self.controllers
+    }
+
+    /// Senses, runs every controller and holds the commands.
+    fn control(&mut self) {
+        self.world.sense();
+        for i in 0..self.controllers.len() {
+            let m = self.world.measurements()[i];
+            let u: WheelSpeeds = self.law.command(&mut self.controllers[i], &m);
+            self.world.hold(i, u);
+        }
+    }
+
+    fn advance(&mut self, recorder: &mut dyn Recorder) -> io::Result<()> {
+        let mut events = Vec::new();
+        self.world.advance(&mut |e| events.push(e));
+        events.iter().try_for_each(|e| recorder.event(e))
+    }
+
+    /// One whole sample (sense, control, record, advance), whatever the scenario's length.
+    pub fn step(&mut self, recorder: &mut dyn Recorder) -> io::Result<()> {
+        self.control();
+        recorder.sample(&self.world)?;
+        self.advance(recorder)
+    }
+
+    /// Runs every sample k = 0..=K (the last one is sensed and recorded, not applied),
+    /// reporting each to `recorder` and the progress (k, K) to `progress`.
+    pub fn run(
+        &mut self,
+        recorder: &mut dyn Recorder,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> io::Result<RunMetrics> {
+        recorder.event(&Event::RunStarted {
+            t: self.world.time_s(),
+            scenario: self.name.clone(),
+            seed: self.seed,
+            vehicles: self.world.ids().len(),
+        })?;
+        for k in 0..=self.samples {
+            self.control();
+            recorder.sample(&self.world)?;
+            if k < self.samples {
+                self.advance(recorder)?;
+            }
+            progress(k, self.samples);
+        }
+        recorder.event(&Event::RunFinished { t: self.world.time_s(), samples: self.samples + 1 })?;
+        let ids: Vec<u32> = self.world.ids().iter().map(|id| id.0).collect();
+        Ok(self.world.metrics().finish(&ids))
+    }
+}
