@@ -23,8 +23,11 @@ impl Point {
     }
 
     /// Euclidean distance to another point.
+    ///
+    /// Plain √(dx² + dy²): positions are metres, far from overflow, and libm's
+    /// `hypot` costs several times more.
     pub fn distance(self, other: Point) -> f64 {
-        (self.x - other.x).hypot(self.y - other.y)
+        self.distance_squared(other).sqrt()
     }
 
     /// Squared Euclidean distance to another point.
@@ -53,8 +56,38 @@ impl Pose {
 
     /// The controlled point P = C + a·(cos θ, sin θ).
     pub fn point_p(&self, a_m: f64) -> Point {
-        let (s, c) = self.theta.sin_cos();
-        Point::new(self.x_c + a_m * c, self.y_c + a_m * s)
+        self.point_p_with(Heading::of(self.theta), a_m)
+    }
+
+    /// P, given the heading's sine and cosine already computed.
+    pub fn point_p_with(&self, h: Heading, a_m: f64) -> Point {
+        Point::new(self.x_c + a_m * h.cos, self.y_c + a_m * h.sin)
+    }
+}
+
+/// Sine and cosine of a heading, computed once and shared by P and the bearings.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Heading {
+    /// sin θ.
+    pub sin: f64,
+    /// cos θ.
+    pub cos: f64,
+}
+
+impl Heading {
+    /// The heading θ, radians.
+    pub fn of(theta: f64) -> Self {
+        let (sin, cos) = crate::math::sin_cos(theta);
+        Self { sin, cos }
+    }
+
+    /// Bearing of `to` seen from `from` in the vehicle frame, radians in `[0, 2π)`:
+    /// atan2 of the world-frame vector rotated by −θ.
+    pub fn bearing(&self, from: Point, to: Point) -> f64 {
+        let (dx, dy) = (to.x - from.x, to.y - from.y);
+        let forward = self.cos * dx + self.sin * dy;
+        let left = self.cos * dy - self.sin * dx;
+        crate::angle::wrap_two_pi(crate::math::atan2(left, forward))
     }
 }
 
@@ -69,7 +102,10 @@ pub struct WheelSpeeds {
 
 impl WheelSpeeds {
     /// Both wheels stopped.
-    pub const STOP: WheelSpeeds = WheelSpeeds { left: 0.0, right: 0.0 };
+    pub const STOP: WheelSpeeds = WheelSpeeds {
+        left: 0.0,
+        right: 0.0,
+    };
 
     /// Wheel speeds from u1 (left) and u2 (right).
     pub const fn new(left: f64, right: f64) -> Self {
@@ -83,17 +119,21 @@ impl WheelSpeeds {
 
     /// Forward speed v = ½(u1 + u2) and turn rate ω = (u2 − u1)/R.
     pub fn unicycle(&self, wheel_base_m: f64) -> (f64, f64) {
-        (0.5 * (self.left + self.right), (self.right - self.left) / wheel_base_m)
+        (
+            0.5 * (self.left + self.right),
+            (self.right - self.left) / wheel_base_m,
+        )
     }
 }
 
 /// sinc(z) = sin(z)/z with sinc(0) = 1, accurate to the last bit near 0.
 pub fn sinc(z: f64) -> f64 {
+    // transition_from inlines the same formula to share sin(z) with cos(z).
     if z.abs() < 1e-4 {
         // Taylor: the next term, z⁴/120, is below 1e-18.
         1.0 - z * z / 6.0
     } else {
-        z.sin() / z
+        crate::math::sin(z) / z
     }
 }
 
@@ -104,7 +144,7 @@ pub fn sinc_derivative(z: f64) -> f64 {
         let z2 = z * z;
         z * (-1.0 / 3.0 + z2 * (1.0 / 30.0 - z2 / 840.0))
     } else {
-        (z * z.cos() - z.sin()) / (z * z)
+        (z * crate::math::cos(z) - crate::math::sin(z)) / (z * z)
     }
 }
 
@@ -114,10 +154,31 @@ pub fn sinc_derivative(z: f64) -> f64 {
 /// θ' = θ + ωT, C' = C + vT·sinc(ωT/2)·(cos(θ + ωT/2), sin(θ + ωT/2)).
 /// The sinc form has no special case at u1 = u2 and stays accurate near it.
 pub fn transition(pose: &Pose, wheels: WheelSpeeds, wheel_base_m: f64, dt: f64) -> Pose {
+    transition_from(pose, Heading::of(pose.theta), wheels, wheel_base_m, dt)
+}
+
+/// [`transition`] given the heading's sine and cosine (`heading` must be of `pose.theta`).
+///
+/// The direction θ + ωT/2 comes by angle addition, so one `sin_cos(ωT/2)` serves
+/// both it and the sinc.
+pub fn transition_from(
+    pose: &Pose,
+    heading: Heading,
+    wheels: WheelSpeeds,
+    wheel_base_m: f64,
+    dt: f64,
+) -> Pose {
     let (v, omega) = wheels.unicycle(wheel_base_m);
     let half_turn = 0.5 * omega * dt;
-    let chord = v * dt * sinc(half_turn);
-    let (s, c) = (pose.theta + half_turn).sin_cos();
+    let (sh, ch) = crate::math::sin_cos(half_turn);
+    let sinc_h = if half_turn.abs() < 1e-4 {
+        1.0 - half_turn * half_turn / 6.0
+    } else {
+        sh / half_turn
+    };
+    let chord = v * dt * sinc_h;
+    let c = heading.cos * ch - heading.sin * sh;
+    let s = heading.sin * ch + heading.cos * sh;
     Pose {
         x_c: pose.x_c + chord * c,
         y_c: pose.y_c + chord * s,
@@ -138,7 +199,7 @@ pub fn transition_jacobians(
     let s_z = sinc(z);
     let ds_z = sinc_derivative(z);
     let beta = pose.theta + z;
-    let (sb, cb) = beta.sin_cos();
+    let (sb, cb) = crate::math::sin_cos(beta);
     let chord = v * dt * s_z;
 
     let f = [
@@ -187,7 +248,11 @@ mod tests {
                 s[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
             }
         }
-        Pose { x_c: s[0], y_c: s[1], theta: s[2] }
+        Pose {
+            x_c: s[0],
+            y_c: s[1],
+            theta: s[2],
+        }
     }
 
     proptest! {
@@ -228,7 +293,7 @@ mod tests {
                 let n = transition(p, w, R, 1.0);
                 [n.x_c, n.y_c, n.theta]
             };
-            for col in 0..3 {
+            for (col, _) in f[0].iter().enumerate() {
                 let mut plus = pose;
                 let mut minus = pose;
                 match col {
@@ -241,7 +306,7 @@ mod tests {
                     prop_assert!(((a[row] - b[row]) / (2.0 * h) - f[row][col]).abs() < 1e-7);
                 }
             }
-            for col in 0..2 {
+            for (col, _) in g[0].iter().enumerate() {
                 let (mut wp, mut wm) = (w, w);
                 if col == 0 { wp.left += h; wm.left -= h; } else { wp.right += h; wm.right -= h; }
                 let (a, b) = (out(&pose, wp), out(&pose, wm));
@@ -265,7 +330,11 @@ mod tests {
 
     #[test]
     fn point_p_is_ahead_of_centre() {
-        let pose = Pose { x_c: 1.0, y_c: 1.0, theta: std::f64::consts::FRAC_PI_2 };
+        let pose = Pose {
+            x_c: 1.0,
+            y_c: 1.0,
+            theta: std::f64::consts::FRAC_PI_2,
+        };
         let p = pose.point_p(0.58);
         assert!((p.x - 1.0).abs() < 1e-15 && (p.y - 1.58).abs() < 1e-15);
     }

@@ -16,6 +16,7 @@
 pub mod angle;
 pub mod controller;
 pub mod kinematics;
+pub mod math;
 pub mod noise;
 pub mod params;
 pub mod scenario;

@@ -1,16 +1,19 @@
 //! Seeded measurement noise (spec §2).
 //!
-//! Each vehicle has its own ChaCha8 stream, selected by the vehicle id from the
-//! scenario seed. Every sample draws exactly three numbers per vehicle, in a fixed
-//! order, whether or not a neighbour is in range, so one vehicle's noise never
-//! depends on how many vehicles there are, in which order they are processed, or
-//! how they are spread over processes.
+//! Each vehicle has its own xoshiro256++ generator, seeded with 256 bits drawn
+//! from ChaCha8 keyed by the scenario seed on the stream numbered by the vehicle
+//! id. Every sample draws exactly three numbers per vehicle, in a fixed order,
+//! whether or not a neighbour is in range, so one vehicle's noise never depends
+//! on how many vehicles there are, in which order they are processed, or how they
+//! are spread over processes. (A generator of 32 bytes, not ChaCha's 300, keeps a
+//! hundred thousand vehicles' noise in cache.)
 
 use crate::angle::wrap_two_pi;
 use crate::sensing::{Measurement, NeighbourContact};
-use rand::{RngExt, SeedableRng};
+use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
+use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 
 /// Shape of the noise distribution.
@@ -73,27 +76,21 @@ impl Default for NoiseModel {
 pub const MIN_RANGE_M: f64 = 0.01;
 
 /// One vehicle's noise generator.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct NoiseStream {
-    rng: ChaCha8Rng,
+    rng: Xoshiro256PlusPlus,
 }
 
 impl NoiseStream {
     /// The stream of vehicle `vehicle_id` under scenario seed `seed`.
     pub fn new(seed: u64, vehicle_id: u32) -> Self {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(u64::from(vehicle_id));
-        Self { rng }
-    }
-
-    /// Position in the stream, in 32-bit words (for checkpoints).
-    pub fn word_pos(&self) -> u128 {
-        self.rng.get_word_pos()
-    }
-
-    /// Moves to a position returned by [`NoiseStream::word_pos`].
-    pub fn set_word_pos(&mut self, pos: u128) {
-        self.rng.set_word_pos(pos);
+        let mut keyed = ChaCha8Rng::seed_from_u64(seed);
+        keyed.set_stream(u64::from(vehicle_id));
+        let mut state = [0u8; 32];
+        keyed.fill_bytes(&mut state);
+        Self {
+            rng: Xoshiro256PlusPlus::from_seed(state),
+        }
     }
 
     fn draw(&mut self, distribution: NoiseDistribution, scale: f64) -> f64 {
@@ -130,7 +127,10 @@ mod tests {
     fn truth() -> Measurement {
         Measurement {
             goal_bearing: 1.0,
-            contact: Some(NeighbourContact { range_m: 0.2, bearing: 0.1 }),
+            contact: Some(NeighbourContact {
+                range_m: 0.2,
+                bearing: 0.1,
+            }),
         }
     }
 
@@ -160,10 +160,13 @@ mod tests {
     fn contact_or_not_draws_the_same_amount() {
         let mut with = NoiseStream::new(5, 2);
         let mut without = NoiseStream::new(5, 2);
-        let none = Measurement { goal_bearing: 1.0, contact: None };
+        let none = Measurement {
+            goal_bearing: 1.0,
+            contact: None,
+        };
         with.corrupt(&NoiseModel::PAPER, &truth());
         without.corrupt(&NoiseModel::PAPER, &none);
-        assert_eq!(with.word_pos(), without.word_pos());
+        assert_eq!(with, without);
     }
 
     #[test]

@@ -1,8 +1,7 @@
 //! What a vehicle measures (spec §2): the bearing to the goal and the range and
 //! bearing of its nearest neighbour, all relative to its own heading.
 
-use crate::angle::wrap_two_pi;
-use crate::kinematics::{Point, Pose};
+use crate::kinematics::{Heading, Point, Pose};
 use serde::{Deserialize, Serialize};
 
 /// The nearest other vehicle within sensing range, as this vehicle sees it.
@@ -25,15 +24,20 @@ pub struct Measurement {
 
 /// True bearing from P to the goal in the vehicle frame: φ = atan2(y_g − y_P, x_g − x_P) − θ.
 pub fn goal_bearing(pose: &Pose, p: Point, goal: Point) -> f64 {
-    wrap_two_pi((goal.y - p.y).atan2(goal.x - p.x) - pose.theta)
+    Heading::of(pose.theta).bearing(p, goal)
 }
 
 /// True contact with another vehicle whose controlled point is `p_other`:
 /// r = |P_j − P_i| and α = atan2(y_Pj − y_Pi, x_Pj − x_Pi) − θ_i.
 pub fn contact(pose: &Pose, p: Point, p_other: Point) -> NeighbourContact {
+    contact_with(Heading::of(pose.theta), p, p_other)
+}
+
+/// [`contact`] with the heading's sine and cosine already computed.
+pub fn contact_with(h: Heading, p: Point, p_other: Point) -> NeighbourContact {
     NeighbourContact {
         range_m: p.distance(p_other),
-        bearing: wrap_two_pi((p_other.y - p.y).atan2(p_other.x - p.x) - pose.theta),
+        bearing: h.bearing(p, p_other),
     }
 }
 
@@ -44,15 +48,40 @@ mod tests {
 
     #[test]
     fn goal_to_the_left_reads_ninety_degrees() {
-        let pose = Pose { x_c: 0.0, y_c: 0.0, theta: 0.0 };
+        let pose = Pose {
+            x_c: 0.0,
+            y_c: 0.0,
+            theta: 0.0,
+        };
         let p = pose.point_p(0.58);
         let phi = goal_bearing(&pose, p, Point::new(0.58, 5.0));
         assert!((phi - FRAC_PI_2).abs() < 1e-12);
     }
 
     #[test]
+    fn rotated_bearing_equals_atan2_minus_heading() {
+        for k in 0..1000 {
+            let theta = -50.0 + 0.1 * f64::from(k);
+            let pose = Pose {
+                x_c: 1.0,
+                y_c: -2.0,
+                theta,
+            };
+            let p = pose.point_p(0.58);
+            let g = Point::new(-3.0, 4.0);
+            let direct = crate::angle::wrap_two_pi((g.y - p.y).atan2(g.x - p.x) - theta);
+            let diff = crate::angle::wrap_pi(goal_bearing(&pose, p, g) - direct);
+            assert!(diff.abs() < 1e-12, "{theta}");
+        }
+    }
+
+    #[test]
     fn neighbour_behind_reads_one_eighty() {
-        let pose = Pose { x_c: 0.0, y_c: 0.0, theta: FRAC_PI_2 };
+        let pose = Pose {
+            x_c: 0.0,
+            y_c: 0.0,
+            theta: FRAC_PI_2,
+        };
         let p = pose.point_p(0.58);
         let c = contact(&pose, p, Point::new(p.x, p.y - 2.0));
         assert!((c.range_m - 2.0).abs() < 1e-12);

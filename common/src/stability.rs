@@ -11,7 +11,7 @@ use nalgebra::Matrix2;
 /// W·B(θ): the 2×2 map from wheel speeds (u1, u2) to the world-frame velocity of P
 /// (eq. 3.3 rotated into the world frame; the paper's eq. 4.3 with our R convention).
 pub fn point_input_matrix(theta: f64, a_m: f64, wheel_base_m: f64) -> Matrix2<f64> {
-    let (s, c) = theta.sin_cos();
+    let (s, c) = crate::math::sin_cos(theta);
     let rot = Matrix2::new(c, -s, s, c);
     let body = Matrix2::new(0.5, 0.5, -a_m / wheel_base_m, a_m / wheel_base_m);
     rot * body
@@ -68,7 +68,9 @@ mod tests {
     #[test]
     fn boundary_cases() {
         let pd = |deg: f64| {
-            is_positive_definite(&lemma_matrix(0.0, deg.to_radians(), 0.58, 0.58).expect("invertible"))
+            is_positive_definite(
+                &lemma_matrix(0.0, deg.to_radians(), 0.58, 0.58).expect("invertible"),
+            )
         };
         assert!(pd(0.0) && pd(89.0) && pd(-89.0));
         assert!(!pd(91.0) && !pd(-91.0) && !pd(180.0));

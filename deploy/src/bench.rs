@@ -2,7 +2,8 @@
 //!
 //! Controllers: nanoseconds per evaluation over 4096 pre-drawn random inputs,
 //! the median of 7 rounds. Simulation: vehicle-samples per second of the
-//! `random` scenario on one thread, for each swarm size, after 5 warm-up samples.
+//! `random` scenario on one thread, for each swarm size: samples 6 to 5 + `--samples`
+//! of fresh runs, repeated until at least two million vehicle-samples are timed.
 
 use crate::cli::{BenchArgs, BenchTarget};
 use anyhow::Context;
@@ -21,6 +22,10 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 const INPUTS: usize = 4096;
+/// Samples run before timing starts (the first sample checks every pair within range).
+const WARM_UP_SAMPLES: u32 = 5;
+/// Least work timed per swarm size.
+const MIN_VEHICLE_SAMPLES: f64 = 2e6;
 
 fn median(mut xs: Vec<f64>) -> f64 {
     xs.sort_by(f64::total_cmp);
@@ -91,9 +96,18 @@ fn bench_controllers() {
     println!("  fuzzy, 75 rules, min AND           {rules_min:8.1} ns");
     let via_measurement = time_per_call(&measurements, |m| sum(fuzzy.command(m)));
     println!("  fuzzy, from a measurement (radians){via_measurement:8.1} ns");
-    let exact = time_per_call(&measurements, |m| sum(law.exact().command(m.goal_bearing, m.contact)));
+    let exact = time_per_call(&measurements, |m| {
+        sum(law.exact().command(m.goal_bearing, m.contact))
+    });
     println!("  exact                              {exact:8.1} ns");
-    let mut ekf = law.spawn(ControllerKind::Kalman, Pose { x_c: -20.0, y_c: -20.0, theta: 0.0 });
+    let mut ekf = law.spawn(
+        ControllerKind::Kalman,
+        Pose {
+            x_c: -20.0,
+            y_c: -20.0,
+            theta: 0.0,
+        },
+    );
     let kalman = time_per_call(&measurements, |m| sum(law.command(&mut ekf, m)));
     println!("  kalman (EKF update + predict)      {kalman:8.1} ns");
 }
@@ -103,27 +117,39 @@ fn bench_sim(a: &BenchArgs) -> anyhow::Result<()> {
         "\nin-process simulation, random scenario, {} controller, paper noise, one thread",
         ControllerKind::from(a.controller)
     );
-    println!("  {:>8}  {:>14}  {:>14}  {:>10}", "N", "vehicle-samples/s", "ns/vehicle-sample", "ms/sample");
+    println!(
+        "  {:>8}  {:>14}  {:>14}  {:>10}",
+        "N", "vehicle-samples/s", "ns/vehicle-sample", "ms/sample"
+    );
     for &n in &a.agents {
-        let mut s = builtin::random(n).with_context(|| format!("random scenario with {n} vehicles"))?;
-        s.apply(&Overrides { controller: Some(a.controller.into()), ..Overrides::default() })?;
-        let mut sim = Simulation::new(&s);
-        let mut rec = NullRecorder;
-        for _ in 0..5 {
-            sim.step(&mut rec)?;
+        let mut s =
+            builtin::random(n).with_context(|| format!("random scenario with {n} vehicles"))?;
+        s.apply(&Overrides {
+            controller: Some(a.controller.into()),
+            ..Overrides::default()
+        })?;
+        // Fresh runs over the same window of samples until enough work is timed,
+        // so every N is measured in the same phase of the run.
+        let (mut secs, mut work) = (0.0, 0.0);
+        while work < MIN_VEHICLE_SAMPLES {
+            let mut sim = Simulation::new(&s);
+            let mut rec = NullRecorder;
+            for _ in 0..WARM_UP_SAMPLES {
+                sim.step(&mut rec)?;
+            }
+            let start = Instant::now();
+            for _ in 0..a.samples {
+                sim.step(&mut rec)?;
+            }
+            secs += start.elapsed().as_secs_f64();
+            work += f64::from(n) * a.samples as f64;
         }
-        let start = Instant::now();
-        for _ in 0..a.samples {
-            sim.step(&mut rec)?;
-        }
-        let secs = start.elapsed().as_secs_f64();
-        let vs = f64::from(n) * a.samples as f64;
         println!(
             "  {:>8}  {:>17.3e}  {:>17.1}  {:>10.3}",
             n,
-            vs / secs,
-            secs * 1e9 / vs,
-            secs * 1e3 / a.samples as f64
+            work / secs,
+            secs * 1e9 / work,
+            secs * 1e3 * f64::from(n) / work
         );
     }
     println!("  target: ≥ 5e6 vehicle-samples/s at N = 100000");

@@ -88,7 +88,7 @@ pub struct ScenarioArgs {
     /// Run every vehicle with this controller.
     #[arg(long, value_enum)]
     pub controller: Option<ControllerArg>,
-    /// Number of vehicles (ring, random, or a file with a [layout]).
+    /// Number of vehicles (ring, random, or a file with a `[layout]`).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub agents: Option<u32>,
     /// Seed of the noise (and of the random layout).
@@ -185,9 +185,13 @@ pub struct BenchArgs {
     #[arg(value_enum, default_value_t = BenchTarget::All)]
     pub target: BenchTarget,
     /// Swarm sizes for the simulation benchmark.
-    #[arg(long, value_delimiter = ',', default_value = "10,100,1000,10000,100000")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "10,100,1000,10000,100000"
+    )]
     pub agents: Vec<u32>,
-    /// Samples simulated per size (after 5 warm-up samples).
+    /// Samples timed per run (after 5 warm-up samples); runs repeat until 2 million vehicle-samples are timed.
     #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u64).range(1..))]
     pub samples: u64,
     /// Controller of the simulated vehicles.

@@ -16,7 +16,7 @@ use std::process::ExitCode;
 /// The controller `eval` runs.
 enum Evaluator {
     Exact(ExactController),
-    Fuzzy(FuzzyController),
+    Fuzzy(Box<FuzzyController>),
 }
 
 impl Evaluator {
@@ -24,7 +24,10 @@ impl Evaluator {
         match self {
             Evaluator::Exact(c) => c.command(
                 phi_deg.to_radians(),
-                contact.map(|(r, a)| NeighbourContact { range_m: r, bearing: a.to_radians() }),
+                contact.map(|(r, a)| NeighbourContact {
+                    range_m: r,
+                    bearing: a.to_radians(),
+                }),
             ),
             Evaluator::Fuzzy(f) => f.evaluate(&FuzzyInputs::from_degrees(phi_deg, contact)),
         }
@@ -43,21 +46,27 @@ fn number(field: &str, raw: &str, line: u64, name: &str) -> anyhow::Result<f64> 
 }
 
 /// Evaluates every row of `input` into `output`.
-pub fn eval_csv(
-    args: &EvalArgs,
-    input: impl Read,
-    output: impl Write,
-) -> anyhow::Result<()> {
+pub fn eval_csv(args: &EvalArgs, input: impl Read, output: impl Write) -> anyhow::Result<()> {
     let exact = ExactController::new(VehicleParams::default());
     let evaluator = match args.controller {
         EvalController::Exact => Evaluator::Exact(exact),
-        EvalController::Fuzzy => Evaluator::Fuzzy(FuzzyController::new(&exact, args.and.into())),
+        EvalController::Fuzzy => {
+            Evaluator::Fuzzy(Box::new(FuzzyController::new(&exact, args.and.into())))
+        }
     };
-    let mut reader = csv::ReaderBuilder::new().has_headers(true).from_reader(input);
-    let header = reader.headers().context("line 1: cannot read the header")?.clone();
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_reader(input);
+    let header = reader
+        .headers()
+        .context("line 1: cannot read the header")?
+        .clone();
     let names: Vec<&str> = header.iter().map(str::trim).collect();
     if names != ["phi_deg", "alpha_deg", "r_m"] {
-        bail!("line 1: the header must be 'phi_deg,alpha_deg,r_m', got '{}'", names.join(","));
+        bail!(
+            "line 1: the header must be 'phi_deg,alpha_deg,r_m', got '{}'",
+            names.join(",")
+        );
     }
     let mut out = BufWriter::new(output);
     writeln!(out, "u1,u2")?;

@@ -19,7 +19,10 @@ pub fn run(a: &ExportArgs) -> anyhow::Result<ExitCode> {
     match &a.out {
         Some(path) => std::fs::write(path, text)
             .with_context(|| format!("cannot write {}", path.display()))?,
-        None => std::io::stdout().lock().write_all(text.as_bytes()).context("writing to stdout")?,
+        None => std::io::stdout()
+            .lock()
+            .write_all(text.as_bytes())
+            .context("writing to stdout")?,
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -29,9 +29,8 @@ use std::process::ExitCode;
 const SCENARIOS: [&str; 2] = ["single", "multi"];
 /// Bias angles of the stability sweep, degrees.
 const BIASES_DEG: [f64; 30] = [
-    0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 75.0, 80.0, 82.0, 84.0, 85.0, 86.0, 87.0,
-    88.0, 89.0, 90.0, 91.0, 92.0, 93.0, 94.0, 95.0, 96.0, 98.0, 100.0, 105.0, 110.0, 115.0,
-    120.0,
+    0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 75.0, 80.0, 82.0, 84.0, 85.0, 86.0, 87.0, 88.0,
+    89.0, 90.0, 91.0, 92.0, 93.0, 94.0, 95.0, 96.0, 98.0, 100.0, 105.0, 110.0, 115.0, 120.0,
 ];
 /// Length of each bias-sweep run, seconds.
 const SWEEP_DURATION_S: f64 = 20_000.0;
@@ -41,7 +40,11 @@ fn scenario(name: &str, controller: ControllerKind, seed: u64) -> anyhow::Result
         "single" => builtin::single(),
         _ => builtin::multi(),
     };
-    s.apply(&Overrides { controller: Some(controller), seed: Some(seed), ..Overrides::default() })?;
+    s.apply(&Overrides {
+        controller: Some(controller),
+        seed: Some(seed),
+        ..Overrides::default()
+    })?;
     Ok(s)
 }
 
@@ -68,7 +71,12 @@ struct Results {
 }
 
 impl Results {
-    fn values(&self, scen: &str, c: ControllerKind, f: &dyn Fn(&Summary) -> Option<f64>) -> Vec<f64> {
+    fn values(
+        &self,
+        scen: &str,
+        c: ControllerKind,
+        f: &dyn Fn(&Summary) -> Option<f64>,
+    ) -> Vec<f64> {
         self.runs
             .iter()
             .filter(|((s, k), _)| *s == scen && *k == c)
@@ -97,27 +105,45 @@ impl Results {
 type Metric = (&'static str, &'static str, fn(&Summary) -> Option<f64>);
 
 const METRICS: [Metric; 14] = [
-    ("success rate", "%", |s| Some(if s.success { 100.0 } else { 0.0 })),
+    ("success rate", "%", |s| {
+        Some(if s.success { 100.0 } else { 0.0 })
+    }),
     ("collisions (pairs)", "", |s| Some(s.collisions as f64)),
     ("min separation", "m", |s| s.min_separation_m),
-    ("mean final distance", "m", |s| Some(s.mean_final_distance_m)),
+    ("mean final distance", "m", |s| {
+        Some(s.mean_final_distance_m)
+    }),
     ("max final distance", "m", |s| Some(s.max_final_distance_m)),
     ("mean time to 2 m", "s", |s| s.mean_time_to_2m_s),
     ("vehicles within 2 m", "", |s| Some(s.arrived as f64)),
-    ("mean abs Δu per sample", "m/s", |s| Some(s.mean_abs_du_m_s)),
+    ("mean abs Δu per sample", "m/s", |s| {
+        Some(s.mean_abs_du_m_s)
+    }),
     ("turn per metre", "rad/m", |s| Some(s.turn_per_metre_rad_m)),
-    ("approach: mean abs Δu per sample", "m/s", |s| Some(s.approach_mean_abs_du_m_s)),
-    ("approach: turn per metre", "rad/m", |s| Some(s.approach_turn_per_metre_rad_m)),
+    ("approach: mean abs Δu per sample", "m/s", |s| {
+        Some(s.approach_mean_abs_du_m_s)
+    }),
+    ("approach: turn per metre", "rad/m", |s| {
+        Some(s.approach_turn_per_metre_rad_m)
+    }),
     ("path length / initial distance", "", |s| Some(s.path_ratio)),
     ("overshoot (mean)", "m", |s| Some(s.mean_overshoot_m)),
-    ("RMS distance after arrival", "m", |s| s.mean_rms_after_arrival_m),
+    ("RMS distance after arrival", "m", |s| {
+        s.mean_rms_after_arrival_m
+    }),
 ];
 
 fn fmt_est(e: &Estimate) -> String {
     if e.n == 0 {
         return "—".into();
     }
-    let digits = if e.mean.abs() >= 100.0 { 1 } else if e.mean.abs() >= 1.0 { 3 } else { 4 };
+    let digits = if e.mean.abs() >= 100.0 {
+        1
+    } else if e.mean.abs() >= 1.0 {
+        3
+    } else {
+        4
+    };
     if e.half_width.is_nan() {
         format!("{:.*} (n={})", digits, e.mean, e.n)
     } else {
@@ -162,9 +188,18 @@ pub fn run(a: &ReproduceArgs) -> anyhow::Result<ExitCode> {
         .collect::<Result<_, _>>()?;
     bar.finish_and_clear();
 
-    let mut results = Results { seeds: a.seeds, runs: BTreeMap::new(), paths: BTreeMap::new(), sweep };
+    let mut results = Results {
+        seeds: a.seeds,
+        runs: BTreeMap::new(),
+        paths: BTreeMap::new(),
+        sweep,
+    };
     for (scen, c, seed, summary, paths) in done {
-        results.runs.entry((scen, c)).or_default().insert(seed, summary);
+        results
+            .runs
+            .entry((scen, c))
+            .or_default()
+            .insert(seed, summary);
         if let Some(p) = paths {
             results.paths.insert((scen, c), p);
         }
@@ -183,7 +218,10 @@ pub fn bias_scenario(bias_deg: f64) -> anyhow::Result<Scenario> {
     let mut s = builtin::single();
     s.apply(&Overrides {
         controller: Some(ControllerKind::Exact),
-        noise: Some(NoiseModel { goal_bias_deg: bias_deg, ..NoiseModel::NONE }),
+        noise: Some(NoiseModel {
+            goal_bias_deg: bias_deg,
+            ..NoiseModel::NONE
+        }),
         duration_s: Some(SWEEP_DURATION_S),
         ..Overrides::default()
     })?;
@@ -191,7 +229,11 @@ pub fn bias_scenario(bias_deg: f64) -> anyhow::Result<Scenario> {
 }
 
 fn verdict_lines(report: &str) -> String {
-    report.lines().filter(|l| l.starts_with("**Verdict")).collect::<Vec<_>>().join("\n")
+    report
+        .lines()
+        .filter(|l| l.starts_with("**Verdict"))
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 // ---------------------------------------------------------------- report text
@@ -233,7 +275,11 @@ fn reading(e: &Estimate) -> &'static str {
 
 /// "mean |Δu| lower, turn per metre not clearly different" for a pair of smoothness differences.
 fn smoothness_reading(pair: &[Estimate; 2]) -> String {
-    format!("mean |Δu| {}, turn per metre {}", reading(&pair[0]), reading(&pair[1]))
+    format!(
+        "mean |Δu| {}, turn per metre {}",
+        reading(&pair[0]),
+        reading(&pair[1])
+    )
 }
 
 fn report_text(r: &Results, figures: &[(&str, &str)]) -> String {
@@ -249,7 +295,10 @@ fn report_text(r: &Results, figures: &[(&str, &str)]) -> String {
          {n} seeds per scenario and controller (seeds 1 to {n}); ± is the half-width of the 95% \
          confidence interval of the mean (Student's t). Comparisons pair runs with the same seed.\n"
     );
-    let _ = writeln!(o, "Regenerate with `scentswarm reproduce --seeds {n} --out DIR`.\n");
+    let _ = writeln!(
+        o,
+        "Regenerate with `scentswarm reproduce --seeds {n} --out DIR`.\n"
+    );
 
     for scen in SCENARIOS {
         let title = if scen == "single" {
@@ -264,8 +313,16 @@ fn report_text(r: &Results, figures: &[(&str, &str)]) -> String {
                 .iter()
                 .map(|&c| fmt_est(&estimate(&r.values(scen, c, &f))))
                 .collect();
-            let label = if unit.is_empty() { name.to_string() } else { format!("{name} ({unit})") };
-            let _ = writeln!(o, "| {label} | {} | {} | {} |", cells[0], cells[1], cells[2]);
+            let label = if unit.is_empty() {
+                name.to_string()
+            } else {
+                format!("{name} ({unit})")
+            };
+            let _ = writeln!(
+                o,
+                "| {label} | {} | {} | {} |",
+                cells[0], cells[1], cells[2]
+            );
         }
         let _ = writeln!(o);
     }
@@ -273,13 +330,20 @@ fn report_text(r: &Results, figures: &[(&str, &str)]) -> String {
     let _ = writeln!(o, "## The paper's claims\n");
     // Claim 1.
     let success = |scen: &str, c| {
-        r.values(scen, c, &|s: &Summary| Some(if s.success { 1.0 } else { 0.0 })).iter().sum::<f64>()
-            as u32
+        r.values(scen, c, &|s: &Summary| {
+            Some(if s.success { 1.0 } else { 0.0 })
+        })
+        .iter()
+        .sum::<f64>() as u32
     };
     let collisions = |scen: &str, c| {
-        r.values(scen, c, &|s: &Summary| Some(s.collisions as f64)).iter().sum::<f64>() as u32
+        r.values(scen, c, &|s: &Summary| Some(s.collisions as f64))
+            .iter()
+            .sum::<f64>() as u32
     };
-    let ok1 = [C_EXACT, C_FUZZY].iter().all(|&c| success("multi", c) == n && success("single", c) == n);
+    let ok1 = [C_EXACT, C_FUZZY]
+        .iter()
+        .all(|&c| success("multi", c) == n && success("single", c) == n);
     let _ = writeln!(
         o,
         "### 1. Both the exact and the fuzzy controller converge without collisions under the paper's noise and a 1 s hold\n"
@@ -310,12 +374,21 @@ fn report_text(r: &Results, figures: &[(&str, &str)]) -> String {
          most of the run, so the whole-run figures mostly measure the dithering.\n"
     );
     // Claim 2.
-    let _ = writeln!(o, "### 2. The fuzzy controller's paths are smoother than the exact controller's\n");
-    let _ = writeln!(o, "Per-seed difference fuzzy − exact (negative = fuzzy smoother), mean [95% CI]:\n");
+    let _ = writeln!(
+        o,
+        "### 2. The fuzzy controller's paths are smoother than the exact controller's\n"
+    );
+    let _ = writeln!(
+        o,
+        "Per-seed difference fuzzy − exact (negative = fuzzy smoother), mean [95% CI]:\n"
+    );
     let (mut ok2_run, mut ok2_approach) = (true, true);
     let (mut why_run, mut why_approach) = (String::new(), String::new());
     for scen in SCENARIOS {
-        let run = [r.paired(scen, C_FUZZY, C_EXACT, &du), r.paired(scen, C_FUZZY, C_EXACT, &turn)];
+        let run = [
+            r.paired(scen, C_FUZZY, C_EXACT, &du),
+            r.paired(scen, C_FUZZY, C_EXACT, &turn),
+        ];
         let app = [
             r.paired(scen, C_FUZZY, C_EXACT, &approach_du),
             r.paired(scen, C_FUZZY, C_EXACT, &approach_turn),
@@ -346,8 +419,14 @@ fn report_text(r: &Results, figures: &[(&str, &str)]) -> String {
     );
 
     // Claim 3.
-    let _ = writeln!(o, "### 3. The Kalman controller is smoother than the exact controller\n");
-    let run = [r.paired("single", C_KALMAN, C_EXACT, &du), r.paired("single", C_KALMAN, C_EXACT, &turn)];
+    let _ = writeln!(
+        o,
+        "### 3. The Kalman controller is smoother than the exact controller\n"
+    );
+    let run = [
+        r.paired("single", C_KALMAN, C_EXACT, &du),
+        r.paired("single", C_KALMAN, C_EXACT, &turn),
+    ];
     let app = [
         r.paired("single", C_KALMAN, C_EXACT, &approach_du),
         r.paired("single", C_KALMAN, C_EXACT, &approach_turn),
@@ -372,7 +451,10 @@ fn report_text(r: &Results, figures: &[(&str, &str)]) -> String {
     );
 
     // Claim 4.
-    let _ = writeln!(o, "### 4. The Kalman controller overshoots the goal; the fuzzy one does not, or less\n");
+    let _ = writeln!(
+        o,
+        "### 4. The Kalman controller overshoots the goal; the fuzzy one does not, or less\n"
+    );
     let ov_k = estimate(&r.values("single", C_KALMAN, &overshoot));
     let ov_f = estimate(&r.values("single", C_FUZZY, &overshoot));
     let ov_e = estimate(&r.values("single", C_EXACT, &overshoot));
@@ -392,24 +474,47 @@ fn report_text(r: &Results, figures: &[(&str, &str)]) -> String {
     );
 
     // Claim 5.
-    let _ = writeln!(o, "### 5. Stability lemma: a constant bearing bias b converges iff |b| < 90°\n");
-    let conv = |b: f64, ratio: f64| if b < 90.0 { ratio < 0.25 } else if b > 90.0 { ratio > 1.0 } else { true };
+    let _ = writeln!(
+        o,
+        "### 5. Stability lemma: a constant bearing bias b converges iff |b| < 90°\n"
+    );
+    let conv = |b: f64, ratio: f64| {
+        if b < 90.0 {
+            ratio < 0.25
+        } else if b > 90.0 {
+            ratio > 1.0
+        } else {
+            true
+        }
+    };
     let ok5 = r.sweep.iter().all(|&(b, ratio)| conv(b, ratio));
     let _ = writeln!(
         o,
         "Single vehicle, exact controller, no noise, goal bearing biased by b, {SWEEP_DURATION_S} s. \
          Converged: final/initial distance < 0.25; diverged: > 1.\n"
     );
-    let _ = writeln!(o, "| bias (°) | final / initial distance | expected |\n|---|---|---|");
+    let _ = writeln!(
+        o,
+        "| bias (°) | final / initial distance | expected |\n|---|---|---|"
+    );
     for &(b, ratio) in &r.sweep {
-        let expect = if b < 90.0 { "converges" } else if b > 90.0 { "diverges" } else { "boundary" };
+        let expect = if b < 90.0 {
+            "converges"
+        } else if b > 90.0 {
+            "diverges"
+        } else {
+            "boundary"
+        };
         let _ = writeln!(o, "| {b} | {ratio:.4} | {expect} |");
     }
     let _ = writeln!(o, "\n**Verdict (claim 5): {}.**\n", verdict(ok5));
 
     let _ = writeln!(o, "## Figures\n");
     for (file, caption) in figures {
-        let _ = writeln!(o, "**{caption}** (`{file}.svg`, `{file}.png`)\n\n![{caption}]({file}.svg)\n");
+        let _ = writeln!(
+            o,
+            "**{caption}** (`{file}.svg`, `{file}.png`)\n\n![{caption}]({file}.svg)\n"
+        );
     }
     o
 }
@@ -429,7 +534,11 @@ fn color_of(c: ControllerKind) -> RGBColor {
 }
 
 /// Paths of several controllers in one chart, one colour per controller.
-fn compare_paths(title: &str, runs: &[(ControllerKind, &PathHistory)], window: Option<f64>) -> Chart {
+fn compare_paths(
+    title: &str,
+    runs: &[(ControllerKind, &PathHistory)],
+    window: Option<f64>,
+) -> Chart {
     let mut chart = Chart::new(title, "x (m)", "y (m)");
     for (c, hist) in runs {
         for (k, (_, path)) in hist.paths.iter().enumerate() {
@@ -457,7 +566,13 @@ fn compare_paths(title: &str, runs: &[(ControllerKind, &PathHistory)], window: O
 }
 
 fn membership_chart(title: &str, x_label: &str, terms: &[Triangle], range: (f64, f64)) -> Chart {
-    let palette = [EXACT_RGB, FUZZY_RGB, KALMAN_RGB, RGBColor(150, 60, 170), RGBColor(230, 140, 20)];
+    let palette = [
+        EXACT_RGB,
+        FUZZY_RGB,
+        KALMAN_RGB,
+        RGBColor(150, 60, 170),
+        RGBColor(230, 140, 20),
+    ];
     let mut chart = Chart::new(title, x_label, "membership");
     for (k, t) in terms.iter().enumerate() {
         let points = (0..=600)
@@ -480,62 +595,95 @@ fn membership_chart(title: &str, x_label: &str, terms: &[Triangle], range: (f64,
 
 fn write_figures(out: &Path, r: &Results) -> anyhow::Result<Vec<(&'static str, &'static str)>> {
     let p = |scen: &'static str, c| {
-        r.paths.get(&(scen, c)).with_context(|| format!("no paths kept for {scen} {c}"))
+        r.paths
+            .get(&(scen, c))
+            .with_context(|| format!("no paths kept for {scen} {c}"))
     };
-    let mut figs: Vec<(&'static str, &'static str, Chart)> = Vec::new();
-    figs.push((
-        "fig2_membership_range",
-        "Fig. 2: membership functions of the neighbour range (input clamped to [1.5, 10] m)",
-        membership_chart("Neighbour range r̃", "range (m)", &RANGE_TERMS, (0.0, 12.0)),
-    ));
-    figs.push((
-        "fig3_membership_bearing",
-        "Fig. 3: membership functions of the goal and neighbour bearings",
-        membership_chart("Goal and neighbour bearings φ̃, α̃", "bearing (degrees)", &BEARING_TERMS, (0.0, 360.0)),
-    ));
-    figs.push((
-        "fig4_multi_exact",
-        "Fig. 4: ten vehicles, exact controller, paper noise, 1 s hold (seed 1)",
-        compare_paths("multi, exact controller (seed 1)", &[(C_EXACT, p("multi", C_EXACT)?)], None),
-    ));
-    figs.push((
-        "fig5_multi_fuzzy",
-        "Fig. 5: ten vehicles, fuzzy controller, paper noise, 1 s hold (seed 1)",
-        compare_paths("multi, fuzzy controller (seed 1)", &[(C_FUZZY, p("multi", C_FUZZY)?)], None),
-    ));
-    figs.push((
-        "fig6_multi_closeup",
-        "Fig. 6: close-up of figs. 4 and 5 near the goal",
-        compare_paths(
-            "multi near the goal: exact and fuzzy (seed 1)",
-            &[(C_EXACT, p("multi", C_EXACT)?), (C_FUZZY, p("multi", C_FUZZY)?)],
-            Some(9.0),
-        ),
-    ));
     let single = [
         (C_EXACT, p("single", C_EXACT)?),
         (C_KALMAN, p("single", C_KALMAN)?),
         (C_FUZZY, p("single", C_FUZZY)?),
     ];
-    figs.push((
-        "fig7_8_single",
-        "Figs. 7–8: one vehicle, exact, Kalman and fuzzy controllers, paper noise, 1 s hold (seed 1)",
-        compare_paths("single: exact, kalman and fuzzy (seed 1)", &single, None),
-    ));
-    figs.push((
-        "fig7_8_single_closeup",
-        "Figs. 7–8, close-up near the goal",
-        compare_paths("single near the goal (seed 1)", &single, Some(6.0)),
-    ));
+    let mut figs: Vec<(&'static str, &'static str, Chart)> = vec![
+        (
+            "fig2_membership_range",
+            "Fig. 2: membership functions of the neighbour range (input clamped to [1.5, 10] m)",
+            membership_chart("Neighbour range r̃", "range (m)", &RANGE_TERMS, (0.0, 12.0)),
+        ),
+        (
+            "fig3_membership_bearing",
+            "Fig. 3: membership functions of the goal and neighbour bearings",
+            membership_chart(
+                "Goal and neighbour bearings φ̃, α̃",
+                "bearing (degrees)",
+                &BEARING_TERMS,
+                (0.0, 360.0),
+            ),
+        ),
+        (
+            "fig4_multi_exact",
+            "Fig. 4: ten vehicles, exact controller, paper noise, 1 s hold (seed 1)",
+            compare_paths(
+                "multi, exact controller (seed 1)",
+                &[(C_EXACT, p("multi", C_EXACT)?)],
+                None,
+            ),
+        ),
+        (
+            "fig5_multi_fuzzy",
+            "Fig. 5: ten vehicles, fuzzy controller, paper noise, 1 s hold (seed 1)",
+            compare_paths(
+                "multi, fuzzy controller (seed 1)",
+                &[(C_FUZZY, p("multi", C_FUZZY)?)],
+                None,
+            ),
+        ),
+        (
+            "fig6_multi_closeup",
+            "Fig. 6: close-up of figs. 4 and 5 near the goal",
+            compare_paths(
+                "multi near the goal: exact and fuzzy (seed 1)",
+                &[
+                    (C_EXACT, p("multi", C_EXACT)?),
+                    (C_FUZZY, p("multi", C_FUZZY)?),
+                ],
+                Some(9.0),
+            ),
+        ),
+        (
+            "fig7_8_single",
+            "Figs. 7–8: one vehicle, exact, Kalman and fuzzy controllers, paper noise, 1 s hold (seed 1)",
+            compare_paths("single: exact, kalman and fuzzy (seed 1)", &single, None),
+        ),
+        (
+            "fig7_8_single_closeup",
+            "Figs. 7–8, close-up near the goal",
+            compare_paths("single near the goal (seed 1)", &single, Some(6.0)),
+        ),
+    ];
     let mut sweep = Chart::new(
         "Constant goal-bearing bias: final / initial distance after 20000 s",
         "bias (degrees)",
         "log10(final distance / initial distance)",
     );
     sweep.legend_at = plotters::chart::SeriesLabelPosition::UpperLeft;
-    let pts: Vec<(f64, f64)> = r.sweep.iter().map(|&(b, ratio)| (b, ratio.log10())).collect();
-    sweep.series.push(Series { label: Some("exact controller, no noise".into()), points: pts.clone(), color: EXACT_RGB, mark: Mark::Line });
-    sweep.series.push(Series { label: None, points: pts, color: EXACT_RGB, mark: Mark::Dot(3) });
+    let pts: Vec<(f64, f64)> = r
+        .sweep
+        .iter()
+        .map(|&(b, ratio)| (b, ratio.log10()))
+        .collect();
+    sweep.series.push(Series {
+        label: Some("exact controller, no noise".into()),
+        points: pts.clone(),
+        color: EXACT_RGB,
+        mark: Mark::Line,
+    });
+    sweep.series.push(Series {
+        label: None,
+        points: pts,
+        color: EXACT_RGB,
+        mark: Mark::Dot(3),
+    });
     sweep.series.push(Series {
         label: Some("90° (lemma's bound)".into()),
         points: vec![(90.0, -3.5), (90.0, 2.0)],
@@ -550,7 +698,11 @@ fn write_figures(out: &Path, r: &Results) -> anyhow::Result<Vec<(&'static str, &
         color: RGBColor(150, 150, 150),
         mark: Mark::Line,
     });
-    figs.push(("bias_sweep", "Stability lemma: convergence below 90° of bias, divergence above", sweep));
+    figs.push((
+        "bias_sweep",
+        "Stability lemma: convergence below 90° of bias, divergence above",
+        sweep,
+    ));
 
     for (file, _, chart) in &figs {
         plot::write_chart(&out.join(file), chart)?;

@@ -35,7 +35,8 @@ pub fn resolve(a: &ScenarioArgs) -> anyhow::Result<Scenario> {
         }),
         duration_s: a.duration,
     };
-    s.apply(&overrides).with_context(|| format!("scenario '{}'", s.name))?;
+    s.apply(&overrides)
+        .with_context(|| format!("scenario '{}'", s.name))?;
     Ok(s)
 }
 
@@ -59,5 +60,9 @@ pub fn validate(a: &ValidateArgs) -> anyhow::Result<ExitCode> {
             }
         }
     }
-    Ok(if bad == 0 { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+    Ok(if bad == 0 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
 }

@@ -29,17 +29,29 @@ impl Estimate {
 pub fn estimate(xs: &[f64]) -> Estimate {
     let n = xs.len();
     if n == 0 {
-        return Estimate { mean: f64::NAN, half_width: f64::NAN, n };
+        return Estimate {
+            mean: f64::NAN,
+            half_width: f64::NAN,
+            n,
+        };
     }
     let mean = xs.iter().sum::<f64>() / n as f64;
     if n < 2 {
-        return Estimate { mean, half_width: f64::NAN, n };
+        return Estimate {
+            mean,
+            half_width: f64::NAN,
+            n,
+        };
     }
     let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
     let t = StudentsT::new(0.0, 1.0, (n - 1) as f64)
         .map(|d| d.inverse_cdf(0.975))
         .unwrap_or(f64::NAN);
-    Estimate { mean, half_width: t * (var / n as f64).sqrt(), n }
+    Estimate {
+        mean,
+        half_width: t * (var / n as f64).sqrt(),
+        n,
+    }
 }
 
 #[cfg(test)]

@@ -8,10 +8,11 @@
 
 use crate::grid::SpatialGrid;
 use crate::metrics::MetricsAccumulator;
-use scentswarm_common::kinematics::transition;
+use scentswarm_common::kinematics::Heading;
+use scentswarm_common::kinematics::transition_from;
 use scentswarm_common::noise::NoiseStream;
 use scentswarm_common::scenario::{Scenario, VehicleId};
-use scentswarm_common::sensing::{contact, goal_bearing};
+use scentswarm_common::sensing::contact_with;
 use scentswarm_common::{Measurement, Point, Pose, VehicleParams, WheelSpeeds};
 use serde::Serialize;
 use std::collections::HashSet;
@@ -65,6 +66,7 @@ pub struct World {
     noise_model: scentswarm_common::noise::NoiseModel,
     ids: Vec<VehicleId>,
     poses: Vec<Pose>,
+    headings: Vec<Heading>,
     points: Vec<Point>,
     held: Vec<WheelSpeeds>,
     noise: Vec<NoiseStream>,
@@ -91,7 +93,12 @@ impl World {
     /// The world at t = 0 for a scenario.
     pub fn new(s: &Scenario) -> Self {
         let poses: Vec<Pose> = s.vehicles.iter().map(|v| v.pose).collect();
-        let points: Vec<Point> = poses.iter().map(|p| p.point_p(s.params.a_m)).collect();
+        let headings: Vec<Heading> = poses.iter().map(|p| Heading::of(p.theta)).collect();
+        let points: Vec<Point> = poses
+            .iter()
+            .zip(&headings)
+            .map(|(p, h)| p.point_p_with(*h, s.params.a_m))
+            .collect();
         let n = poses.len();
         Self {
             params: s.params,
@@ -101,9 +108,14 @@ impl World {
             ids: s.vehicles.iter().map(|v| v.id).collect(),
             metrics: MetricsAccumulator::new(&points, s.goal),
             poses,
+            headings,
             points,
             held: vec![WheelSpeeds::STOP; n],
-            noise: s.vehicles.iter().map(|v| NoiseStream::new(s.seed, v.id.0)).collect(),
+            noise: s
+                .vehicles
+                .iter()
+                .map(|v| NoiseStream::new(s.seed, v.id.0))
+                .collect(),
             measurements: Vec::with_capacity(n),
             grid: SpatialGrid::default(),
             close_pairs: Vec::new(),
@@ -158,7 +170,8 @@ impl World {
     pub fn mark_lost(&mut self, index: usize, loss: LinkLoss, stale_stop: bool) {
         self.lost[index].sample |= loss.sample;
         self.lost[index].command |= loss.command;
-        self.metrics.count_loss(index, loss.sample, loss.command, stale_stop);
+        self.metrics
+            .count_loss(index, loss.sample, loss.command, stale_stop);
     }
 
     /// The goal.
@@ -172,15 +185,23 @@ impl World {
     }
 
     /// Measures every vehicle at the current sample time; returns the noisy measurements.
+    ///
+    /// The grid's cells are half the sensing range: the nearest neighbour is looked
+    /// for in the 3×3 block first (everything within one cell), and in the outer
+    /// ring of the 5×5 block (everything within the range) only when the block
+    /// held nothing closer than one cell.
     pub fn sense(&mut self) -> &[Measurement] {
         let range2 = self.params.sensing_range_m * self.params.sensing_range_m;
-        self.grid.build(&self.points, self.params.sensing_range_m);
+        self.grid
+            .build(&self.points, 0.5 * self.params.sensing_range_m);
+        let cell = self.grid.cell();
         // Pairs whose centres might come closer than the closest seen so far (or
-        // touch) during the coming interval get checked along their arcs.
+        // touch) during the coming interval get checked along their arcs. The 3×3
+        // block sees every pair with |P_i − P_j| ≤ cell, so |C_i − C_j| < cell − 2a.
         let reach = 2.0 * self.params.v_max_m_s * self.sample_period_s;
         let floor = self.metrics.min_separation_m().unwrap_or(f64::INFINITY);
-        let pair_limit = (floor.max(2.0 * self.params.body_radius_m) + reach)
-            .min(self.grid.cell() - 2.0 * self.params.a_m);
+        let pair_limit =
+            (floor.max(2.0 * self.params.body_radius_m) + reach).min(cell - 2.0 * self.params.a_m);
         let p_limit2 = (pair_limit + 2.0 * self.params.a_m).powi(2);
         self.close_pairs.clear();
         self.measurements.clear();
@@ -188,29 +209,44 @@ impl World {
         let mut instant_min = f64::INFINITY;
         for i in 0..self.points.len() {
             let pi = self.points[i];
-            let mut best = (usize::MAX, f64::INFINITY);
-            let (points, poses, close) = (&self.points, &self.poses, &mut self.close_pairs);
-            self.grid.for_each_near(i, points, |j| {
-                let d2 = pi.distance_squared(points[j]);
-                if d2 < best.1 {
-                    best = (j, d2);
-                }
-                if j > i && d2 < p_limit2 {
-                    let dc = poses[i].centre().distance(poses[j].centre());
-                    instant_min = instant_min.min(dc);
-                    if dc < pair_limit {
-                        close.push((i as u32, j as u32));
+            let mut best = (f64::INFINITY, pi);
+            let (entries, sorted) = self.grid.sorted();
+            for run in self.grid.near_runs(i) {
+                for k in run {
+                    let j = entries[k] as usize;
+                    let d2 = pi.distance_squared(sorted[k]);
+                    if j == i {
+                        continue;
+                    }
+                    if d2 < best.0 {
+                        best = (d2, sorted[k]);
+                    }
+                    if d2 < p_limit2 && j > i {
+                        let dc = self.poses[i].centre().distance(self.poses[j].centre());
+                        instant_min = instant_min.min(dc);
+                        if dc < pair_limit {
+                            self.close_pairs.push((i as u32, j as u32));
+                        }
                     }
                 }
-            });
-            let pose = &self.poses[i];
+            }
+            if best.0 > cell * cell {
+                self.grid.for_each_in_outer_ring(i, |_, pj| {
+                    let d2 = pi.distance_squared(pj);
+                    if d2 < best.0 {
+                        best = (d2, pj);
+                    }
+                });
+            }
+            let h = self.headings[i];
             let truth = Measurement {
-                goal_bearing: goal_bearing(pose, pi, self.goal),
-                contact: (best.1 <= range2).then(|| contact(pose, pi, self.points[best.0])),
+                goal_bearing: h.bearing(pi, self.goal),
+                contact: (best.0 <= range2).then(|| contact_with(h, pi, best.1)),
             };
-            self.measurements.push(self.noise[i].corrupt(&self.noise_model, &truth));
+            self.measurements
+                .push(self.noise[i].corrupt(&self.noise_model, &truth));
         }
-        self.metrics.observe_instant(self.time_s(), &self.points, instant_min);
+        self.metrics.observe_separation(instant_min);
         self.sensed = true;
         &self.measurements
     }
@@ -229,13 +265,23 @@ impl World {
         }
         let dt = self.sample_period_s;
         let r = self.params.wheel_base_m;
-        self.metrics.observe_commands(&self.held);
         self.check_contacts(on_event);
+        let t_next = (self.tick + 1) as f64 * dt;
         for i in 0..self.poses.len() {
-            let next = transition(&self.poses[i], self.held[i], r, dt);
-            let p = next.point_p(self.params.a_m);
-            self.metrics.observe_motion(i, &self.poses[i], &next, self.points[i], p);
+            let next = transition_from(&self.poses[i], self.headings[i], self.held[i], r, dt);
+            let h = Heading::of(next.theta);
+            let p = next.point_p_with(h, self.params.a_m);
+            self.metrics.observe_interval(
+                i,
+                &self.held[i],
+                &self.poses[i],
+                &next,
+                self.points[i],
+                p,
+            );
+            self.metrics.observe_point(i, t_next, p);
             self.poses[i] = next;
+            self.headings[i] = h;
             self.points[i] = p;
         }
         self.tick += 1;
@@ -251,14 +297,31 @@ impl World {
         let t0 = self.time_s();
         let mut now_overlapping = HashSet::new();
         let mut pair_min = f64::INFINITY;
+        let floor = self
+            .metrics
+            .min_separation_m()
+            .unwrap_or(f64::INFINITY)
+            .max(touch);
         for &(i, j) in &self.close_pairs {
             let (i, j) = (i as usize, j as usize);
-            let key = (self.ids[i].0.min(self.ids[j].0), self.ids[i].0.max(self.ids[j].0));
+            let key = (
+                self.ids[i].0.min(self.ids[j].0),
+                self.ids[i].0.max(self.ids[j].0),
+            );
             let mut inside = self.overlapping.contains(&key);
+            // The centres move at most |v|·T each with the commands now held: skip
+            // pairs that cannot touch or come closer than the closest seen so far.
+            let reach = dt * (self.held[i].unicycle(r).0.abs() + self.held[j].unicycle(r).0.abs());
+            let d0 = self.poses[i].centre().distance(self.poses[j].centre());
+            if !inside && d0 - reach >= floor {
+                pair_min = pair_min.min(d0);
+                continue;
+            }
+            let (hi, hj) = (self.headings[i], self.headings[j]);
             for s in 0..=steps {
                 let tau = dt * f64::from(s) / f64::from(steps);
-                let a = transition(&self.poses[i], self.held[i], r, tau).centre();
-                let b = transition(&self.poses[j], self.held[j], r, tau).centre();
+                let a = transition_from(&self.poses[i], hi, self.held[i], r, tau).centre();
+                let b = transition_from(&self.poses[j], hj, self.held[j], r, tau).centre();
                 let d = a.distance(b);
                 pair_min = pair_min.min(d);
                 let touching = d < touch;
@@ -280,5 +343,166 @@ impl World {
         }
         self.overlapping = now_overlapping;
         self.metrics.observe_separation(pair_min);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use scentswarm_common::controller::ControllerKind;
+    use scentswarm_common::noise::NoiseModel;
+    use scentswarm_common::scenario::{VehicleSpec, builtin};
+
+    fn two(a: Pose, b: Pose) -> Scenario {
+        let mut s = builtin::single();
+        s.noise = NoiseModel::NONE;
+        s.vehicles = vec![
+            VehicleSpec {
+                id: VehicleId(0),
+                pose: a,
+                controller: ControllerKind::Exact,
+            },
+            VehicleSpec {
+                id: VehicleId(1),
+                pose: b,
+                controller: ControllerKind::Exact,
+            },
+        ];
+        s
+    }
+
+    #[test]
+    fn head_on_collision_is_found_on_the_arc() {
+        let s = two(
+            Pose {
+                x_c: 0.0,
+                y_c: 0.0,
+                theta: 0.0,
+            },
+            Pose {
+                x_c: 3.0,
+                y_c: 0.0,
+                theta: std::f64::consts::PI,
+            },
+        );
+        let mut w = World::new(&s);
+        let mut events = Vec::new();
+        for _ in 0..4 {
+            w.sense();
+            w.hold(0, WheelSpeeds::new(0.45, 0.45));
+            w.hold(1, WheelSpeeds::new(0.45, 0.45));
+            w.advance(&mut |e| events.push(e));
+        }
+        // Centres close at 0.9 m/s from 3 m; discs of 0.35 m touch at 0.7 m: t ≈ 2.556 s.
+        let hits: Vec<f64> = events
+            .iter()
+            .filter_map(|e| {
+                if let Event::Collision { t, .. } = e {
+                    Some(*t)
+                } else {
+                    None
+                }
+            })
+            .collect();
+        assert_eq!(hits.len(), 1, "{events:?}");
+        assert!(
+            (hits[0] - 2.6).abs() < 1e-9,
+            "first check after contact is at 2.60 s: {}",
+            hits[0]
+        );
+        assert_eq!(w.metrics().collisions(), 1);
+    }
+
+    #[test]
+    fn separation_is_checked_between_samples() {
+        // Two vehicles passing each other 1.0 m apart laterally: at the samples they
+        // are far apart, mid-interval they are closest.
+        let s = two(
+            Pose {
+                x_c: -0.45,
+                y_c: 0.0,
+                theta: 0.0,
+            },
+            Pose {
+                x_c: 0.45,
+                y_c: 1.0,
+                theta: std::f64::consts::PI,
+            },
+        );
+        let mut w = World::new(&s);
+        w.sense();
+        w.hold(0, WheelSpeeds::new(0.45, 0.45));
+        w.hold(1, WheelSpeeds::new(0.45, 0.45));
+        w.advance(&mut |_| {});
+        let min = w.metrics().min_separation_m().expect("a pair was checked");
+        assert!(
+            (min - 1.0).abs() < 1e-9,
+            "closest approach 1.0 m at t = 0.5 s, got {min}"
+        );
+    }
+
+    #[test]
+    fn zero_order_hold_keeps_the_last_command() {
+        let s = two(
+            Pose {
+                x_c: 0.0,
+                y_c: 0.0,
+                theta: 0.0,
+            },
+            Pose {
+                x_c: 50.0,
+                y_c: 0.0,
+                theta: 0.0,
+            },
+        );
+        let mut w = World::new(&s);
+        let u = WheelSpeeds::new(0.1, 0.3);
+        w.sense();
+        w.hold(0, u);
+        w.advance(&mut |_| {});
+        w.advance(&mut |_| {});
+        let r = s.params.wheel_base_m;
+        let want = scentswarm_common::kinematics::transition(
+            &scentswarm_common::kinematics::transition(&s.vehicles[0].pose, u, r, 1.0),
+            u,
+            r,
+            1.0,
+        );
+        let got = w.poses()[0];
+        assert!((got.x_c - want.x_c).abs() < 1e-12 && (got.theta - want.theta).abs() < 1e-12);
+        assert_eq!(w.tick(), 2);
+    }
+
+    #[test]
+    fn contact_only_within_sensing_range() {
+        let near = two(
+            Pose {
+                x_c: 0.0,
+                y_c: 0.0,
+                theta: 0.0,
+            },
+            Pose {
+                x_c: 9.0,
+                y_c: 0.0,
+                theta: 0.0,
+            },
+        );
+        let far = two(
+            Pose {
+                x_c: 0.0,
+                y_c: 0.0,
+                theta: 0.0,
+            },
+            Pose {
+                x_c: 10.5,
+                y_c: 0.0,
+                theta: 0.0,
+            },
+        );
+        let c = World::new(&near).sense()[0]
+            .contact
+            .expect("9 m is within 10 m");
+        assert!((c.range_m - 9.0).abs() < 1e-12 && c.bearing.abs() < 1e-12);
+        assert!(World::new(&far).sense()[0].contact.is_none());
     }
 }

@@ -1,6 +1,7 @@
 //! A uniform spatial grid over the vehicles' controlled points, rebuilt each
 //! sample by counting sort in O(N + cells), so nearest-neighbour search costs
-//! O(N · vehicles per 3×3 cells) instead of O(N²).
+//! O(N · vehicles per block of cells) instead of O(N²). The points are copied
+//! in cell order, so a query reads a few contiguous runs of memory.
 
 use scentswarm_common::Point;
 
@@ -12,9 +13,13 @@ pub struct SpatialGrid {
     origin: Point,
     nx: usize,
     ny: usize,
+    inv_cell: f64,
     cell_of: Vec<u32>,
+    coords_of: Vec<(u32, u32)>,
     starts: Vec<u32>,
     entries: Vec<u32>,
+    /// The points in cell order, beside `entries`, so a query reads contiguous memory.
+    sorted: Vec<Point>,
 }
 
 impl SpatialGrid {
@@ -28,7 +33,10 @@ impl SpatialGrid {
     /// Cells grow when the points are spread so far that the grid would have more
     /// than about 4 cells per point, which bounds memory whatever the positions.
     pub fn build(&mut self, points: &[Point], min_cell: f64) {
-        let (mut lo, mut hi) = (Point::new(f64::MAX, f64::MAX), Point::new(f64::MIN, f64::MIN));
+        let (mut lo, mut hi) = (
+            Point::new(f64::MAX, f64::MAX),
+            Point::new(f64::MIN, f64::MIN),
+        );
         for p in points {
             lo.x = lo.x.min(p.x);
             lo.y = lo.y.min(p.y);
@@ -48,6 +56,7 @@ impl SpatialGrid {
             cell = cell.max((-b + (b * b - 4.0 * a * c).sqrt()) / (2.0 * a));
         }
         self.cell = cell;
+        self.inv_cell = 1.0 / cell;
         self.origin = lo;
         self.nx = (w / cell) as usize + 1;
         self.ny = (h / cell) as usize + 1;
@@ -55,9 +64,12 @@ impl SpatialGrid {
         self.starts.clear();
         self.starts.resize(cells + 1, 0);
         self.cell_of.clear();
+        self.coords_of.clear();
         for p in points {
-            let c = self.cell_index(p);
+            let (cx, cy) = self.coords(p);
+            let c = cy * self.nx + cx;
             self.cell_of.push(c as u32);
+            self.coords_of.push((cx as u32, cy as u32));
             self.starts[c + 1] += 1;
         }
         for c in 0..cells {
@@ -65,37 +77,97 @@ impl SpatialGrid {
         }
         self.entries.clear();
         self.entries.resize(points.len(), 0);
+        self.sorted.clear();
+        self.sorted.resize(points.len(), Point::default());
         let mut fill: Vec<u32> = self.starts[..cells].to_vec();
         for (i, &c) in self.cell_of.iter().enumerate() {
             let slot = &mut fill[c as usize];
             self.entries[*slot as usize] = i as u32;
+            self.sorted[*slot as usize] = points[i];
             *slot += 1;
         }
     }
 
     fn coords(&self, p: &Point) -> (usize, usize) {
-        let cx = (((p.x - self.origin.x) / self.cell) as usize).min(self.nx - 1);
-        let cy = (((p.y - self.origin.y) / self.cell) as usize).min(self.ny - 1);
+        let cx = (((p.x - self.origin.x) * self.inv_cell) as usize).min(self.nx - 1);
+        let cy = (((p.y - self.origin.y) * self.inv_cell) as usize).min(self.ny - 1);
         (cx, cy)
     }
 
-    fn cell_index(&self, p: &Point) -> usize {
-        let (cx, cy) = self.coords(p);
-        cy * self.nx + cx
+    /// Entries and points in cell order (index k of a run from [`SpatialGrid::near_runs`]).
+    pub fn sorted(&self) -> (&[u32], &[Point]) {
+        (&self.entries, &self.sorted)
     }
 
-    /// Calls `visit(j)` for every point j ≠ i in the 3×3 cells around point i,
-    /// in a fixed order (cells row by row, points by index).
-    pub fn for_each_near(&self, i: usize, points: &[Point], mut visit: impl FnMut(usize)) {
-        let (cx, cy) = self.coords(&points[i]);
-        for y in cy.saturating_sub(1)..=(cy + 1).min(self.ny - 1) {
+    /// The contiguous runs (ranges into [`SpatialGrid::sorted`]) of the 3×3 cells around
+    /// point i: every point within `cell()` of it, itself included.
+    pub fn near_runs(&self, i: usize) -> [std::ops::Range<usize>; 3] {
+        let (cx, cy) = self.coords_of[i];
+        let (cx, cy) = (cx as usize, cy as usize);
+        let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(self.nx - 1));
+        std::array::from_fn(|k| {
+            let y = (cy + k).wrapping_sub(1);
+            if y >= self.ny {
+                return 0..0;
+            }
             let row = y * self.nx;
-            let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(self.nx - 1));
-            let (a, b) = (self.starts[row + x0] as usize, self.starts[row + x1 + 1] as usize);
-            for &j in &self.entries[a..b] {
+            self.starts[row + x0] as usize..self.starts[row + x1 + 1] as usize
+        })
+    }
+
+    /// Calls `visit(j, P_j)` for every point j ≠ i in the 3×3 cells around point i
+    /// (as given to [`SpatialGrid::build`]): every point within `cell()` of it is
+    /// visited. Fixed order: cells row by row, points by index in a cell.
+    pub fn for_each_near(&self, i: usize, mut visit: impl FnMut(usize, Point)) {
+        for run in self.near_runs(i) {
+            for (&j, &q) in self.entries[run.clone()].iter().zip(&self.sorted[run]) {
                 if j as usize != i {
-                    visit(j as usize);
+                    visit(j as usize, q);
                 }
+            }
+        }
+    }
+
+    /// Calls `visit(j, P_j)` for every point j ≠ i in the ring of cells at Chebyshev
+    /// distance 2 around point i; with [`SpatialGrid::for_each_near`] this visits
+    /// every point within `2·cell()` of `p`.
+    pub fn for_each_in_outer_ring(&self, i: usize, mut visit: impl FnMut(usize, Point)) {
+        let (cx, cy) = self.coords_of[i];
+        let (cx, cy) = (cx as usize, cy as usize);
+        let (x0, x1) = (cx.saturating_sub(2), cx + 2);
+        for y in cy.saturating_sub(2)..=(cy + 2).min(self.ny - 1) {
+            if y + 2 == cy || y == cy + 2 {
+                self.visit_run(y, x0, x1, i, &mut visit);
+            } else {
+                if cx >= 2 {
+                    self.visit_run(y, cx - 2, cx - 2, i, &mut visit);
+                }
+                self.visit_run(y, cx + 2, cx + 2, i, &mut visit);
+            }
+        }
+    }
+
+    /// Visits the cells x0..=x1 (clipped to the grid) of row y: one contiguous run.
+    fn visit_run(
+        &self,
+        y: usize,
+        x0: usize,
+        x1: usize,
+        i: usize,
+        visit: &mut impl FnMut(usize, Point),
+    ) {
+        let x1 = x1.min(self.nx - 1);
+        if x0 > x1 {
+            return;
+        }
+        let row = y * self.nx;
+        let (a, b) = (
+            self.starts[row + x0] as usize,
+            self.starts[row + x1 + 1] as usize,
+        );
+        for (&j, &q) in self.entries[a..b].iter().zip(&self.sorted[a..b]) {
+            if j as usize != i {
+                visit(j as usize, q);
             }
         }
     }
@@ -119,11 +191,24 @@ mod tests {
             let mut grid = SpatialGrid::default();
             grid.build(&points, 10.0);
             for i in 0..points.len() {
-                let mut seen = vec![false; points.len()];
-                grid.for_each_near(i, &points, |j| seen[j] = true);
+                let mut seen = vec![0u8; points.len()];
+                grid.for_each_near(i, |j, q| {
+                    assert_eq!(q, points[j]);
+                    seen[j] += 1;
+                });
                 for j in 0..points.len() {
                     if j != i && points[i].distance(points[j]) <= grid.cell() {
-                        prop_assert!(seen[j], "{i} missed {j}");
+                        prop_assert!(seen[j] == 1, "{i} missed {j}");
+                    }
+                }
+                grid.for_each_in_outer_ring(i, |j, q| {
+                    assert_eq!(q, points[j]);
+                    seen[j] += 1;
+                });
+                for j in 0..points.len() {
+                    prop_assert!(seen[j] <= 1, "{i} saw {j} twice");
+                    if j != i && points[i].distance(points[j]) <= 2.0 * grid.cell() {
+                        prop_assert!(seen[j] == 1, "{i} missed {j} in the outer ring");
                     }
                 }
             }

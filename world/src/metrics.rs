@@ -147,13 +147,17 @@ fn ratio(a: f64, b: f64) -> f64 {
 }
 
 impl MetricsAccumulator {
-    /// Starts accumulating from the initial controlled points.
+    /// Starts accumulating from the initial controlled points (the sample at t = 0).
     pub fn new(points: &[Point], goal: Point) -> Self {
         let vehicles = points
             .iter()
             .map(|p| {
                 let d = p.distance(goal);
-                let toward = if d > 0.0 { ((goal.x - p.x) / d, (goal.y - p.y) / d) } else { (0.0, 0.0) };
+                let toward = if d > 0.0 {
+                    ((goal.x - p.x) / d, (goal.y - p.y) / d)
+                } else {
+                    (0.0, 0.0)
+                };
                 VehicleAcc {
                     initial: d,
                     current: d,
@@ -165,7 +169,8 @@ impl MetricsAccumulator {
                     du_count: 0,
                     prev_cmd: None,
                     approach: Approach::default(),
-                    overshoot: -d,
+                    // observe_point at t = 0 raises it to the first projection, −d.
+                    overshoot: f64::NEG_INFINITY,
                     after_sq: 0.0,
                     after_count: 0,
                     lost_samples: 0,
@@ -174,14 +179,18 @@ impl MetricsAccumulator {
                 }
             })
             .collect();
-        Self {
+        let mut acc = Self {
             goal,
             vehicles,
             min_separation: None,
             collided_pairs: BTreeSet::new(),
             collision_events: 0,
             last_t: 0.0,
+        };
+        for (i, p) in points.iter().enumerate() {
+            acc.observe_point(i, 0.0, *p);
         }
+        acc
     }
 
     /// Least centre distance seen so far, m.
@@ -213,45 +222,45 @@ impl MetricsAccumulator {
         self.collision_events += 1;
     }
 
-    /// Distances at a sample instant.
-    pub(crate) fn observe_instant(&mut self, t: f64, points: &[Point], min_centre_distance: f64) {
-        self.observe_separation(min_centre_distance);
+    /// Vehicle i's controlled point at sample time t (every vehicle, every sample).
+    pub(crate) fn observe_point(&mut self, i: usize, t: f64, p: Point) {
         self.last_t = t;
         let g = self.goal;
-        for (v, p) in self.vehicles.iter_mut().zip(points) {
-            let d = p.distance(g);
-            v.current = d;
-            let proj = (p.x - g.x) * v.toward_goal.0 + (p.y - g.y) * v.toward_goal.1;
-            v.overshoot = v.overshoot.max(proj);
-            if v.arrival.is_none() && d <= ARRIVAL_RADIUS_M {
-                v.arrival = Some(t);
-            }
-            if v.arrival.is_some() {
-                v.after_sq += d * d;
-                v.after_count += 1;
-            }
-        }
-    }
-
-    /// The commands held over the coming interval.
-    pub(crate) fn observe_commands(&mut self, held: &[WheelSpeeds]) {
-        for (v, w) in self.vehicles.iter_mut().zip(held) {
-            if let Some(prev) = v.prev_cmd {
-                let du = 0.5 * ((w.left - prev.left).abs() + (w.right - prev.right).abs());
-                v.du_sum += du;
-                v.du_count += 1;
-                if v.arrival.is_none() {
-                    v.approach.du_sum += du;
-                    v.approach.du_count += 1;
-                }
-            }
-            v.prev_cmd = Some(*w);
-        }
-    }
-
-    /// One vehicle's motion over an interval.
-    pub(crate) fn observe_motion(&mut self, i: usize, from: &Pose, to: &Pose, p0: Point, p1: Point) {
         let v = &mut self.vehicles[i];
+        let d = p.distance(g);
+        v.current = d;
+        let proj = (p.x - g.x) * v.toward_goal.0 + (p.y - g.y) * v.toward_goal.1;
+        v.overshoot = v.overshoot.max(proj);
+        if v.arrival.is_none() && d <= ARRIVAL_RADIUS_M {
+            v.arrival = Some(t);
+        }
+        if v.arrival.is_some() {
+            v.after_sq += d * d;
+            v.after_count += 1;
+        }
+    }
+
+    /// One vehicle's command held over an interval and its motion over it.
+    pub(crate) fn observe_interval(
+        &mut self,
+        i: usize,
+        w: &WheelSpeeds,
+        from: &Pose,
+        to: &Pose,
+        p0: Point,
+        p1: Point,
+    ) {
+        let v = &mut self.vehicles[i];
+        if let Some(prev) = v.prev_cmd {
+            let du = 0.5 * ((w.left - prev.left).abs() + (w.right - prev.right).abs());
+            v.du_sum += du;
+            v.du_count += 1;
+            if v.arrival.is_none() {
+                v.approach.du_sum += du;
+                v.approach.du_count += 1;
+            }
+        }
+        v.prev_cmd = Some(*w);
         let (ds, dth) = (p0.distance(p1), (to.theta - from.theta).abs());
         v.path += ds;
         v.turn += dth;
@@ -285,7 +294,10 @@ impl MetricsAccumulator {
                         path_length_m: v.path,
                         total_turn_rad: v.turn,
                         mean_abs_du_m_s: ratio(v.du_sum, v.du_count as f64),
-                        approach_mean_abs_du_m_s: ratio(v.approach.du_sum, v.approach.du_count as f64),
+                        approach_mean_abs_du_m_s: ratio(
+                            v.approach.du_sum,
+                            v.approach.du_count as f64,
+                        ),
                         approach_turn_per_metre_rad_m: ratio(v.approach.turn, v.approach.path),
                         overshoot_m: v.overshoot,
                         rms_after_arrival_m: (v.after_count > 0)
@@ -298,13 +310,22 @@ impl MetricsAccumulator {
             })
             .collect();
         let mean = |f: &dyn Fn(&VehicleMetrics) -> f64| {
-            if n == 0 { 0.0 } else { per.iter().map(|(_, m)| f(m)).sum::<f64>() / n as f64 }
+            if n == 0 {
+                0.0
+            } else {
+                per.iter().map(|(_, m)| f(m)).sum::<f64>() / n as f64
+            }
         };
         let max = |f: &dyn Fn(&VehicleMetrics) -> f64| {
-            per.iter().map(|(_, m)| f(m)).fold(f64::NEG_INFINITY, f64::max)
+            per.iter()
+                .map(|(_, m)| f(m))
+                .fold(f64::NEG_INFINITY, f64::max)
         };
         let arrivals: Vec<f64> = per.iter().filter_map(|(_, m)| m.time_to_2m_s).collect();
-        let rms: Vec<f64> = per.iter().filter_map(|(_, m)| m.rms_after_arrival_m).collect();
+        let rms: Vec<f64> = per
+            .iter()
+            .filter_map(|(_, m)| m.rms_after_arrival_m)
+            .collect();
         let sum = |f: &dyn Fn(&VehicleAcc) -> f64| self.vehicles.iter().map(f).sum::<f64>();
         let du_total: f64 = self.vehicles.iter().map(|v| v.du_sum).sum();
         let du_count: u64 = self.vehicles.iter().map(|v| v.du_count).sum();
@@ -333,9 +354,16 @@ impl MetricsAccumulator {
                 sum(&|v| v.approach.du_sum),
                 sum(&|v| v.approach.du_count as f64),
             ),
-            approach_turn_per_metre_rad_m: ratio(sum(&|v| v.approach.turn), sum(&|v| v.approach.path)),
+            approach_turn_per_metre_rad_m: ratio(
+                sum(&|v| v.approach.turn),
+                sum(&|v| v.approach.path),
+            ),
             path_ratio: mean(&|m| {
-                if m.initial_distance_m > 0.0 { m.path_length_m / m.initial_distance_m } else { 0.0 }
+                if m.initial_distance_m > 0.0 {
+                    m.path_length_m / m.initial_distance_m
+                } else {
+                    0.0
+                }
             }),
             mean_overshoot_m: mean(&|m| m.overshoot_m),
             max_overshoot_m: max(&|m| m.overshoot_m),
@@ -346,6 +374,9 @@ impl MetricsAccumulator {
             stale_stops: per.iter().map(|(_, m)| m.stale_stops).sum(),
             success: collisions == 0 && mean_final <= SUCCESS_DISTANCE_RATIO * mean_initial,
         };
-        RunMetrics { summary, vehicles: per }
+        RunMetrics {
+            summary,
+            vehicles: per,
+        }
     }
 }

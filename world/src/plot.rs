@@ -83,7 +83,10 @@ impl Chart {
         }
         let (cx, cy) = (0.5 * (lo.0 + hi.0), 0.5 * (lo.1 + hi.1));
         // Plot area is about size minus label areas; keep the data's aspect there.
-        let (pw, ph) = (f64::from(self.size.0) - 90.0, f64::from(self.size.1) - 110.0);
+        let (pw, ph) = (
+            f64::from(self.size.0) - 90.0,
+            f64::from(self.size.1) - 110.0,
+        );
         let half_w = (0.5 * (hi.0 - lo.0) + margin).max(0.5);
         let half_h = (0.5 * (hi.1 - lo.1) + margin).max(0.5);
         let scale = (half_w / pw).max(half_h / ph);
@@ -142,13 +145,20 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, c: &Chart) -> Result<(
         let color = s.color;
         let anno = match s.mark {
             Mark::Line => chart
-                .draw_series(LineSeries::new(s.points.iter().copied(), color.stroke_width(1)))
+                .draw_series(LineSeries::new(
+                    s.points.iter().copied(),
+                    color.stroke_width(1),
+                ))
                 .map_err(e)?,
             Mark::Dot(r) => chart
                 .draw_series(s.points.iter().map(|p| Circle::new(*p, r, color.filled())))
                 .map_err(e)?,
             Mark::Cross(r) => chart
-                .draw_series(s.points.iter().map(|p| Cross::new(*p, r, color.stroke_width(2))))
+                .draw_series(
+                    s.points
+                        .iter()
+                        .map(|p| Cross::new(*p, r, color.stroke_width(2))),
+                )
                 .map_err(e)?,
         };
         if let Some(label) = &s.label {
@@ -179,11 +189,21 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, c: &Chart) -> Result<(
 pub fn write_chart(base: &Path, chart: &Chart) -> Result<(), RecordError> {
     register_font();
     let svg = base.with_extension("svg");
-    draw(SVGBackend::new(&svg, chart.size).into_drawing_area(), chart)
-        .map_err(|message| RecordError::Plot { path: svg.clone(), message })?;
+    draw(SVGBackend::new(&svg, chart.size).into_drawing_area(), chart).map_err(|message| {
+        RecordError::Plot {
+            path: svg.clone(),
+            message,
+        }
+    })?;
     let png = base.with_extension("png");
-    draw(BitMapBackend::new(&png, chart.size).into_drawing_area(), chart)
-        .map_err(|message| RecordError::Plot { path: png.clone(), message })?;
+    draw(
+        BitMapBackend::new(&png, chart.size).into_drawing_area(),
+        chart,
+    )
+    .map_err(|message| RecordError::Plot {
+        path: png.clone(),
+        message,
+    })?;
     Ok(())
 }
 
@@ -203,7 +223,11 @@ pub struct PathSet<'a> {
 /// The chart of a set of paths: one line per vehicle, start dots, the goal, collisions.
 pub fn paths_chart(title: &str, set: &PathSet<'_>) -> Chart {
     let subset = if set.paths.len() < set.total_vehicles {
-        format!(" ({} of {} vehicles drawn)", set.paths.len(), set.total_vehicles)
+        format!(
+            " ({} of {} vehicles drawn)",
+            set.paths.len(),
+            set.total_vehicles
+        )
     } else {
         String::new()
     };
@@ -221,7 +245,12 @@ pub fn paths_chart(title: &str, set: &PathSet<'_>) -> Chart {
     }
     chart.series.push(Series {
         label: Some("start".into()),
-        points: set.paths.iter().filter_map(|(_, p)| p.first()).map(|p| (p.x, p.y)).collect(),
+        points: set
+            .paths
+            .iter()
+            .filter_map(|(_, p)| p.first())
+            .map(|p| (p.x, p.y))
+            .collect(),
         color: RGBColor(60, 60, 60),
         mark: Mark::Dot(3),
     });

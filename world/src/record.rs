@@ -66,8 +66,13 @@ impl<W: Write> Recorder for TrajectoryCsv<W> {
     fn sample(&mut self, w: &World) -> io::Result<()> {
         let t = w.time_s();
         for i in 0..w.ids().len() {
-            let (pose, p, u, m, lost) =
-                (&w.poses()[i], w.points()[i], w.held()[i], &w.measurements()[i], w.losses()[i]);
+            let (pose, p, u, m, lost) = (
+                &w.poses()[i],
+                w.points()[i],
+                w.held()[i],
+                &w.measurements()[i],
+                w.losses()[i],
+            );
             write!(
                 self.out,
                 "{t},{},{},{},{},{},{},{},{},{},",
@@ -85,7 +90,12 @@ impl<W: Write> Recorder for TrajectoryCsv<W> {
                 Some(c) => write!(self.out, "{},{},", c.range_m, c.bearing)?,
                 None => write!(self.out, ",,")?,
             }
-            writeln!(self.out, "{},{}", u8::from(lost.sample), u8::from(lost.command))?;
+            writeln!(
+                self.out,
+                "{},{}",
+                u8::from(lost.sample),
+                u8::from(lost.command)
+            )?;
         }
         Ok(())
     }
@@ -108,12 +118,20 @@ pub struct PathHistory {
 impl PathHistory {
     /// Keeps at most `max_vehicles` paths, evenly spread over the vehicles.
     pub fn new(max_vehicles: usize) -> Self {
-        Self { stride: max_vehicles.max(1), ..Self::default() }
+        Self {
+            stride: max_vehicles.max(1),
+            ..Self::default()
+        }
     }
 
     /// The paths as a plot input.
     pub fn as_path_set(&self, goal: Point) -> PathSet<'_> {
-        PathSet { paths: &self.paths, goal, collisions: &self.collisions, total_vehicles: self.total }
+        PathSet {
+            paths: &self.paths,
+            goal,
+            collisions: &self.collisions,
+            total_vehicles: self.total,
+        }
     }
 }
 
@@ -122,7 +140,12 @@ impl Recorder for PathHistory {
         if self.paths.is_empty() {
             self.total = w.ids().len();
             let step = self.total.div_ceil(self.stride).max(1);
-            self.paths = w.ids().iter().step_by(step).map(|id| (id.0, Vec::new())).collect();
+            self.paths = w
+                .ids()
+                .iter()
+                .step_by(step)
+                .map(|id| (id.0, Vec::new()))
+                .collect();
             self.stride = step;
         }
         for (k, (_, path)) in self.paths.iter_mut().enumerate() {
@@ -161,7 +184,10 @@ pub enum RecordError {
 }
 
 fn io_at(path: &Path) -> impl FnOnce(io::Error) -> RecordError + '_ {
-    move |source| RecordError::Io { path: path.to_path_buf(), source }
+    move |source| RecordError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
 }
 
 /// Records a whole run into a directory.
@@ -185,7 +211,12 @@ impl RunRecorder {
         let csv = TrajectoryCsv::new(BufWriter::new(csv_file)).map_err(io_at(&csv_path))?;
         let events_path = dir.join("events.jsonl");
         let events = BufWriter::new(File::create(&events_path).map_err(io_at(&events_path))?);
-        Ok(Self { dir: dir.to_path_buf(), csv, events, paths: PathHistory::new(MAX_PLOTTED_VEHICLES) })
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            csv,
+            events,
+            paths: PathHistory::new(MAX_PLOTTED_VEHICLES),
+        })
     }
 
     /// Flushes the records and writes metrics.json and the pictures.
@@ -199,7 +230,12 @@ impl RunRecorder {
         let json = serde_json::to_string_pretty(metrics)
             .map_err(|e| io_at(&metrics_path)(io::Error::other(e)))?;
         fs::write(&metrics_path, json + "\n").map_err(io_at(&metrics_path))?;
-        plot::paths(&self.dir.join("paths"), title, &self.paths.as_path_set(goal), None)
+        plot::paths(
+            &self.dir.join("paths"),
+            title,
+            &self.paths.as_path_set(goal),
+            None,
+        )
     }
 }
 

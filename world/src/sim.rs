@@ -99,7 +99,10 @@ impl Simulation {
             }
             progress(k, self.samples);
         }
-        recorder.event(&Event::RunFinished { t: self.world.time_s(), samples: self.samples + 1 })?;
+        recorder.event(&Event::RunFinished {
+            t: self.world.time_s(),
+            samples: self.samples + 1,
+        })?;
         let ids: Vec<u32> = self.world.ids().iter().map(|id| id.0).collect();
         Ok(self.world.metrics().finish(&ids))
     }

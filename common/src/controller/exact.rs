@@ -23,15 +23,15 @@ impl ExactController {
     }
 
     /// Velocity of P in the vehicle frame (eq. 3.5):
-    /// v = k(cos φ, sin φ) − [contact] k·c2/r³ (cos α, sin α).
+    /// v = k(cos φ, sin φ) − \[contact\] k·c2/r³ (cos α, sin α).
     pub fn point_velocity(&self, goal_bearing: f64, contact: Option<NeighbourContact>) -> [f64; 2] {
         let p = &self.params;
-        let (s, c) = goal_bearing.sin_cos();
+        let (s, c) = crate::math::sin_cos(goal_bearing);
         let mut v = [p.k_m_s * c, p.k_m_s * s];
         if let Some(n) = contact {
             let r = n.range_m;
             let push = p.k_m_s * p.c2_m3 / (r * r * r);
-            let (sa, ca) = n.bearing.sin_cos();
+            let (sa, ca) = crate::math::sin_cos(n.bearing);
             v[0] -= push * ca;
             v[1] -= push * sa;
         }
@@ -52,7 +52,10 @@ impl ExactController {
     /// Wheel speeds with saturation: if either wheel would exceed v_max, both are
     /// scaled by v_max / max(|u1|, |u2|), which keeps the direction of P's motion (paper §5).
     pub fn command(&self, goal_bearing: f64, contact: Option<NeighbourContact>) -> WheelSpeeds {
-        saturate(self.unsaturated(goal_bearing, contact), self.params.v_max_m_s)
+        saturate(
+            self.unsaturated(goal_bearing, contact),
+            self.params.v_max_m_s,
+        )
     }
 }
 
@@ -90,7 +93,10 @@ mod tests {
 
     #[test]
     fn close_neighbour_ahead_pushes_back() {
-        let n = NeighbourContact { range_m: 1.0, bearing: 0.0 };
+        let n = NeighbourContact {
+            range_m: 1.0,
+            bearing: 0.0,
+        };
         let w = ctl().command(0.0, Some(n));
         assert!(w.left < 0.0 && w.right < 0.0);
     }

@@ -45,7 +45,9 @@ impl FromStr for AndMethod {
         match s {
             "prod" => Ok(AndMethod::Prod),
             "min" => Ok(AndMethod::Min),
-            other => Err(format!("unknown AND method '{other}' (expected prod or min)")),
+            other => Err(format!(
+                "unknown AND method '{other}' (expected prod or min)"
+            )),
         }
     }
 }
@@ -87,18 +89,58 @@ pub const RANGE_MAX_M: f64 = 10.0;
 
 /// The five bearing terms, with outer feet beyond `[0, 360]`.
 pub const BEARING_TERMS: [Triangle; 5] = [
-    Triangle { name: "Forward1", a: -90.0, b: 0.0, c: 90.0 },
-    Triangle { name: "Left", a: 0.0, b: 90.0, c: 180.0 },
-    Triangle { name: "Behind", a: 90.0, b: 180.0, c: 270.0 },
-    Triangle { name: "Right", a: 180.0, b: 270.0, c: 360.0 },
-    Triangle { name: "Forward2", a: 270.0, b: 360.0, c: 450.0 },
+    Triangle {
+        name: "Forward1",
+        a: -90.0,
+        b: 0.0,
+        c: 90.0,
+    },
+    Triangle {
+        name: "Left",
+        a: 0.0,
+        b: 90.0,
+        c: 180.0,
+    },
+    Triangle {
+        name: "Behind",
+        a: 90.0,
+        b: 180.0,
+        c: 270.0,
+    },
+    Triangle {
+        name: "Right",
+        a: 180.0,
+        b: 270.0,
+        c: 360.0,
+    },
+    Triangle {
+        name: "Forward2",
+        a: 270.0,
+        b: 360.0,
+        c: 450.0,
+    },
 ];
 
 /// The three range terms, with outer feet beyond `[1.5, 10]`.
 pub const RANGE_TERMS: [Triangle; 3] = [
-    Triangle { name: "Small", a: 0.0, b: 1.5, c: 3.0 },
-    Triangle { name: "Medium", a: 1.5, b: 3.0, c: 10.0 },
-    Triangle { name: "Gone", a: 3.0, b: 10.0, c: 17.0 },
+    Triangle {
+        name: "Small",
+        a: 0.0,
+        b: 1.5,
+        c: 3.0,
+    },
+    Triangle {
+        name: "Medium",
+        a: 1.5,
+        b: 3.0,
+        c: 10.0,
+    },
+    Triangle {
+        name: "Gone",
+        a: 3.0,
+        b: 10.0,
+        c: 17.0,
+    },
 ];
 
 /// Number of rules: 5 goal-bearing terms × 5 neighbour-bearing terms × 3 range terms.
@@ -159,26 +201,27 @@ impl FuzzyInputs {
 #[derive(Debug, Clone, PartialEq)]
 pub struct FuzzyController {
     and: AndMethod,
-    left: [f64; RULE_COUNT],
-    right: [f64; RULE_COUNT],
+    /// Consequents (u1, u2) by [φ term][α term][r term], so one cell's corners sit together.
+    table: [[[[f64; 2]; 3]; 5]; 5],
 }
 
 impl FuzzyController {
     /// Builds the rule table from the saturated exact controller at the 75 grid points.
     pub fn new(exact: &ExactController, and: AndMethod) -> Self {
-        let mut left = [0.0; RULE_COUNT];
-        let mut right = [0.0; RULE_COUNT];
+        let mut table = [[[[0.0; 2]; 3]; 5]; 5];
         for (i, phi) in BEARING_PEAKS_DEG.iter().enumerate() {
             for (j, alpha) in BEARING_PEAKS_DEG.iter().enumerate() {
                 for (l, r) in RANGE_PEAKS_M.iter().enumerate() {
-                    let contact = NeighbourContact { range_m: *r, bearing: alpha.to_radians() };
+                    let contact = NeighbourContact {
+                        range_m: *r,
+                        bearing: alpha.to_radians(),
+                    };
                     let w = exact.command(phi.to_radians(), Some(contact));
-                    left[rule_index(i, j, l)] = w.left;
-                    right[rule_index(i, j, l)] = w.right;
+                    table[i][j][l] = [w.left, w.right];
                 }
             }
         }
-        Self { and, left, right }
+        Self { and, table }
     }
 
     /// The AND method in use.
@@ -188,8 +231,8 @@ impl FuzzyController {
 
     /// The consequent (u1, u2) of rule (i, j, l).
     pub fn consequent(&self, i: usize, j: usize, l: usize) -> WheelSpeeds {
-        let k = rule_index(i, j, l);
-        WheelSpeeds::new(self.left[k], self.right[k])
+        let [left, right] = self.table[i][j][l];
+        WheelSpeeds::new(left, right)
     }
 
     /// Wheel speeds for one measurement (fast path with product AND, rules with min).
@@ -220,10 +263,10 @@ impl FuzzyController {
                         AndMethod::Prod => a * b * c,
                         AndMethod::Min => a.min(b).min(c),
                     };
-                    let k = rule_index(i, j, l);
+                    let [left, right] = self.table[i][j][l];
                     sum_w += w;
-                    sum_l += w * self.left[k];
-                    sum_r += w * self.right[k];
+                    sum_l += w * left;
+                    sum_r += w * right;
                 }
             }
         }
@@ -243,22 +286,26 @@ impl FuzzyController {
         let (i, ti) = bearing_cell(x.goal_bearing_deg);
         let (j, tj) = bearing_cell(x.neighbour_bearing_deg);
         let (l, tl) = range_cell(x.neighbour_range_m);
-        let lerp3 = |table: &[f64; RULE_COUNT]| {
-            let at = |di: usize, dj: usize| {
-                let k = rule_index(i + di, j + dj, l);
-                table[k] + tl * (table[k + 1] - table[k])
-            };
-            let near = at(0, 0) + tj * (at(0, 1) - at(0, 0));
-            let far = at(1, 0) + tj * (at(1, 1) - at(1, 0));
-            near + ti * (far - near)
+        let lerp =
+            |a: [f64; 2], b: [f64; 2], t: f64| [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+        // Along r, then α, then φ: seven two-wide interpolations.
+        let edge = |row: &[[[f64; 2]; 3]; 5], dj: usize| {
+            let cell = &row[j + dj];
+            lerp(cell[l], cell[l + 1], tl)
         };
-        WheelSpeeds::new(lerp3(&self.left), lerp3(&self.right))
+        let near = &self.table[i];
+        let far = &self.table[i + 1];
+        let a = lerp(edge(near, 0), edge(near, 1), tj);
+        let b = lerp(edge(far, 0), edge(far, 1), tj);
+        let [left, right] = lerp(a, b, ti);
+        WheelSpeeds::new(left, right)
     }
 }
 
 /// Cell index (0..=3) and fraction within it of a bearing in degrees.
 fn bearing_cell(deg: f64) -> (usize, f64) {
-    let s = (deg / 90.0).clamp(0.0, 4.0);
+    // A multiply, not a divide: within an ulp, far inside the 1e-12 agreement.
+    let s = (deg * (1.0 / 90.0)).clamp(0.0, 4.0);
     // Truncation is the floor here: s is non-negative.
     let i = (s as usize).min(3);
     (i, s - i as f64)
@@ -267,10 +314,12 @@ fn bearing_cell(deg: f64) -> (usize, f64) {
 /// Cell index (0 or 1) and fraction within it of a clamped range in metres.
 fn range_cell(r: f64) -> (usize, f64) {
     let r = r.clamp(RANGE_MIN_M, RANGE_MAX_M);
+    const INV_SMALL_MEDIUM: f64 = 1.0 / (RANGE_PEAKS_M[1] - RANGE_PEAKS_M[0]);
+    const INV_MEDIUM_GONE: f64 = 1.0 / (RANGE_PEAKS_M[2] - RANGE_PEAKS_M[1]);
     if r < RANGE_PEAKS_M[1] {
-        (0, (r - RANGE_PEAKS_M[0]) / (RANGE_PEAKS_M[1] - RANGE_PEAKS_M[0]))
+        (0, (r - RANGE_PEAKS_M[0]) * INV_SMALL_MEDIUM)
     } else {
-        (1, (r - RANGE_PEAKS_M[1]) / (RANGE_PEAKS_M[2] - RANGE_PEAKS_M[1]))
+        (1, (r - RANGE_PEAKS_M[1]) * INV_MEDIUM_GONE)
     }
 }
 
@@ -299,7 +348,10 @@ mod tests {
                         neighbour_bearing_deg: alpha,
                         neighbour_range_m: r,
                     };
-                    let contact = NeighbourContact { range_m: r, bearing: alpha.to_radians() };
+                    let contact = NeighbourContact {
+                        range_m: r,
+                        bearing: alpha.to_radians(),
+                    };
                     let want = exact.command(phi.to_radians(), Some(contact));
                     for got in [
                         fuzzy.evaluate_rules(&x),
@@ -320,7 +372,10 @@ mod tests {
     fn the_papers_k_needs_saturation_at_one_corner() {
         // Goal ahead, neighbour behind at 1.5 m: k(1 + c2/1.5³) = 0.45019 > v_max.
         let (exact, _) = controllers(AndMethod::Prod);
-        let contact = NeighbourContact { range_m: 1.5, bearing: std::f64::consts::PI };
+        let contact = NeighbourContact {
+            range_m: 1.5,
+            bearing: std::f64::consts::PI,
+        };
         assert!(exact.unsaturated(0.0, Some(contact)).max_abs() > 0.45);
         assert!(exact.command(0.0, Some(contact)).max_abs() <= 0.45);
     }

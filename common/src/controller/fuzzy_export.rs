@@ -24,15 +24,28 @@ struct InputSpec {
 
 fn inputs() -> [InputSpec; 3] {
     [
-        InputSpec { name: INPUT_NAMES[0], range: (0.0, 360.0), terms: &BEARING_TERMS },
-        InputSpec { name: INPUT_NAMES[1], range: (0.0, 360.0), terms: &BEARING_TERMS },
-        InputSpec { name: INPUT_NAMES[2], range: (RANGE_MIN_M, RANGE_MAX_M), terms: &RANGE_TERMS },
+        InputSpec {
+            name: INPUT_NAMES[0],
+            range: (0.0, 360.0),
+            terms: &BEARING_TERMS,
+        },
+        InputSpec {
+            name: INPUT_NAMES[1],
+            range: (0.0, 360.0),
+            terms: &BEARING_TERMS,
+        },
+        InputSpec {
+            name: INPUT_NAMES[2],
+            range: (RANGE_MIN_M, RANGE_MAX_M),
+            terms: &RANGE_TERMS,
+        },
     ]
 }
 
 /// Every rule as ((i, j, l), rule number from 0), in table order.
 fn rules() -> impl Iterator<Item = ([usize; 3], usize)> {
-    (0..5).flat_map(|i| (0..5).flat_map(move |j| (0..3).map(move |l| ([i, j, l], 0))))
+    (0..5)
+        .flat_map(|i| (0..5).flat_map(move |j| (0..3).map(move |l| ([i, j, l], 0))))
         .enumerate()
         .map(|(k, (idx, _))| (idx, k))
 }
@@ -68,7 +81,15 @@ pub fn to_fis(fuzzy: &FuzzyController, v_max_m_s: f64) -> String {
         let _ = writeln!(s, "Range=[{} {}]", input.range.0, input.range.1);
         let _ = writeln!(s, "NumMFs={}", input.terms.len());
         for (m, t) in input.terms.iter().enumerate() {
-            let _ = writeln!(s, "MF{}='{}':'trimf',[{} {} {}]", m + 1, t.name, t.a, t.b, t.c);
+            let _ = writeln!(
+                s,
+                "MF{}='{}':'trimf',[{} {} {}]",
+                m + 1,
+                t.name,
+                t.a,
+                t.b,
+                t.c
+            );
         }
     }
     for (n, name) in OUTPUT_NAMES.iter().enumerate() {
@@ -77,7 +98,13 @@ pub fn to_fis(fuzzy: &FuzzyController, v_max_m_s: f64) -> String {
         let _ = writeln!(s, "Range=[{} {}]", -v_max_m_s, v_max_m_s);
         let _ = writeln!(s, "NumMFs=75");
         for (idx, k) in rules() {
-            let _ = writeln!(s, "MF{}='r{}':'constant',[{}]", k + 1, k + 1, consequent(fuzzy, idx, n));
+            let _ = writeln!(
+                s,
+                "MF{}='r{}':'constant',[{}]",
+                k + 1,
+                k + 1,
+                consequent(fuzzy, idx, n)
+            );
         }
     }
     let _ = writeln!(s, "\n[Rules]");
@@ -102,9 +129,18 @@ pub fn to_fll(fuzzy: &FuzzyController, v_max_m_s: f64) -> String {
         AndMethod::Min => "Minimum",
     };
     let mut s = String::new();
-    let _ = writeln!(s, "# scentswarm: the 75-rule Sugeno controller of Driessen, Feddema and Kwok (1998).");
-    let _ = writeln!(s, "# Bearings in degrees on [0, 360), range in metres clamped to [1.5, 10];");
-    let _ = writeln!(s, "# no neighbour in range reads as neighbour_bearing 0, neighbour_range 10.");
+    let _ = writeln!(
+        s,
+        "# scentswarm: the 75-rule Sugeno controller of Driessen, Feddema and Kwok (1998)."
+    );
+    let _ = writeln!(
+        s,
+        "# Bearings in degrees on [0, 360), range in metres clamped to [1.5, 10];"
+    );
+    let _ = writeln!(
+        s,
+        "# no neighbour in range reads as neighbour_bearing 0, neighbour_range 10."
+    );
     let _ = writeln!(s, "Engine: {SYSTEM_NAME}");
     for input in inputs() {
         let _ = writeln!(s, "InputVariable: {}", input.name);
@@ -125,7 +161,12 @@ pub fn to_fll(fuzzy: &FuzzyController, v_max_m_s: f64) -> String {
         let _ = writeln!(s, "  default: nan");
         let _ = writeln!(s, "  lock-previous: false");
         for (idx, k) in rules() {
-            let _ = writeln!(s, "  term: r{} Constant {}", k + 1, consequent(fuzzy, idx, n));
+            let _ = writeln!(
+                s,
+                "  term: r{} Constant {}",
+                k + 1,
+                consequent(fuzzy, idx, n)
+            );
         }
     }
     let _ = writeln!(s, "RuleBlock: rules");
@@ -159,20 +200,35 @@ mod tests {
     use crate::params::VehicleParams;
 
     fn fuzzy() -> FuzzyController {
-        FuzzyController::new(&ExactController::new(VehicleParams::default()), AndMethod::Prod)
+        FuzzyController::new(
+            &ExactController::new(VehicleParams::default()),
+            AndMethod::Prod,
+        )
     }
 
     #[test]
     fn fis_has_matlab_sections_and_75_rules() {
         let fis = to_fis(&fuzzy(), 0.45);
         let system = fis.split("\n\n").next().unwrap_or_default();
-        let keys: Vec<&str> =
-            system.lines().skip(1).filter_map(|l| l.split('=').next()).collect();
+        let keys: Vec<&str> = system
+            .lines()
+            .skip(1)
+            .filter_map(|l| l.split('=').next())
+            .collect();
         assert_eq!(
             keys,
             [
-                "Name", "Type", "Version", "NumInputs", "NumOutputs", "NumRules", "AndMethod",
-                "OrMethod", "ImpMethod", "AggMethod", "DefuzzMethod"
+                "Name",
+                "Type",
+                "Version",
+                "NumInputs",
+                "NumOutputs",
+                "NumRules",
+                "AndMethod",
+                "OrMethod",
+                "ImpMethod",
+                "AggMethod",
+                "DefuzzMethod"
             ]
         );
         let rules = fis.split("[Rules]\n").nth(1).unwrap_or_default();
@@ -192,6 +248,9 @@ mod tests {
             .and_then(|v| v.parse().ok())
             .unwrap_or(f64::NAN);
         assert_eq!(first.to_bits(), f.consequent(0, 0, 0).left.to_bits());
-        assert_eq!(fll.lines().filter(|l| l.starts_with("  rule: ")).count(), 75);
+        assert_eq!(
+            fll.lines().filter(|l| l.starts_with("  rule: ")).count(),
+            75
+        );
     }
 }

@@ -60,14 +60,14 @@ pub struct KalmanFilter {
 
 /// φ(x) for a pose relative to the goal: bearing of the origin from P, vehicle frame.
 pub fn predicted_bearing(x: &Vector3<f64>, a_m: f64) -> f64 {
-    let (s, c) = x[2].sin_cos();
+    let (s, c) = crate::math::sin_cos(x[2]);
     let (px, py) = (x[0] + a_m * c, x[1] + a_m * s);
-    (-py).atan2(-px) - x[2]
+    crate::math::atan2(-py, -px) - x[2]
 }
 
 /// ∂φ/∂x at x, or `None` when P sits on the goal and the bearing is undefined.
 pub fn bearing_gradient(x: &Vector3<f64>, a_m: f64) -> Option<[f64; 3]> {
-    let (s, c) = x[2].sin_cos();
+    let (s, c) = crate::math::sin_cos(x[2]);
     // (dx, dy) = goal − P.
     let (dx, dy) = (-(x[0] + a_m * c), -(x[1] + a_m * s));
     let rho2 = dx * dx + dy * dy;
@@ -95,7 +95,11 @@ impl KalmanFilter {
 
     /// The estimated pose relative to the goal.
     pub fn pose(&self) -> Pose {
-        Pose { x_c: self.estimate[0], y_c: self.estimate[1], theta: self.estimate[2] }
+        Pose {
+            x_c: self.estimate[0],
+            y_c: self.estimate[1],
+            theta: self.estimate[2],
+        }
     }
 
     /// Measurement update with φ̃ (eqs. 7.4–7.7).
@@ -104,7 +108,7 @@ impl KalmanFilter {
             return;
         };
         let phi = predicted_bearing(&self.estimate, a_m);
-        let (sp, cp) = phi.sin_cos();
+        let (sp, cp) = crate::math::sin_cos(phi);
         // H = ∂(cos φ, sin φ)/∂x = (−sin φ, cos φ)ᵀ · ∂φ/∂x.
         let g = nalgebra::RowVector3::new(grad[0], grad[1], grad[2]);
         let h: Matrix2x3<f64> = Matrix2x3::from_rows(&[g * -sp, g * cp]);
@@ -115,7 +119,7 @@ impl KalmanFilter {
         };
         let k: Matrix3x2<f64> = p * h.transpose() * s_inv;
         self.covariance = (Matrix3::identity() - k * h) * p;
-        let (sm, cm) = measured_bearing.sin_cos();
+        let (sm, cm) = crate::math::sin_cos(measured_bearing);
         let innovation = Vector2::new(cm - cp, sm - sp);
         self.estimate += k * innovation;
     }
@@ -180,12 +184,24 @@ mod tests {
         let params = VehicleParams::default();
         let exact = ExactController::new(params);
         let cfg = KalmanConfig::default();
-        let mut truth = Pose { x_c: -35.0, y_c: -15.0, theta: std::f64::consts::FRAC_PI_2 };
+        let mut truth = Pose {
+            x_c: -35.0,
+            y_c: -15.0,
+            theta: std::f64::consts::FRAC_PI_2,
+        };
         let mut ekf = KalmanFilter::new(&cfg, truth);
         for _ in 0..200 {
             let p = truth.point_p(params.a_m);
             let phi = crate::sensing::goal_bearing(&truth, p, crate::Point::new(0.0, 0.0));
-            let u = ekf.step(&exact, &cfg, 1.0, &Measurement { goal_bearing: phi, contact: None });
+            let u = ekf.step(
+                &exact,
+                &cfg,
+                1.0,
+                &Measurement {
+                    goal_bearing: phi,
+                    contact: None,
+                },
+            );
             truth = transition(&truth, u, params.wheel_base_m, 1.0);
         }
         let err = (ekf.estimate[0] - truth.x_c).hypot(ekf.estimate[1] - truth.y_c);
@@ -197,9 +213,19 @@ mod tests {
         let params = VehicleParams::default();
         let exact = ExactController::new(params);
         let cfg = KalmanConfig::default();
-        let mut ekf = KalmanFilter::new(&cfg, Pose { x_c: -20.0, y_c: 5.0, theta: 0.0 });
+        let mut ekf = KalmanFilter::new(
+            &cfg,
+            Pose {
+                x_c: -20.0,
+                y_c: 5.0,
+                theta: 0.0,
+            },
+        );
         for k in 0..500 {
-            let m = Measurement { goal_bearing: (k as f64 * 0.37).rem_euclid(6.0), contact: None };
+            let m = Measurement {
+                goal_bearing: (k as f64 * 0.37).rem_euclid(6.0),
+                contact: None,
+            };
             ekf.step(&exact, &cfg, 1.0, &m);
         }
         let p = ekf.covariance;

@@ -39,8 +39,11 @@ pub enum ControllerKind {
 
 impl ControllerKind {
     /// All three, in the paper's order of presentation.
-    pub const ALL: [ControllerKind; 3] =
-        [ControllerKind::Exact, ControllerKind::Fuzzy, ControllerKind::Kalman];
+    pub const ALL: [ControllerKind; 3] = [
+        ControllerKind::Exact,
+        ControllerKind::Fuzzy,
+        ControllerKind::Kalman,
+    ];
 
     /// The lowercase name used in files and on the command line.
     pub fn name(self) -> &'static str {
@@ -65,7 +68,9 @@ impl FromStr for ControllerKind {
             "exact" => Ok(ControllerKind::Exact),
             "fuzzy" => Ok(ControllerKind::Fuzzy),
             "kalman" => Ok(ControllerKind::Kalman),
-            other => Err(format!("unknown controller '{other}' (expected exact, fuzzy or kalman)")),
+            other => Err(format!(
+                "unknown controller '{other}' (expected exact, fuzzy or kalman)"
+            )),
         }
     }
 }
@@ -86,8 +91,8 @@ pub enum VehicleController {
     Exact,
     /// Stateless fuzzy controller.
     Fuzzy,
-    /// Kalman controller with its filter state.
-    Kalman(KalmanFilter),
+    /// Kalman controller with its filter state (boxed: most vehicles have none).
+    Kalman(Box<KalmanFilter>),
 }
 
 impl VehicleController {
@@ -111,7 +116,12 @@ impl ControlLaw {
     ) -> Self {
         let exact = ExactController::new(params);
         let fuzzy = FuzzyController::new(&exact, and);
-        Self { exact, fuzzy, kalman, sample_period_s }
+        Self {
+            exact,
+            fuzzy,
+            kalman,
+            sample_period_s,
+        }
     }
 
     /// The exact controller.
@@ -135,9 +145,10 @@ impl ControlLaw {
         match kind {
             ControllerKind::Exact => VehicleController::Exact,
             ControllerKind::Fuzzy => VehicleController::Fuzzy,
-            ControllerKind::Kalman => {
-                VehicleController::Kalman(KalmanFilter::new(&self.kalman, initial_pose_rel_goal))
-            }
+            ControllerKind::Kalman => VehicleController::Kalman(Box::new(KalmanFilter::new(
+                &self.kalman,
+                initial_pose_rel_goal,
+            ))),
         }
     }
 

@@ -45,7 +45,15 @@ fn base(name: &str, duration_s: f64) -> Scenario {
 }
 
 fn vehicle(id: u32, x: f64, y: f64, theta: f64, controller: ControllerKind) -> VehicleSpec {
-    VehicleSpec { id: VehicleId(id), pose: Pose { x_c: x, y_c: y, theta }, controller }
+    VehicleSpec {
+        id: VehicleId(id),
+        pose: Pose {
+            x_c: x,
+            y_c: y,
+            theta,
+        },
+        controller,
+    }
 }
 
 /// `single`: one vehicle at C = (−35, −15), θ = 90°, for 1000 s.
@@ -72,7 +80,10 @@ pub fn multi() -> Scenario {
 /// `ring`: `count` vehicles evenly on a circle of radius 30 m around the goal, facing it, 600 s.
 pub fn ring(count: u32) -> Result<Scenario, ScenarioError> {
     let mut s = base("ring", 600.0);
-    let layout = Layout::Ring { count, radius_m: default_ring_radius() };
+    let layout = Layout::Ring {
+        count,
+        radius_m: default_ring_radius(),
+    };
     s.layout = Some(layout);
     s.vehicles = generate(&layout, &s)?;
     Ok(s)
@@ -80,6 +91,7 @@ pub fn ring(count: u32) -> Result<Scenario, ScenarioError> {
 
 /// `random`: `count` vehicles uniform in a square (side 6·√count m, at least 20 m)
 /// whose centre is offset from the goal by (−(side/2 + 10), −(side/2 + 10)), 600 s.
+/// Headings are uniform; ids run row by row in 10 m bands, south to north, west to east.
 pub fn random(count: u32) -> Result<Scenario, ScenarioError> {
     let mut s = base("random", 600.0);
     let layout = Layout::Random { count, side_m: 0.0 };
@@ -101,7 +113,11 @@ pub fn by_name(name: &str) -> Option<Result<Scenario, ScenarioError>> {
 
 /// Side of a random layout's square, metres.
 pub fn random_side_m(count: u32, side_m: f64) -> f64 {
-    if side_m > 0.0 { side_m } else { (6.0 * f64::from(count).sqrt()).max(20.0) }
+    if side_m > 0.0 {
+        side_m
+    } else {
+        (6.0 * f64::from(count).sqrt()).max(20.0)
+    }
 }
 
 /// The vehicles a layout produces for a scenario (its goal, seed and default controller).
@@ -123,7 +139,7 @@ pub fn generate(layout: &Layout, s: &Scenario) -> Result<Vec<VehicleSpec>, Scena
             Ok((0..count)
                 .map(|i| {
                     let a = TAU * f64::from(i) / f64::from(count);
-                    let (sa, ca) = a.sin_cos();
+                    let (sa, ca) = crate::math::sin_cos(a);
                     let (x, y) = (s.goal.x + radius_m * ca, s.goal.y + radius_m * sa);
                     vehicle(i, x, y, a + PI, controller)
                 })
@@ -132,7 +148,10 @@ pub fn generate(layout: &Layout, s: &Scenario) -> Result<Vec<VehicleSpec>, Scena
         Layout::Random { count, side_m } => {
             check_count(count)?;
             let side = random_side_m(count, side_m);
-            let centre = Point::new(s.goal.x - (side / 2.0 + 10.0), s.goal.y - (side / 2.0 + 10.0));
+            let centre = Point::new(
+                s.goal.x - (side / 2.0 + 10.0),
+                s.goal.y - (side / 2.0 + 10.0),
+            );
             place_random(count, side, centre, s.seed, controller)
         }
     }
@@ -182,15 +201,27 @@ fn place_random(
         let key = ((x / cell).floor() as i64, (y / cell).floor() as i64);
         let clear = (-1..=1).all(|dx| {
             (-1..=1).all(|dy| {
-                occupied.get(&(key.0 + dx, key.1 + dy)).is_none_or(|pts| {
-                    pts.iter().all(|q| q.distance_squared(p) >= cell * cell)
-                })
+                occupied
+                    .get(&(key.0 + dx, key.1 + dy))
+                    .is_none_or(|pts| pts.iter().all(|q| q.distance_squared(p) >= cell * cell))
             })
         });
         if clear {
             occupied.entry(key).or_default().push(p);
-            out.push(vehicle(out.len() as u32, x, y, theta, controller));
+            out.push(vehicle(0, x, y, theta, controller));
         }
+    }
+    // Number the vehicles row by row (10 m bands, south to north, each west to
+    // east), as `multi` does: neighbours then have nearby ids, which also keeps
+    // the world's memory access local.
+    out.sort_by(|a, b| {
+        let band = |v: &VehicleSpec| (v.pose.y_c / 10.0).floor();
+        band(a)
+            .total_cmp(&band(b))
+            .then(a.pose.x_c.total_cmp(&b.pose.x_c))
+    });
+    for (k, v) in out.iter_mut().enumerate() {
+        v.id = VehicleId(k as u32);
     }
     Ok(out)
 }
@@ -237,7 +268,10 @@ mod tests {
         }
         let mut other = a.clone();
         other
-            .apply(&super::super::Overrides { seed: Some(2), ..Default::default() })
+            .apply(&super::super::Overrides {
+                seed: Some(2),
+                ..Default::default()
+            })
             .expect("valid");
         assert_ne!(other.vehicles, a.vehicles);
     }
@@ -246,7 +280,10 @@ mod tests {
     fn agents_override_rejects_fixed_layouts() {
         let mut s = multi();
         let err = s
-            .apply(&super::super::Overrides { agents: Some(5), ..Default::default() })
+            .apply(&super::super::Overrides {
+                agents: Some(5),
+                ..Default::default()
+            })
             .expect_err("multi is fixed");
         assert_eq!(err.field(), Some("--agents"));
         assert_eq!(s, multi(), "nothing applied");

@@ -98,5 +98,9 @@ fn key_path(err: &toml::de::Error) -> Option<String> {
     bare.set_input(None);
     let shown = bare.to_string();
     let line = shown.lines().rev().find(|l| l.starts_with("in `"))?;
-    Some(line.trim_start_matches("in `").trim_end_matches('`').to_string())
+    Some(
+        line.trim_start_matches("in `")
+            .trim_end_matches('`')
+            .to_string(),
+    )
 }

@@ -86,10 +86,18 @@ pub struct LayoutFile {
     #[serde(deserialize_with = "super::validate::at_least_one")]
     pub count: u32,
     /// Ring radius, metres (30; ring only).
-    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "positive_opt")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "positive_opt"
+    )]
     pub radius_m: Option<f64>,
     /// Square side, metres (6·√count, at least 20; random only).
-    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "positive_opt")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "positive_opt"
+    )]
     pub side_m: Option<f64>,
 }
 
@@ -113,7 +121,10 @@ impl LayoutFile {
                 if self.radius_m.is_some() {
                     return Err(("layout.radius_m", "applies to kind = \"ring\" only".into()));
                 }
-                Ok(Layout::Random { count: self.count, side_m: self.side_m.unwrap_or(0.0) })
+                Ok(Layout::Random {
+                    count: self.count,
+                    side_m: self.side_m.unwrap_or(0.0),
+                })
             }
         }
     }
@@ -139,11 +150,14 @@ impl<'de> Deserialize<'de> for NoiseSetting {
             }
             fn visit_str<E: de::Error>(self, v: &str) -> Result<NoiseSetting, E> {
                 preset(v).map(NoiseSetting).ok_or_else(|| {
-                    E::custom(format!("unknown noise preset '{v}' (expected paper or none)"))
+                    E::custom(format!(
+                        "unknown noise preset '{v}' (expected paper or none)"
+                    ))
                 })
             }
             fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<NoiseSetting, A::Error> {
-                NoiseModel::deserialize(de::value::MapAccessDeserializer::new(map)).map(NoiseSetting)
+                NoiseModel::deserialize(de::value::MapAccessDeserializer::new(map))
+                    .map(NoiseSetting)
             }
         }
         d.deserialize_any(V)
@@ -188,7 +202,10 @@ pub struct ScenarioFile {
     /// Duration, seconds: a whole number of sample periods.
     pub duration_s: Spanned<f64>,
     /// Sample period T, seconds (1).
-    #[serde(default = "default_period", deserialize_with = "super::validate::positive")]
+    #[serde(
+        default = "default_period",
+        deserialize_with = "super::validate::positive"
+    )]
     pub sample_period_s: f64,
     /// Controller of vehicles that do not name one (fuzzy).
     #[serde(default = "default_controller")]
@@ -197,7 +214,10 @@ pub struct ScenarioFile {
     #[serde(default)]
     pub fuzzy_and: AndMethod,
     /// Samples without a command before the world stops a vehicle (3).
-    #[serde(default = "default_timeout", deserialize_with = "super::validate::at_least_one")]
+    #[serde(
+        default = "default_timeout",
+        deserialize_with = "super::validate::at_least_one"
+    )]
     pub cmd_timeout_samples: u32,
     /// Goal position (origin).
     #[serde(default)]
@@ -222,8 +242,10 @@ pub struct ScenarioFile {
 /// Reads and validates a scenario file.
 pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|source| ScenarioError::Read { file: file.clone(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+        file: file.clone(),
+        source,
+    })?;
     let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned());
     parse(&file, &text, stem.as_deref().unwrap_or("scenario"))
 }
@@ -307,7 +329,11 @@ pub fn parse(file: &str, text: &str, default_name: &str) -> Result<Scenario, Sce
                 }
                 s.vehicles.push(VehicleSpec {
                     id: VehicleId(id),
-                    pose: Pose { x_c: v.x_m, y_c: v.y_m, theta: v.theta_deg.to_radians() },
+                    pose: Pose {
+                        x_c: v.x_m,
+                        y_c: v.y_m,
+                        theta: v.theta_deg.to_radians(),
+                    },
                     controller: v.controller.unwrap_or(raw.controller),
                 });
             }
@@ -329,7 +355,10 @@ pub fn to_toml(s: &Scenario) -> String {
         controller: s.default_controller,
         fuzzy_and: s.fuzzy_and,
         cmd_timeout_samples: s.cmd_timeout_samples,
-        goal: GoalFile { x_m: s.goal.x, y_m: s.goal.y },
+        goal: GoalFile {
+            x_m: s.goal.x,
+            y_m: s.goal.y,
+        },
         params: s.params,
         noise: NoiseSetting(s.noise),
         kalman: s.kalman,
@@ -394,14 +423,21 @@ controller = "kalman"
         let again = parse("resolved.toml", &to_toml(&s), "t").expect("resolved file is valid");
         assert_eq!(to_toml(&again), to_toml(&s));
         let multi = builtin::multi();
-        assert_eq!(parse("m.toml", &to_toml(&multi), "m").expect("valid").vehicles, multi.vehicles);
+        assert_eq!(
+            parse("m.toml", &to_toml(&multi), "m")
+                .expect("valid")
+                .vehicles,
+            multi.vehicles
+        );
     }
 
     fn assert_names(e: &ScenarioError, field: &str, line: usize) {
         let shown = e.to_string();
         assert!(shown.starts_with("test.toml:"), "{shown}");
         match e {
-            ScenarioError::Invalid { field: f, line: l, .. } => {
+            ScenarioError::Invalid {
+                field: f, line: l, ..
+            } => {
                 assert!(f.contains(field), "field {f} should name {field}: {shown}");
                 assert_eq!(*l, line, "{shown}");
             }
@@ -412,24 +448,96 @@ controller = "kalman"
     #[test]
     fn every_error_names_its_field_and_line() {
         let cases: &[(&str, &str, usize)] = &[
-            ("duration_s = 10\nbogus = 1\n[layout]\nkind = \"ring\"\ncount = 3\n", "bogus", 2),
-            ("duration_s = -5\n[layout]\nkind = \"ring\"\ncount = 3\n", "duration_s", 1),
-            ("duration_s = 10.5\n[layout]\nkind = \"ring\"\ncount = 3\n", "duration_s", 1),
-            ("duration_s = 10\nsample_period_s = 0\n[layout]\nkind = \"ring\"\ncount = 3\n", "sample_period_s", 2),
-            ("duration_s = 10\n[params]\nv_max_m_s = -1\n[layout]\nkind = \"ring\"\ncount = 3\n", "v_max_m_s", 3),
-            ("duration_s = 10\n[params]\nwheel_bas_m = 1\n[layout]\nkind = \"ring\"\ncount = 3\n", "params", 3),
-            ("duration_s = 10\nnoise = \"loud\"\n[layout]\nkind = \"ring\"\ncount = 3\n", "noise", 2),
-            ("duration_s = 10\n[noise]\ngoal_bearing_deg = -3\n[layout]\nkind = \"ring\"\ncount = 3\n", "goal_bearing_deg", 3),
-            ("duration_s = 10\ncontroller = \"pid\"\n[layout]\nkind = \"ring\"\ncount = 3\n", "controller", 2),
-            ("duration_s = 10\n[layout]\nkind = \"ring\"\ncount = 0\n", "count", 4),
-            ("duration_s = 10\n[layout]\nkind = \"spiral\"\ncount = 3\n", "layout.kind", 3),
-            ("duration_s = 10\n[layout]\nkind = \"ring\"\ncount = 3\nside_m = 4\n", "layout.side_m", 2),
-            ("duration_s = 10\n[[vehicles]]\nid = 0\nx_m = 1\ny_m = 1\n[[vehicles]]\nid = 0\nx_m = 2\ny_m = 2\n", "vehicles[1].id", 7),
-            ("duration_s = 10\n[[vehicles]]\nid = -1\nx_m = 1\ny_m = 1\n", "id", 3),
-            ("duration_s = 10\n[[vehicles]]\nid = 1\nx_m = nan\ny_m = 1\n", "x_m", 4),
-            ("duration_s = 10\n[[vehicles]]\nid = 1\ny_m = 1\n", "vehicles", 2),
-            ("duration_s = 10\n[kalman]\ninitial_var = 0\n[layout]\nkind = \"ring\"\ncount = 3\n", "initial_var", 3),
-            ("duration_s = 10\ncmd_timeout_samples = 0\n[layout]\nkind = \"ring\"\ncount = 3\n", "cmd_timeout_samples", 2),
+            (
+                "duration_s = 10\nbogus = 1\n[layout]\nkind = \"ring\"\ncount = 3\n",
+                "bogus",
+                2,
+            ),
+            (
+                "duration_s = -5\n[layout]\nkind = \"ring\"\ncount = 3\n",
+                "duration_s",
+                1,
+            ),
+            (
+                "duration_s = 10.5\n[layout]\nkind = \"ring\"\ncount = 3\n",
+                "duration_s",
+                1,
+            ),
+            (
+                "duration_s = 10\nsample_period_s = 0\n[layout]\nkind = \"ring\"\ncount = 3\n",
+                "sample_period_s",
+                2,
+            ),
+            (
+                "duration_s = 10\n[params]\nv_max_m_s = -1\n[layout]\nkind = \"ring\"\ncount = 3\n",
+                "v_max_m_s",
+                3,
+            ),
+            (
+                "duration_s = 10\n[params]\nwheel_bas_m = 1\n[layout]\nkind = \"ring\"\ncount = 3\n",
+                "params",
+                3,
+            ),
+            (
+                "duration_s = 10\nnoise = \"loud\"\n[layout]\nkind = \"ring\"\ncount = 3\n",
+                "noise",
+                2,
+            ),
+            (
+                "duration_s = 10\n[noise]\ngoal_bearing_deg = -3\n[layout]\nkind = \"ring\"\ncount = 3\n",
+                "goal_bearing_deg",
+                3,
+            ),
+            (
+                "duration_s = 10\ncontroller = \"pid\"\n[layout]\nkind = \"ring\"\ncount = 3\n",
+                "controller",
+                2,
+            ),
+            (
+                "duration_s = 10\n[layout]\nkind = \"ring\"\ncount = 0\n",
+                "count",
+                4,
+            ),
+            (
+                "duration_s = 10\n[layout]\nkind = \"spiral\"\ncount = 3\n",
+                "layout.kind",
+                3,
+            ),
+            (
+                "duration_s = 10\n[layout]\nkind = \"ring\"\ncount = 3\nside_m = 4\n",
+                "layout.side_m",
+                2,
+            ),
+            (
+                "duration_s = 10\n[[vehicles]]\nid = 0\nx_m = 1\ny_m = 1\n[[vehicles]]\nid = 0\nx_m = 2\ny_m = 2\n",
+                "vehicles[1].id",
+                7,
+            ),
+            (
+                "duration_s = 10\n[[vehicles]]\nid = -1\nx_m = 1\ny_m = 1\n",
+                "id",
+                3,
+            ),
+            (
+                "duration_s = 10\n[[vehicles]]\nid = 1\nx_m = nan\ny_m = 1\n",
+                "x_m",
+                4,
+            ),
+            (
+                "duration_s = 10\n[[vehicles]]\nid = 1\ny_m = 1\n",
+                "vehicles",
+                2,
+            ),
+            (
+                "duration_s = 10\n[kalman]\ninitial_var = 0\n[layout]\nkind = \"ring\"\ncount = 3\n",
+                "initial_var",
+                3,
+            ),
+            (
+                "duration_s = 10\ncmd_timeout_samples = 0\n[layout]\nkind = \"ring\"\ncount = 3\n",
+                "cmd_timeout_samples",
+                2,
+            ),
             ("duration_s = 10\n", "vehicles", 1),
             ("[layout]\nkind = \"ring\"\ncount = 3\n", "(top level)", 1),
         ];

@@ -2,7 +2,7 @@
 //! period, parameters, noise and seed.
 //!
 //! A [`Scenario`] is always valid: it is built by a built-in ([`builtin`]) or read
-//! from a TOML file ([`file`]), and every change through [`Scenario::apply`] is
+//! from a TOML file ([`mod@file`]), and every change through [`Scenario::apply`] is
 //! checked before it takes effect.
 
 pub mod builtin;
@@ -120,7 +120,11 @@ impl Scenario {
 
     /// The vehicle's pose in a frame with the goal at the origin (the EKF's frame).
     pub fn pose_relative_to_goal(&self, pose: &Pose) -> Pose {
-        Pose { x_c: pose.x_c - self.goal.x, y_c: pose.y_c - self.goal.y, theta: pose.theta }
+        Pose {
+            x_c: pose.x_c - self.goal.x,
+            y_c: pose.y_c - self.goal.y,
+            theta: pose.theta,
+        }
     }
 
     /// Applies command-line overrides, all or nothing.
@@ -169,9 +173,15 @@ impl Scenario {
 
     /// Duration and sample period fit together and within limits.
     pub(crate) fn check_timing(&self, field: &str) -> Result<(), ScenarioError> {
-        let bad = |message: String| ScenarioError::Override { field: field.to_string(), message };
+        let bad = |message: String| ScenarioError::Override {
+            field: field.to_string(),
+            message,
+        };
         if !(self.duration_s.is_finite() && self.duration_s > 0.0) {
-            return Err(bad(format!("duration must be greater than 0 s, got {}", self.duration_s)));
+            return Err(bad(format!(
+                "duration must be greater than 0 s, got {}",
+                self.duration_s
+            )));
         }
         let samples = self.duration_s / self.sample_period_s;
         if (samples - samples.round()).abs() > 1e-9 * samples.max(1.0) {
@@ -181,7 +191,9 @@ impl Scenario {
             )));
         }
         if samples.round() as u64 > MAX_SAMPLES {
-            return Err(bad(format!("{samples} samples is more than the limit of {MAX_SAMPLES}")));
+            return Err(bad(format!(
+                "{samples} samples is more than the limit of {MAX_SAMPLES}"
+            )));
         }
         Ok(())
     }

@@ -5,7 +5,13 @@ use serde::de::{Deserialize, Deserializer, Error};
 
 fn number<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     let v = f64::deserialize(d)?;
-    if v.is_finite() { Ok(v) } else { Err(D::Error::custom(format!("must be a finite number, got {v}"))) }
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(D::Error::custom(format!(
+            "must be a finite number, got {v}"
+        )))
+    }
 }
 
 /// A finite number.
@@ -16,17 +22,29 @@ pub fn finite<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
 /// A finite number > 0.
 pub fn positive<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     let v = number(d)?;
-    if v > 0.0 { Ok(v) } else { Err(D::Error::custom(format!("must be greater than 0, got {v}"))) }
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(D::Error::custom(format!("must be greater than 0, got {v}")))
+    }
 }
 
 /// A finite number ≥ 0.
 pub fn non_negative<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     let v = number(d)?;
-    if v >= 0.0 { Ok(v) } else { Err(D::Error::custom(format!("must be 0 or more, got {v}"))) }
+    if v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(D::Error::custom(format!("must be 0 or more, got {v}")))
+    }
 }
 
 /// An integer ≥ 1.
 pub fn at_least_one<'de, D: Deserializer<'de>>(d: D) -> Result<u32, D::Error> {
     let v = u32::deserialize(d)?;
-    if v >= 1 { Ok(v) } else { Err(D::Error::custom("must be at least 1, got 0")) }
+    if v >= 1 {
+        Ok(v)
+    } else {
+        Err(D::Error::custom("must be at least 1, got 0"))
+    }
 }
