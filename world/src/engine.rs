@@ -191,6 +191,24 @@ impl World {
     /// ring of the 5×5 block (everything within the range) only when the block
     /// held nothing closer than one cell.
     pub fn sense(&mut self) -> &[Measurement] {
+        self.sense_inner(|_, _| None)
+    }
+
+    /// Senses like [`World::sense`], handing each vehicle's measurement to
+    /// `control` as soon as it is taken and holding the command it returns (if
+    /// any). The in-process simulation uses it to control each vehicle while its
+    /// data is still in cache; the result is the same as sensing, then holding.
+    pub fn sense_and_control(
+        &mut self,
+        control: impl FnMut(usize, &Measurement) -> Option<WheelSpeeds>,
+    ) -> &[Measurement] {
+        self.sense_inner(control)
+    }
+
+    fn sense_inner(
+        &mut self,
+        mut control: impl FnMut(usize, &Measurement) -> Option<WheelSpeeds>,
+    ) -> &[Measurement] {
         let range2 = self.params.sensing_range_m * self.params.sensing_range_m;
         self.grid
             .build(&self.points, 0.5 * self.params.sensing_range_m);
@@ -243,8 +261,11 @@ impl World {
                 goal_bearing: h.bearing(pi, self.goal),
                 contact: (best.0 <= range2).then(|| contact_with(h, pi, best.1)),
             };
-            self.measurements
-                .push(self.noise[i].corrupt(&self.noise_model, &truth));
+            let m = self.noise[i].corrupt(&self.noise_model, &truth);
+            if let Some(u) = control(i, &m) {
+                self.held[i] = u;
+            }
+            self.measurements.push(m);
         }
         self.metrics.observe_separation(instant_min);
         self.sensed = true;

@@ -57,12 +57,11 @@ impl Simulation {
 
     /// Senses, runs every controller and holds the commands.
     fn control(&mut self) {
-        self.world.sense();
-        for i in 0..self.controllers.len() {
-            let m = self.world.measurements()[i];
-            let u: WheelSpeeds = self.law.command(&mut self.controllers[i], &m);
-            self.world.hold(i, u);
-        }
+        let (law, controllers) = (&self.law, &mut self.controllers);
+        self.world.sense_and_control(|i, m| {
+            let u: WheelSpeeds = law.command(&mut controllers[i], m);
+            Some(u)
+        });
     }
 
     fn advance(&mut self, recorder: &mut dyn Recorder) -> io::Result<()> {
