@@ -12,16 +12,22 @@
 //! - [`controller`]: the exact, fuzzy and Kalman controllers.
 //! - [`scenario`]: scenario files and the built-in scenarios.
 //! - [`stability`]: the paper's stability lemma, as a computable matrix.
+//! - [`keys`]: every Zenoh key expression of the system (spec §5).
+//! - [`wire`]: the binary Sense and Cmd messages and their strict decoder.
+//! - [`spawn`]: what an agent is told about its vehicle when it starts.
 
 pub mod angle;
 pub mod controller;
+pub mod keys;
 pub mod kinematics;
 pub mod math;
 pub mod noise;
 pub mod params;
 pub mod scenario;
 pub mod sensing;
+pub mod spawn;
 pub mod stability;
+pub mod wire;
 
 pub use kinematics::{Point, Pose, WheelSpeeds};
 pub use params::VehicleParams;

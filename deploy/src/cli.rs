@@ -1,7 +1,8 @@
 //! Command-line flags.
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use scentswarm_common::controller::{AndMethod, ControllerKind};
+use scentswarm_common::controller::AndMethod;
+pub use scentswarm_world::scenario_args::{ControllerArg, NoiseArg, ScenarioArgs};
 use std::path::PathBuf;
 
 /// Decentralised fuzzy control of nonholonomic vehicles (Driessen, Feddema, Kwok 1998).
@@ -30,36 +31,6 @@ pub enum Command {
     Validate(ValidateArgs),
 }
 
-/// Which controller (for flags).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum ControllerArg {
-    /// Exact potential field (paper §3).
-    Exact,
-    /// 75-rule Sugeno fuzzy (paper §4).
-    Fuzzy,
-    /// Exact law on an EKF estimate (paper §7).
-    Kalman,
-}
-
-impl From<ControllerArg> for ControllerKind {
-    fn from(c: ControllerArg) -> Self {
-        match c {
-            ControllerArg::Exact => ControllerKind::Exact,
-            ControllerArg::Fuzzy => ControllerKind::Fuzzy,
-            ControllerArg::Kalman => ControllerKind::Kalman,
-        }
-    }
-}
-
-/// Noise presets.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum NoiseArg {
-    /// Uniform ±90° on the goal bearing, ±9° on the neighbour bearing, ±0.4 m on range.
-    Paper,
-    /// Ground-truth measurements.
-    None,
-}
-
 /// Fuzzy AND method (for flags).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
 pub enum AndArg {
@@ -77,29 +48,6 @@ impl From<AndArg> for AndMethod {
             AndArg::Min => AndMethod::Min,
         }
     }
-}
-
-/// Picks a scenario and adjusts it.
-#[derive(Debug, Clone, Args)]
-pub struct ScenarioArgs {
-    /// A built-in scenario (single, multi, ring, random) or a scenario TOML file.
-    #[arg(long, default_value = "multi")]
-    pub scenario: String,
-    /// Run every vehicle with this controller.
-    #[arg(long, value_enum)]
-    pub controller: Option<ControllerArg>,
-    /// Number of vehicles (ring, random, or a file with a `[layout]`).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
-    pub agents: Option<u32>,
-    /// Seed of the noise (and of the random layout).
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Noise preset.
-    #[arg(long, value_enum)]
-    pub noise: Option<NoiseArg>,
-    /// Simulated duration in seconds (a whole number of sample periods).
-    #[arg(long)]
-    pub duration: Option<f64>,
 }
 
 /// `scentswarm sim`.
@@ -199,10 +147,4 @@ pub struct BenchArgs {
     pub controller: ControllerArg,
 }
 
-/// `scentswarm validate`.
-#[derive(Debug, Args)]
-pub struct ValidateArgs {
-    /// Scenario files to check.
-    #[arg(required = true)]
-    pub files: Vec<PathBuf>,
-}
+pub use scentswarm_world::scenario_args::ValidateArgs;

@@ -6,7 +6,6 @@ pub mod cli;
 pub mod eval;
 pub mod export;
 pub mod reproduce;
-pub mod scenario_arg;
 pub mod sim;
 pub mod stats;
 
@@ -20,6 +19,6 @@ pub fn run(cli: cli::Cli) -> anyhow::Result<ExitCode> {
         cli::Command::Eval(a) => eval::run(&a),
         cli::Command::Export(a) => export::run(&a),
         cli::Command::Bench(a) => bench::run(&a),
-        cli::Command::Validate(a) => scenario_arg::validate(&a),
+        cli::Command::Validate(a) => scentswarm_world::scenario_args::validate(&a),
     }
 }

@@ -1,7 +1,7 @@
 //! `scentswarm sim`: run a scenario in process, with a progress bar, into a run directory.
 
 use crate::cli::SimArgs;
-use crate::scenario_arg;
+use scentswarm_world::scenario_args;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use scentswarm_world::metrics::Summary;
@@ -23,7 +23,7 @@ pub fn progress_bar(total: u64, what: &str) -> ProgressBar {
 
 /// Runs `sim`.
 pub fn run(a: &SimArgs) -> anyhow::Result<ExitCode> {
-    let scenario = scenario_arg::resolve(&a.scenario)?;
+    let scenario = scenario_args::resolve(&a.scenario)?;
     let mut recorder = RunRecorder::create(&a.out, &scenario)
         .with_context(|| format!("cannot write the run directory {}", a.out.display()))?;
     let mut sim = Simulation::new(&scenario);

@@ -48,6 +48,39 @@ pub enum Event {
         /// Midpoint of the two centres, m.
         y: f64,
     },
+    /// An agent's liveliness token appeared.
+    AgentJoined {
+        /// Simulated time, s.
+        t: f64,
+        /// The vehicle.
+        id: VehicleId,
+    },
+    /// An agent's liveliness token went away.
+    AgentLeft {
+        /// Simulated time, s.
+        t: f64,
+        /// The vehicle.
+        id: VehicleId,
+    },
+    /// The world stopped a vehicle after `cmd_timeout` samples without a command.
+    StaleStop {
+        /// Simulated time, s.
+        t: f64,
+        /// The vehicle.
+        id: VehicleId,
+    },
+    /// A stopped vehicle got a command again.
+    Resumed {
+        /// Simulated time, s.
+        t: f64,
+        /// The vehicle.
+        id: VehicleId,
+    },
+    /// The run was interrupted before its end.
+    RunInterrupted {
+        /// Simulated time, s.
+        t: f64,
+    },
     /// The run ended.
     RunFinished {
         /// Simulated time, s.

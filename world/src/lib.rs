@@ -10,8 +10,10 @@
 pub mod engine;
 pub mod grid;
 pub mod metrics;
+pub mod node;
 pub mod plot;
 pub mod record;
+pub mod scenario_args;
 pub mod sim;
 
 pub use engine::{Event, World};

@@ -58,9 +58,14 @@ pub struct VehicleFile {
     /// y of the axle centre, metres.
     #[serde(deserialize_with = "super::validate::finite")]
     pub y_m: f64,
-    /// Heading, degrees counter-clockwise from the x axis.
-    #[serde(default, deserialize_with = "super::validate::finite")]
-    pub theta_deg: f64,
+    /// Heading, degrees counter-clockwise from the x axis (0 when neither it nor
+    /// `theta_rad` is given).
+    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "finite_opt")]
+    pub theta_deg: Option<f64>,
+    /// Heading in radians, instead of `theta_deg`. The resolved scenario.toml uses it,
+    /// so that reading the file back gives every heading bit for bit.
+    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "finite_opt")]
+    pub theta_rad: Option<Spanned<f64>>,
     /// Controller; the scenario's `controller` when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub controller: Option<ControllerKind>,
@@ -103,6 +108,32 @@ pub struct LayoutFile {
 
 fn positive_opt<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
     super::validate::positive(d).map(Some)
+}
+
+fn finite_opt<'de, D: Deserializer<'de>, T: FiniteValue>(d: D) -> Result<Option<T>, D::Error> {
+    T::deserialize_finite(d).map(Some)
+}
+
+/// A number, possibly with its span, that must be finite.
+trait FiniteValue: Sized {
+    fn deserialize_finite<'de, D: Deserializer<'de>>(d: D) -> Result<Self, D::Error>;
+}
+
+impl FiniteValue for f64 {
+    fn deserialize_finite<'de, D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        super::validate::finite(d)
+    }
+}
+
+impl FiniteValue for Spanned<f64> {
+    fn deserialize_finite<'de, D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = Spanned::<f64>::deserialize(d)?;
+        if v.get_ref().is_finite() {
+            Ok(v)
+        } else {
+            Err(de::Error::custom(format!("must be a finite number, got {}", v.get_ref())))
+        }
+    }
 }
 
 impl LayoutFile {
@@ -327,13 +358,21 @@ pub fn parse(file: &str, text: &str, default_name: &str) -> Result<Scenario, Sce
                         format!("id {id} is already used by vehicles[{first}]"),
                     ));
                 }
+                let theta = match (v.theta_deg, &v.theta_rad) {
+                    (Some(_), Some(rad)) => {
+                        return Err(at(
+                            rad.span(),
+                            &format!("vehicles[{n}].theta_rad"),
+                            "give theta_deg or theta_rad, not both".into(),
+                        ));
+                    }
+                    (Some(deg), None) => deg.to_radians(),
+                    (None, Some(rad)) => *rad.get_ref(),
+                    (None, None) => 0.0,
+                };
                 s.vehicles.push(VehicleSpec {
                     id: VehicleId(id),
-                    pose: Pose {
-                        x_c: v.x_m,
-                        y_c: v.y_m,
-                        theta: v.theta_deg.to_radians(),
-                    },
+                    pose: Pose { x_c: v.x_m, y_c: v.y_m, theta },
                     controller: v.controller.unwrap_or(raw.controller),
                 });
             }
@@ -342,10 +381,8 @@ pub fn parse(file: &str, text: &str, default_name: &str) -> Result<Scenario, Sce
     Ok(s)
 }
 
-/// The fully resolved scenario as TOML: every field explicit, vehicles listed.
-///
-/// Headings are written in degrees, so a pose read back may differ from the
-/// original in the last bit of θ; [`to_toml`] of a parsed file reproduces it.
+/// The fully resolved scenario as TOML: every field explicit, vehicles listed
+/// with headings in radians. Parsing it gives back the same scenario bit for bit.
 pub fn to_toml(s: &Scenario) -> String {
     let raw = ScenarioFile {
         name: Some(s.name.clone()),
@@ -370,7 +407,8 @@ pub fn to_toml(s: &Scenario) -> String {
                 id: Spanned::new(0..0, v.id.0),
                 x_m: v.pose.x_c,
                 y_m: v.pose.y_c,
-                theta_deg: v.pose.theta.to_degrees(),
+                theta_deg: None,
+                theta_rad: Some(Spanned::new(0..0, v.pose.theta)),
                 controller: Some(v.controller),
             })
             .collect(),

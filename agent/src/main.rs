@@ -1,0 +1,80 @@
+//! `agent`: one vehicle's controller process.
+
+use clap::Parser;
+use scentswarm_agent::node::{self, AgentOptions};
+use scentswarm_agent::session::{self, ClientOptions};
+use scentswarm_common::keys::RunName;
+use scentswarm_common::scenario::VehicleId;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// One vehicle of a scentswarm run: answers the world's Sense with its controller's Cmd.
+#[derive(Debug, Parser)]
+#[command(name = "agent", version)]
+struct Args {
+    /// The run (the `{run}` of every key).
+    #[arg(long)]
+    run: RunName,
+    /// The vehicle id.
+    #[arg(long)]
+    id: u32,
+    /// A router to connect to (repeatable).
+    #[arg(long, default_value = session::DEFAULT_ENDPOINT)]
+    connect: Vec<String>,
+    /// A Zenoh JSON5 configuration file.
+    #[arg(long)]
+    zenoh_config: Option<PathBuf>,
+}
+
+async fn shutdown_signal() {
+    use tokio::signal::unix::{SignalKind, signal};
+    match (signal(SignalKind::terminate()), signal(SignalKind::interrupt())) {
+        (Ok(mut term), Ok(mut int)) => {
+            tokio::select! {
+                _ = term.recv() => {}
+                _ = int.recv() => {}
+            }
+        }
+        _ => std::future::pending().await,
+    }
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn,scentswarm_agent=info")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    if let Err(e) = session::check_zenoh_runtime_env() {
+        eprintln!("agent: {e:#}");
+        return ExitCode::FAILURE;
+    }
+    let runtime = match tokio::runtime::Builder::new_multi_thread().worker_threads(1).enable_all().build() {
+        Ok(rt) => rt,
+        Err(e) => {
+            eprintln!("agent: cannot start the async runtime: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let result = runtime.block_on(async {
+        let opts = ClientOptions {
+            connect: args.connect.clone(),
+            config_file: args.zenoh_config.clone(),
+            open_timeout: None,
+        };
+        let session = session::open_client(&opts).await?;
+        let r = node::run(AgentOptions { run: args.run.clone(), id: VehicleId(args.id) }, session.clone(), shutdown_signal()).await;
+        let _ = session.close().await;
+        r
+    });
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("agent {}: {e:#}", args.id);
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,171 @@
+//! The key space (spec §5). Every key expression of the system is made here and
+//! nowhere else; each function's doc says the payload, who publishes and how often.
+//!
+//! `{run}` names a run so that several can share a router; it is a [`RunName`],
+//! validated so it cannot smuggle `/`, wildcards or other key-expression syntax.
+
+use crate::scenario::VehicleId;
+use std::fmt;
+use std::str::FromStr;
+use thiserror::Error;
+
+/// Root of every key.
+pub const ROOT: &str = "swarm";
+
+/// A run's name: 1 to 64 characters from `A–Z a–z 0–9 _ -`.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct RunName(String);
+
+/// A run name that is not one.
+#[derive(Debug, Error, PartialEq, Eq)]
+#[error("run name '{0}' must be 1 to 64 characters from A-Z a-z 0-9 _ -")]
+pub struct BadRunName(pub String);
+
+impl FromStr for RunName {
+    type Err = BadRunName;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let ok = !s.is_empty()
+            && s.len() <= 64
+            && s.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+        if ok { Ok(Self(s.to_string())) } else { Err(BadRunName(s.to_string())) }
+    }
+}
+
+impl fmt::Display for RunName {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl RunName {
+    /// The name as a string.
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+}
+
+/// `swarm/{run}/sense/{id}`: binary [`crate::wire::Sense`], world → agent, every sample.
+pub fn sense(run: &RunName, id: VehicleId) -> String {
+    format!("{ROOT}/{run}/sense/{id}")
+}
+
+/// `swarm/{run}/cmd/{id}`: binary [`crate::wire::Cmd`], agent → world, once per Sense.
+pub fn cmd(run: &RunName, id: VehicleId) -> String {
+    format!("{ROOT}/{run}/cmd/{id}")
+}
+
+/// `swarm/{run}/cmd/*`: what the world subscribes to for every agent's commands.
+pub fn cmd_all(run: &RunName) -> String {
+    format!("{ROOT}/{run}/cmd/*")
+}
+
+/// `swarm/{run}/world/state`: queryable on the world; JSON (t, tick, poses, metrics
+/// so far, faults, per-link counters), on query.
+pub fn world_state(run: &RunName) -> String {
+    format!("{ROOT}/{run}/world/state")
+}
+
+/// `swarm/{run}/world/pose/{id}`: JSON pose and P, world → anyone, every sample.
+pub fn world_pose(run: &RunName, id: VehicleId) -> String {
+    format!("{ROOT}/{run}/world/pose/{id}")
+}
+
+/// `swarm/{run}/world/pose/*`: every vehicle's pose.
+pub fn world_pose_all(run: &RunName) -> String {
+    format!("{ROOT}/{run}/world/pose/*")
+}
+
+/// `swarm/{run}/world/spawn/{id}`: queryable on the world; JSON [`crate::spawn::SpawnRecord`],
+/// asked once by each agent at start-up.
+pub fn world_spawn(run: &RunName, id: VehicleId) -> String {
+    format!("{ROOT}/{run}/world/spawn/{id}")
+}
+
+/// `swarm/{run}/world/spawn/*`: what the world's spawn queryable answers.
+pub fn world_spawn_all(run: &RunName) -> String {
+    format!("{ROOT}/{run}/world/spawn/*")
+}
+
+/// `swarm/{run}/agent/{id}/state`: queryable on agent `id`; JSON (controller, last
+/// Sense, last Cmd, EKF estimate and covariance, counters), on query.
+pub fn agent_state(run: &RunName, id: VehicleId) -> String {
+    format!("{ROOT}/{run}/agent/{id}/state")
+}
+
+/// `swarm/{run}/agent/*/state`: every agent's state.
+pub fn agent_state_all(run: &RunName) -> String {
+    format!("{ROOT}/{run}/agent/*/state")
+}
+
+/// `swarm/{run}/alive/{id}`: liveliness token of agent `id`, held while it lives.
+pub fn alive(run: &RunName, id: VehicleId) -> String {
+    format!("{ROOT}/{run}/alive/{id}")
+}
+
+/// `swarm/{run}/alive/*`: every agent's liveliness token.
+pub fn alive_all(run: &RunName) -> String {
+    format!("{ROOT}/{run}/alive/*")
+}
+
+/// `swarm/{run}/ctl/faults`: JSON fault profile; anyone → world (put sets, get reads).
+pub fn ctl_faults(run: &RunName) -> String {
+    format!("{ROOT}/{run}/ctl/faults")
+}
+
+/// `swarm/{run}/**`: everything of a run.
+pub fn everything(run: &RunName) -> String {
+    format!("{ROOT}/{run}/**")
+}
+
+/// The vehicle id at the end of a per-vehicle key (`…/sense/7`, `…/alive/7`), if
+/// the key is `swarm/{run}/{kind}/{id}`.
+pub fn id_of(key: &str, run: &RunName, kind: &str) -> Option<VehicleId> {
+    let rest = key.strip_prefix(ROOT)?.strip_prefix('/')?;
+    let rest = rest.strip_prefix(run.as_str())?.strip_prefix('/')?;
+    let rest = rest.strip_prefix(kind)?.strip_prefix('/')?;
+    // Only plain decimal digits: no sign, no leading '+', nothing after.
+    if rest.is_empty() || !rest.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    rest.parse().ok().map(VehicleId)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run() -> RunName {
+        "demo".parse().expect("valid")
+    }
+
+    #[test]
+    fn keys_follow_the_spec() {
+        let r = run();
+        let v = VehicleId(7);
+        assert_eq!(sense(&r, v), "swarm/demo/sense/7");
+        assert_eq!(cmd(&r, v), "swarm/demo/cmd/7");
+        assert_eq!(world_state(&r), "swarm/demo/world/state");
+        assert_eq!(world_pose(&r, v), "swarm/demo/world/pose/7");
+        assert_eq!(world_spawn(&r, v), "swarm/demo/world/spawn/7");
+        assert_eq!(agent_state(&r, v), "swarm/demo/agent/7/state");
+        assert_eq!(alive(&r, v), "swarm/demo/alive/7");
+        assert_eq!(ctl_faults(&r), "swarm/demo/ctl/faults");
+    }
+
+    #[test]
+    fn ids_are_read_back_strictly() {
+        let r = run();
+        assert_eq!(id_of("swarm/demo/cmd/12", &r, "cmd"), Some(VehicleId(12)));
+        for bad in ["swarm/demo/cmd/", "swarm/demo/cmd/+1", "swarm/demo/cmd/1/x", "swarm/other/cmd/1", "swarm/demo/cmd/99999999999"] {
+            assert_eq!(id_of(bad, &r, "cmd"), None, "{bad}");
+        }
+    }
+
+    #[test]
+    fn run_names_are_validated() {
+        for bad in ["", "a/b", "a*", "$x", "a b", &"x".repeat(65)] {
+            assert!(bad.parse::<RunName>().is_err(), "{bad}");
+        }
+        assert!("run-1_A".parse::<RunName>().is_ok());
+    }
+}

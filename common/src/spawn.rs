@@ -1,0 +1,74 @@
+//! The spawn record: everything an agent needs to run its vehicle's controller,
+//! served by the world at `swarm/{run}/world/spawn/{id}` as JSON.
+
+use crate::controller::{AndMethod, ControlLaw, ControllerKind, KalmanConfig, VehicleController};
+use crate::kinematics::Pose;
+use crate::params::VehicleParams;
+use crate::scenario::{Scenario, VehicleId};
+use crate::wire::WIRE_VERSION;
+use serde::{Deserialize, Serialize};
+
+/// What the world tells an agent about its vehicle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpawnRecord {
+    /// Wire version the world speaks.
+    pub wire_version: u16,
+    /// The vehicle.
+    pub id: VehicleId,
+    /// Its controller.
+    pub controller: ControllerKind,
+    /// Vehicle parameters.
+    pub params: VehicleParams,
+    /// AND method of the fuzzy controller.
+    pub fuzzy_and: AndMethod,
+    /// EKF tuning.
+    pub kalman: KalmanConfig,
+    /// Sample period T, s.
+    pub sample_period_s: f64,
+    /// The EKF's prior: the vehicle's initial pose relative to the goal (before the
+    /// configured prior error, which the filter adds itself).
+    pub ekf_prior: Pose,
+}
+
+impl SpawnRecord {
+    /// The record of vehicle `id` of a scenario, if it has one.
+    pub fn of(s: &Scenario, id: VehicleId) -> Option<Self> {
+        let v = s.vehicles.iter().find(|v| v.id == id)?;
+        Some(Self {
+            wire_version: WIRE_VERSION,
+            id,
+            controller: v.controller,
+            params: s.params,
+            fuzzy_and: s.fuzzy_and,
+            kalman: s.kalman,
+            sample_period_s: s.sample_period_s,
+            ekf_prior: s.pose_relative_to_goal(&v.pose),
+        })
+    }
+
+    /// The control law and the vehicle's fresh controller state.
+    pub fn controller(&self) -> (ControlLaw, VehicleController) {
+        let law = ControlLaw::new(self.params, self.fuzzy_and, self.kalman, self.sample_period_s);
+        let state = law.spawn(self.controller, self.ekf_prior);
+        (law, state)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::builtin;
+
+    #[test]
+    fn json_round_trips_bit_for_bit() {
+        let mut s = builtin::multi();
+        s.vehicles[3].pose.x_c = 0.1 + 0.2; // not exactly representable in decimal
+        let r = SpawnRecord::of(&s, VehicleId(3)).expect("vehicle 3 exists");
+        let json = serde_json::to_string(&r).expect("serialises");
+        let back: SpawnRecord = serde_json::from_str(&json).expect("parses");
+        assert_eq!(back, r);
+        assert_eq!(back.ekf_prior.x_c.to_bits(), r.ekf_prior.x_c.to_bits());
+        assert!(SpawnRecord::of(&s, VehicleId(99)).is_none());
+    }
+}

@@ -1,0 +1,192 @@
+//! The binary messages between world and agents (spec §5) and the one pair of
+//! functions that encodes and decodes them.
+//!
+//! Layout: bincode 2 with fixed-width little-endian integers, the version first.
+//! Decoding is strict: the version must match, the payload must be exactly one
+//! message with no trailing bytes, every number finite. Whatever fails is an
+//! error the receiver counts; it is never applied.
+
+use serde::{Deserialize, Serialize, de::DeserializeOwned};
+use thiserror::Error;
+
+/// Version of the wire format; a message of any other version is rejected.
+pub const WIRE_VERSION: u16 = 1;
+
+/// Largest payload either message can have, bytes (a longer one is rejected unread).
+pub const MAX_MESSAGE_BYTES: usize = 64;
+
+/// One sample's measurements for one vehicle: world → agent.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Sense {
+    /// [`WIRE_VERSION`].
+    pub version: u16,
+    /// The vehicle it is for (must match the key).
+    pub id: u32,
+    /// Sample index k.
+    pub tick: u64,
+    /// Simulated time kT, s.
+    pub t: f64,
+    /// Measured goal bearing φ̃, rad in [0, 2π).
+    pub goal_bearing: f64,
+    /// Measured (range m, bearing rad) of the nearest neighbour, if one is in range.
+    pub contact: Option<(f64, f64)>,
+}
+
+/// An agent's answer to a Sense: agent → world.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Cmd {
+    /// [`WIRE_VERSION`].
+    pub version: u16,
+    /// The vehicle it commands (must match the key).
+    pub id: u32,
+    /// The tick of the Sense it answers.
+    pub tick: u64,
+    /// Left wheel u1, m/s.
+    pub u1: f64,
+    /// Right wheel u2, m/s.
+    pub u2: f64,
+}
+
+/// Why a payload was rejected.
+#[derive(Debug, Clone, Error, PartialEq)]
+pub enum DecodeError {
+    /// Longer than any message can be.
+    #[error("payload of {0} bytes is longer than any message ({MAX_MESSAGE_BYTES})")]
+    TooLong(usize),
+    /// Too short to hold even the version.
+    #[error("payload of {0} bytes is too short for a message")]
+    TooShort(usize),
+    /// A version this build does not speak.
+    #[error("wire version {got}, expected {WIRE_VERSION}")]
+    Version {
+        /// The version found.
+        got: u16,
+    },
+    /// Not a well-formed message.
+    #[error("malformed message: {0}")]
+    Malformed(String),
+    /// Bytes left over after one message.
+    #[error("{0} trailing bytes after the message")]
+    Trailing(usize),
+    /// A number that is NaN or infinite.
+    #[error("field {0} is not a finite number")]
+    NotFinite(&'static str),
+}
+
+fn config() -> impl bincode::config::Config {
+    bincode::config::standard().with_fixed_int_encoding().with_little_endian()
+}
+
+/// A message that can cross the wire.
+pub trait WireMessage: Serialize + DeserializeOwned {
+    /// The first field that is not finite, if any.
+    fn first_non_finite(&self) -> Option<&'static str>;
+}
+
+impl WireMessage for Sense {
+    fn first_non_finite(&self) -> Option<&'static str> {
+        let (r, a) = self.contact.unwrap_or((0.0, 0.0));
+        [("t", self.t), ("goal_bearing", self.goal_bearing), ("contact.range", r), ("contact.bearing", a)]
+            .into_iter()
+            .find(|(_, v)| !v.is_finite())
+            .map(|(name, _)| name)
+    }
+}
+
+impl WireMessage for Cmd {
+    fn first_non_finite(&self) -> Option<&'static str> {
+        [("u1", self.u1), ("u2", self.u2)].into_iter().find(|(_, v)| !v.is_finite()).map(|(n, _)| n)
+    }
+}
+
+/// Encodes a message.
+pub fn encode<M: WireMessage>(m: &M) -> Vec<u8> {
+    // Plain structs of numbers: bincode cannot fail on them.
+    bincode::serde::encode_to_vec(m, config()).unwrap_or_default()
+}
+
+/// Decodes exactly one message of the current version with finite numbers.
+pub fn decode<M: WireMessage>(bytes: &[u8]) -> Result<M, DecodeError> {
+    if bytes.len() > MAX_MESSAGE_BYTES {
+        return Err(DecodeError::TooLong(bytes.len()));
+    }
+    if bytes.len() < 2 {
+        return Err(DecodeError::TooShort(bytes.len()));
+    }
+    let version = u16::from_le_bytes([bytes[0], bytes[1]]);
+    if version != WIRE_VERSION {
+        return Err(DecodeError::Version { got: version });
+    }
+    let (m, used): (M, usize) = bincode::serde::decode_from_slice(bytes, config())
+        .map_err(|e| DecodeError::Malformed(e.to_string()))?;
+    if used != bytes.len() {
+        return Err(DecodeError::Trailing(bytes.len() - used));
+    }
+    if let Some(field) = m.first_non_finite() {
+        return Err(DecodeError::NotFinite(field));
+    }
+    Ok(m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn sense() -> Sense {
+        Sense { version: WIRE_VERSION, id: 3, tick: 9, t: 9.0, goal_bearing: 1.25, contact: Some((2.5, 4.0)) }
+    }
+
+    #[test]
+    fn round_trip_bit_for_bit() {
+        let s = sense();
+        assert_eq!(decode::<Sense>(&encode(&s)), Ok(s));
+        let none = Sense { contact: None, ..s };
+        assert_eq!(decode::<Sense>(&encode(&none)), Ok(none));
+        let c = Cmd { version: WIRE_VERSION, id: 3, tick: 9, u1: 0.1, u2: -0.2 };
+        assert_eq!(decode::<Cmd>(&encode(&c)), Ok(c));
+        assert!(encode(&s).len() <= MAX_MESSAGE_BYTES);
+    }
+
+    #[test]
+    fn rejects_what_it_must() {
+        let good = encode(&sense());
+        let mut trailing = good.clone();
+        trailing.push(0);
+        assert_eq!(decode::<Sense>(&trailing), Err(DecodeError::Trailing(1)));
+        assert!(matches!(decode::<Sense>(&good[..good.len() - 1]), Err(DecodeError::Malformed(_))));
+        let mut version = good.clone();
+        version[0] = 9;
+        assert_eq!(decode::<Sense>(&version), Err(DecodeError::Version { got: 9 }));
+        let nan = Sense { goal_bearing: f64::NAN, ..sense() };
+        assert_eq!(decode::<Sense>(&encode(&nan)), Err(DecodeError::NotFinite("goal_bearing")));
+        let inf = Cmd { version: WIRE_VERSION, id: 1, tick: 1, u1: f64::INFINITY, u2: 0.0 };
+        assert_eq!(decode::<Cmd>(&encode(&inf)), Err(DecodeError::NotFinite("u1")));
+        assert_eq!(decode::<Cmd>(&[]), Err(DecodeError::TooShort(0)));
+        assert_eq!(decode::<Cmd>(&[0; 65]), Err(DecodeError::TooLong(65)));
+        // A Sense is not a Cmd.
+        assert!(decode::<Cmd>(&good).is_err());
+        let mut bad_option = good.clone();
+        bad_option[30] = 7; // 2 + 4 + 8 + 8 + 8 bytes in: the Option tag
+        assert!(decode::<Sense>(&bad_option).is_err(), "option tag must be 0 or 1");
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(20_000))]
+        #[test]
+        fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..80)) {
+            let _ = decode::<Sense>(&bytes);
+            let _ = decode::<Cmd>(&bytes);
+        }
+
+        #[test]
+        fn flipped_bits_are_rejected_or_decode_to_finite_values(idx in 0usize..46, bit in 0u8..8) {
+            let mut b = encode(&sense());
+            let i = idx % b.len();
+            b[i] ^= 1 << bit;
+            if let Ok(s) = decode::<Sense>(&b) {
+                prop_assert!(s.first_non_finite().is_none());
+            }
+        }
+    }
+}

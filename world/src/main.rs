@@ -1,0 +1,140 @@
+//! `world`: ground truth, sensing, the zero-order hold and the records of one
+//! distributed run; by default it is also the Zenoh router the agents connect to.
+
+use clap::{Parser, ValueEnum};
+use scentswarm_agent::session::{ClientOptions, DEFAULT_ENDPOINT};
+use scentswarm_common::keys::RunName;
+use scentswarm_world::node::router::{self, Network};
+use scentswarm_world::node::{self, Clock, Outcome, WorldOptions};
+use scentswarm_world::scenario_args::{self, ScenarioArgs};
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum ClockArg {
+    /// Wait for every live agent's answer to each tick (up to --deadline-ms).
+    Lockstep,
+    /// One sample per sample period of wall time, divided by --speed.
+    Realtime,
+}
+
+/// The world of a scentswarm run: publishes every vehicle's Sense, applies the Cmds.
+#[derive(Debug, Parser)]
+#[command(name = "world", version)]
+struct Args {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Run name: the `{run}` of every key.
+    #[arg(long, default_value = "demo")]
+    run: RunName,
+    /// Run directory to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Clock.
+    #[arg(long, value_enum, default_value_t = ClockArg::Lockstep)]
+    clock: ClockArg,
+    /// Speed factor of the realtime clock (simulated seconds per second).
+    #[arg(long, default_value_t = 1.0)]
+    speed: f64,
+    /// Longest wait for one lockstep tick's answers, ms.
+    #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(1..=600_000))]
+    deadline_ms: u64,
+    /// How long to wait for every agent before the first sample, s.
+    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u64).range(0..=86_400))]
+    join_timeout_s: u64,
+    /// Endpoints the embedded router listens on.
+    #[arg(long, default_value = DEFAULT_ENDPOINT)]
+    listen: Vec<String>,
+    /// Join these routers as a client instead of being the router.
+    #[arg(long)]
+    connect: Vec<String>,
+    /// A Zenoh JSON5 configuration file.
+    #[arg(long)]
+    zenoh_config: Option<PathBuf>,
+    /// Serve Zenoh's REST API on this address (embedded router only), e.g. 127.0.0.1:8000.
+    #[arg(long)]
+    rest: Option<SocketAddr>,
+}
+
+async fn shutdown_signal() {
+    use tokio::signal::unix::{SignalKind, signal};
+    match (signal(SignalKind::terminate()), signal(SignalKind::interrupt())) {
+        (Ok(mut term), Ok(mut int)) => {
+            tokio::select! {
+                _ = term.recv() => {}
+                _ = int.recv() => {}
+            }
+        }
+        _ => std::future::pending().await,
+    }
+}
+
+fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let scenario = scenario_args::resolve(&args.scenario)?;
+    let clock = match args.clock {
+        ClockArg::Lockstep => Clock::Lockstep { deadline: Duration::from_millis(args.deadline_ms) },
+        ClockArg::Realtime => {
+            anyhow::ensure!(
+                args.speed.is_finite() && args.speed > 0.0 && args.speed <= 1e6,
+                "--speed must be greater than 0 and at most 1000000, got {}",
+                args.speed
+            );
+            Clock::Realtime { speed: args.speed }
+        }
+    };
+    let network = if args.connect.is_empty() {
+        Network::Embedded { listen: args.listen.clone(), rest: args.rest, config_file: args.zenoh_config.clone() }
+    } else {
+        anyhow::ensure!(args.rest.is_none(), "--rest needs the embedded router; it cannot be combined with --connect");
+        Network::Client(ClientOptions {
+            connect: args.connect.clone(),
+            config_file: args.zenoh_config.clone(),
+            open_timeout: Some(Duration::from_secs(10)),
+        })
+    };
+    scentswarm_agent::session::check_zenoh_runtime_env()?;
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(|e| anyhow::anyhow!("cannot start the async runtime: {e}"))?;
+    rt.block_on(async {
+        let session = router::open(&network).await?;
+        let opts = WorldOptions {
+            run: args.run.clone(),
+            scenario,
+            out: args.out.clone(),
+            clock,
+            join_timeout: Duration::from_secs(args.join_timeout_s),
+        };
+        let outcome = node::run(opts, session.clone(), shutdown_signal()).await;
+        let _ = session.close().await;
+        match outcome? {
+            Outcome::Complete(_) => Ok(ExitCode::SUCCESS),
+            Outcome::Interrupted(_) => {
+                eprintln!("world: interrupted; the run directory {} covers the samples taken", args.out.display());
+                Ok(ExitCode::from(130))
+            }
+        }
+    })
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn,scentswarm_world=info")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    match run(args) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("world: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,220 @@
+//! Commands arriving from agents: decoded strictly, checked against the key,
+//! the vehicle and the clock, counted, and kept until the world applies them.
+//!
+//! It runs in Zenoh's receive callback, so it only decodes, checks and stores.
+
+use scentswarm_common::WheelSpeeds;
+use scentswarm_common::keys::{self, RunName};
+use scentswarm_common::wire::{self, Cmd};
+use serde::Serialize;
+use std::collections::HashMap;
+
+/// Counters of one vehicle's link.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct LinkCounters {
+    /// Sense messages published to it.
+    pub sense_sent: u64,
+    /// Cmd messages that arrived (valid or not).
+    pub cmd_received: u64,
+    /// Cmd messages accepted.
+    pub cmd_accepted: u64,
+    /// Rejected by the decoder or for the wrong id or a tick from the future.
+    pub cmd_rejected: u64,
+    /// For a tick the world had already passed.
+    pub cmd_late: u64,
+    /// For a tick already answered.
+    pub cmd_duplicate: u64,
+    /// With a wheel speed beyond v_max (clamped, then accepted).
+    pub cmd_clamped: u64,
+    /// Samples with no accepted command by the deadline.
+    pub cmd_lost: u64,
+    /// Times the vehicle was stopped for want of commands.
+    pub stale_stops: u64,
+}
+
+/// What became of one offered message.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// Accepted for the current tick.
+    Fresh,
+    /// Accepted, for an earlier tick (realtime only).
+    Accepted,
+    /// Counted and dropped; the reason.
+    Dropped(&'static str),
+}
+
+/// The world's inbox.
+#[derive(Debug)]
+pub struct Inbox {
+    run: RunName,
+    index_of: HashMap<u32, usize>,
+    v_max: f64,
+    accept_late: bool,
+    tick: u64,
+    pending: Vec<Option<WheelSpeeds>>,
+    fresh: Vec<bool>,
+    last_tick: Vec<Option<u64>>,
+    alive: Vec<bool>,
+    /// Per-vehicle counters, in scenario order.
+    pub counters: Vec<LinkCounters>,
+    /// Messages on a cmd key of no vehicle of this run.
+    pub unknown: u64,
+}
+
+impl Inbox {
+    /// An inbox for these vehicle ids; `accept_late` keeps commands for past ticks (realtime).
+    pub fn new(run: RunName, ids: &[u32], v_max: f64, accept_late: bool) -> Self {
+        let n = ids.len();
+        Self {
+            run,
+            index_of: ids.iter().enumerate().map(|(i, id)| (*id, i)).collect(),
+            v_max,
+            accept_late,
+            tick: 0,
+            pending: vec![None; n],
+            fresh: vec![false; n],
+            last_tick: vec![None; n],
+            alive: vec![false; n],
+            counters: vec![LinkCounters::default(); n],
+            unknown: 0,
+        }
+    }
+
+    /// Index of a vehicle id.
+    pub fn index(&self, id: u32) -> Option<usize> {
+        self.index_of.get(&id).copied()
+    }
+
+    /// Starts tick k: only commands for k count as fresh from now on.
+    pub fn begin_tick(&mut self, k: u64) {
+        self.tick = k;
+        self.fresh.fill(false);
+    }
+
+    /// Marks a vehicle's agent alive or gone.
+    pub fn set_alive(&mut self, i: usize, alive: bool) {
+        self.alive[i] = alive;
+    }
+
+    /// Whether a vehicle's agent is alive.
+    pub fn is_alive(&self, i: usize) -> bool {
+        self.alive[i]
+    }
+
+    /// Number of live agents.
+    pub fn alive_count(&self) -> usize {
+        self.alive.iter().filter(|a| **a).count()
+    }
+
+    /// Whether every live agent has answered the current tick.
+    pub fn all_alive_answered(&self) -> bool {
+        self.alive.iter().zip(&self.fresh).all(|(a, f)| !*a || *f)
+    }
+
+    /// Takes each vehicle's command accepted since the last call.
+    pub fn take(&mut self) -> Vec<Option<WheelSpeeds>> {
+        std::mem::replace(&mut self.pending, vec![None; self.fresh.len()])
+    }
+
+    /// Offers one message that arrived on `key`.
+    pub fn offer(&mut self, key: &str, payload: &[u8]) -> Verdict {
+        let Some(id) = keys::id_of(key, &self.run, "cmd") else {
+            self.unknown += 1;
+            return Verdict::Dropped("not a cmd key of this run");
+        };
+        let Some(i) = self.index(id.0) else {
+            self.unknown += 1;
+            return Verdict::Dropped("no such vehicle");
+        };
+        let c = &mut self.counters[i];
+        c.cmd_received += 1;
+        let cmd = match wire::decode::<Cmd>(payload) {
+            Ok(cmd) => cmd,
+            Err(_) => {
+                c.cmd_rejected += 1;
+                return Verdict::Dropped("malformed");
+            }
+        };
+        if cmd.id != id.0 {
+            c.cmd_rejected += 1;
+            return Verdict::Dropped("payload is for another vehicle");
+        }
+        if cmd.tick > self.tick {
+            c.cmd_rejected += 1;
+            return Verdict::Dropped("tick from the future");
+        }
+        if self.last_tick[i].is_some_and(|t| cmd.tick <= t) {
+            c.cmd_duplicate += 1;
+            return Verdict::Dropped("tick already answered");
+        }
+        let fresh = cmd.tick == self.tick;
+        if !fresh && !self.accept_late {
+            c.cmd_late += 1;
+            return Verdict::Dropped("late");
+        }
+        let v = self.v_max;
+        let mut u = WheelSpeeds::new(cmd.u1, cmd.u2);
+        if u.max_abs() > v {
+            c.cmd_clamped += 1;
+            u = WheelSpeeds::new(u.left.clamp(-v, v), u.right.clamp(-v, v));
+        }
+        c.cmd_accepted += 1;
+        self.last_tick[i] = Some(cmd.tick);
+        self.pending[i] = Some(u);
+        if fresh {
+            self.fresh[i] = true;
+            Verdict::Fresh
+        } else {
+            Verdict::Accepted
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use scentswarm_common::wire::{Sense, WIRE_VERSION, encode};
+
+    fn inbox(late: bool) -> Inbox {
+        Inbox::new("r".parse().expect("valid"), &[4, 9], 0.45, late)
+    }
+
+    fn cmd(id: u32, tick: u64, u1: f64) -> Vec<u8> {
+        encode(&Cmd { version: WIRE_VERSION, id, tick, u1, u2: 0.1 })
+    }
+
+    #[test]
+    fn accepts_counts_and_rejects() {
+        let mut b = inbox(false);
+        b.begin_tick(3);
+        assert_eq!(b.offer("swarm/r/cmd/4", &cmd(4, 3, 0.2)), Verdict::Fresh);
+        assert_eq!(b.offer("swarm/r/cmd/4", &cmd(4, 3, 0.2)), Verdict::Dropped("tick already answered"));
+        assert_eq!(b.offer("swarm/r/cmd/9", &cmd(4, 3, 0.2)), Verdict::Dropped("payload is for another vehicle"));
+        assert_eq!(b.offer("swarm/r/cmd/9", &cmd(9, 4, 0.2)), Verdict::Dropped("tick from the future"));
+        assert_eq!(b.offer("swarm/r/cmd/9", &cmd(9, 2, 0.2)), Verdict::Dropped("late"));
+        assert_eq!(b.offer("swarm/r/cmd/5", &cmd(5, 3, 0.2)), Verdict::Dropped("no such vehicle"));
+        let sense = encode(&Sense { version: WIRE_VERSION, id: 9, tick: 3, t: 3.0, goal_bearing: 0.0, contact: None });
+        assert_eq!(b.offer("swarm/r/cmd/9", &sense), Verdict::Dropped("malformed"));
+        assert_eq!(b.offer("swarm/r/cmd/9", &cmd(9, 3, 7.0)), Verdict::Fresh);
+        let taken = b.take();
+        assert_eq!(taken[0], Some(WheelSpeeds::new(0.2, 0.1)));
+        assert_eq!(taken[1], Some(WheelSpeeds::new(0.45, 0.1)), "clamped to v_max");
+        assert_eq!(b.counters[1].cmd_clamped, 1);
+        assert_eq!(b.counters[1].cmd_rejected, 3);
+        assert_eq!(b.counters[0].cmd_duplicate, 1);
+        assert_eq!(b.unknown, 1);
+        assert_eq!(b.take(), vec![None, None], "taken once");
+    }
+
+    #[test]
+    fn realtime_keeps_late_commands_and_lockstep_waits_for_the_living() {
+        let mut b = inbox(true);
+        b.set_alive(0, true);
+        b.begin_tick(5);
+        assert!(!b.all_alive_answered());
+        assert_eq!(b.offer("swarm/r/cmd/4", &cmd(4, 4, 0.1)), Verdict::Accepted);
+        assert!(!b.all_alive_answered(), "a late answer is not this tick's");
+        assert_eq!(b.offer("swarm/r/cmd/4", &cmd(4, 5, 0.1)), Verdict::Fresh);
+        assert!(b.all_alive_answered(), "vehicle 9 has no agent, so it is not waited for");
+    }
+}

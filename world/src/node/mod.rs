@@ -1,0 +1,443 @@
+//! The world as a Zenoh process (spec §5): serves spawn records, publishes each
+//! vehicle's Sense every sample, takes Cmds, applies the zero-order hold and the
+//! `cmd_timeout` failsafe, publishes poses, answers `world/state`, watches the
+//! agents' liveliness, and records the run like `scentswarm sim`.
+//!
+//! The physics is [`crate::World`]'s; this module is only the adapter to the network.
+
+pub mod inbox;
+pub mod router;
+pub mod state;
+
+use crate::engine::{Event, LinkLoss, World};
+use crate::metrics::RunMetrics;
+use crate::record::{Recorder, RunRecorder};
+use anyhow::Context;
+use inbox::{Inbox, Verdict};
+use scentswarm_common::keys::{self, RunName};
+use scentswarm_common::scenario::{Scenario, VehicleId};
+use scentswarm_common::spawn::SpawnRecord;
+use scentswarm_common::wire::{self, Sense, WIRE_VERSION};
+use scentswarm_common::WheelSpeeds;
+use state::{PoseJson, Timing, VehicleJson, WorldStateJson, percentile};
+use std::future::Future;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use tokio::sync::Notify;
+use zenoh::Wait;
+use zenoh::bytes::Encoding;
+use zenoh::sample::SampleKind;
+
+/// How the world's clock advances.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Clock {
+    /// Wait, up to `deadline`, for every live agent's answer to each tick.
+    Lockstep {
+        /// Longest wait for one tick's answers.
+        deadline: Duration,
+    },
+    /// One sample per T of wall time divided by `speed`; a command takes effect
+    /// from the first advance after it arrives.
+    Realtime {
+        /// Simulated seconds per wall-clock second.
+        speed: f64,
+    },
+}
+
+impl Clock {
+    fn name(&self) -> &'static str {
+        match self {
+            Clock::Lockstep { .. } => "lockstep",
+            Clock::Realtime { .. } => "realtime",
+        }
+    }
+}
+
+/// What the world runs.
+#[derive(Debug, Clone)]
+pub struct WorldOptions {
+    /// The run's name.
+    pub run: RunName,
+    /// The scenario.
+    pub scenario: Scenario,
+    /// Run directory.
+    pub out: PathBuf,
+    /// Clock.
+    pub clock: Clock,
+    /// How long to wait for every agent to appear before the first sample.
+    pub join_timeout: Duration,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    /// Every sample was taken.
+    Complete(RunMetrics),
+    /// Stopped early by the shutdown signal; records cover the samples taken.
+    Interrupted(RunMetrics),
+}
+
+/// What the callbacks share with the loop.
+struct Shared {
+    inbox: Mutex<Inbox>,
+    notify: Notify,
+    state: Mutex<Option<Vec<u8>>>,
+    liveliness: Mutex<Vec<(VehicleId, bool)>>,
+}
+
+fn lock<T>(m: &Mutex<T>) -> anyhow::Result<std::sync::MutexGuard<'_, T>> {
+    m.lock().map_err(|_| anyhow::anyhow!("a Zenoh callback panicked while holding the world's state"))
+}
+
+/// Runs the world until the scenario's end or `shutdown`.
+pub async fn run(
+    o: WorldOptions,
+    session: zenoh::Session,
+    shutdown: impl Future<Output = ()>,
+) -> anyhow::Result<Outcome> {
+    tokio::pin!(shutdown);
+    let s = &o.scenario;
+    let run = &o.run;
+    let ids: Vec<u32> = s.vehicles.iter().map(|v| v.id.0).collect();
+    let accept_late = matches!(o.clock, Clock::Realtime { .. });
+    let shared = Arc::new(Shared {
+        inbox: Mutex::new(Inbox::new(run.clone(), &ids, s.params.v_max_m_s, accept_late)),
+        notify: Notify::new(),
+        state: Mutex::new(None),
+        liveliness: Mutex::new(Vec::new()),
+    });
+    let mut recorder = RunRecorder::create(&o.out, s)
+        .with_context(|| format!("cannot write the run directory {}", o.out.display()))?;
+    let z = |what: String| move |e: zenoh::Error| anyhow::anyhow!("{what}: {e}");
+
+    // Spawn records, for exact keys and wildcards alike (each reply on its own key).
+    let spawn_records: Vec<(String, Vec<u8>)> = s
+        .vehicles
+        .iter()
+        .filter_map(|v| SpawnRecord::of(s, v.id))
+        .map(|r| (keys::world_spawn(run, r.id), serde_json::to_vec(&r).unwrap_or_default()))
+        .collect();
+    let _spawn = session
+        .declare_queryable(keys::world_spawn_all(run))
+        .callback(move |query| {
+            for (key, json) in &spawn_records {
+                let Ok(ke) = zenoh::key_expr::KeyExpr::new(key.as_str()) else { continue };
+                if query.key_expr().intersects(&ke) {
+                    let _ = query.reply(key, json.clone()).encoding(Encoding::APPLICATION_JSON).wait();
+                }
+            }
+        })
+        .await
+        .map_err(z("declare the spawn queryable".into()))?;
+
+    let state_key = keys::world_state(run);
+    let sh = Arc::clone(&shared);
+    let reply_key = state_key.clone();
+    let _state = session
+        .declare_queryable(&state_key)
+        .callback(move |query| {
+            let json = sh.state.lock().ok().and_then(|s| s.clone());
+            if let Some(json) = json {
+                let _ = query.reply(&reply_key, json).encoding(Encoding::APPLICATION_JSON).wait();
+            }
+        })
+        .await
+        .map_err(z(format!("declare {state_key}")))?;
+
+    let sh = Arc::clone(&shared);
+    let _commands = session
+        .declare_subscriber(keys::cmd_all(run))
+        .callback(move |sample| {
+            let payload = sample.payload().to_bytes();
+            if let Ok(mut inbox) = sh.inbox.lock() {
+                let verdict = inbox.offer(sample.key_expr().as_str(), &payload);
+                if verdict == Verdict::Fresh && inbox.all_alive_answered() {
+                    sh.notify.notify_one();
+                }
+            }
+        })
+        .await
+        .map_err(z("subscribe to commands".into()))?;
+
+    let sh = Arc::clone(&shared);
+    let alive_run = run.clone();
+    let _alive = session
+        .liveliness()
+        .declare_subscriber(keys::alive_all(run))
+        .history(true)
+        .callback(move |sample| {
+            let Some(id) = keys::id_of(sample.key_expr().as_str(), &alive_run, "alive") else { return };
+            let up = sample.kind() == SampleKind::Put;
+            if let Ok(mut inbox) = sh.inbox.lock() {
+                if let Some(i) = inbox.index(id.0) {
+                    inbox.set_alive(i, up);
+                    if let Ok(mut l) = sh.liveliness.lock() {
+                        l.push((id, up));
+                    }
+                }
+            }
+            sh.notify.notify_one();
+        })
+        .await
+        .map_err(z("watch liveliness".into()))?;
+
+    let mut sense_pubs = Vec::with_capacity(ids.len());
+    let mut pose_pubs = Vec::with_capacity(ids.len());
+    for v in &s.vehicles {
+        sense_pubs.push(session.declare_publisher(keys::sense(run, v.id)).await.map_err(z("declare a Sense publisher".into()))?);
+        pose_pubs.push(
+            session
+                .declare_publisher(keys::world_pose(run, v.id))
+                .encoding(Encoding::APPLICATION_JSON)
+                .await
+                .map_err(z("declare a pose publisher".into()))?,
+        );
+    }
+
+    let mut world = World::new(s);
+    let samples = s.sample_count();
+    let mut stale = vec![false; ids.len()];
+    let mut missing = vec![0u32; ids.len()];
+    let mut rtts: Vec<f64> = Vec::new();
+    let publish_state = |world: &World, phase: &'static str, stale: &[bool], rtts: &[f64], started: Instant| -> anyhow::Result<()> {
+        let inbox = lock(&shared.inbox)?;
+        let mut sorted = rtts.to_vec();
+        sorted.sort_by(f64::total_cmp);
+        let elapsed = started.elapsed().as_secs_f64();
+        let st = WorldStateJson {
+            run: run.to_string(),
+            scenario: s.name.clone(),
+            clock: o.clock.name().into(),
+            tick: world.tick(),
+            last_tick: samples,
+            t: world.time_s(),
+            phase,
+            agents_alive: inbox.alive_count(),
+            metrics: world.metrics().finish(&ids).summary,
+            faults: Vec::new(),
+            unknown_commands: inbox.unknown,
+            timing: Timing {
+                ticks: rtts.len() as u64,
+                p50_ms: percentile(&sorted, 50.0),
+                p99_ms: percentile(&sorted, 99.0),
+                ticks_per_s: if elapsed > 0.0 { world.tick() as f64 / elapsed } else { 0.0 },
+            },
+            vehicles: (0..ids.len())
+                .map(|i| VehicleJson {
+                    pose: pose_json(world, i),
+                    u1: world.held()[i].left,
+                    u2: world.held()[i].right,
+                    alive: inbox.is_alive(i),
+                    stale: stale[i],
+                    link: inbox.counters[i],
+                })
+                .collect(),
+        };
+        drop(inbox);
+        *lock(&shared.state)? = Some(serde_json::to_vec(&st)?);
+        Ok(())
+    };
+
+    // Wait for the agents.
+    let started = Instant::now();
+    publish_state(&world, "waiting", &stale, &rtts, started)?;
+    let join_deadline = tokio::time::Instant::now() + o.join_timeout;
+    loop {
+        let alive = lock(&shared.inbox)?.alive_count();
+        if alive == ids.len() {
+            break;
+        }
+        tokio::select! {
+            () = shared.notify.notified() => {}
+            () = tokio::time::sleep_until(join_deadline) => {
+                tracing::warn!("{alive} of {} agents joined within {:?}; starting without the others", ids.len(), o.join_timeout);
+                break;
+            }
+            () = &mut shutdown => {
+                let m = finish(recorder, &world, &ids, s, true)?;
+                return Ok(Outcome::Interrupted(m));
+            }
+        }
+    }
+    tracing::info!("run {run}: {} samples of {} vehicles, {} clock", samples + 1, ids.len(), o.clock.name());
+    recorder.event(&Event::RunStarted { t: 0.0, scenario: s.name.clone(), seed: s.seed, vehicles: ids.len() })?;
+
+    let started = Instant::now();
+    let period = Duration::from_secs_f64(s.sample_period_s);
+    let mut interrupted = false;
+    for k in 0..=samples {
+        drain_liveliness(&shared, &world, &mut recorder)?;
+        lock(&shared.inbox)?.begin_tick(k);
+        world.sense();
+        let t = world.time_s();
+        let tick_start = Instant::now();
+        {
+            let mut inbox = lock(&shared.inbox)?;
+            for (i, m) in world.measurements().iter().enumerate() {
+                inbox.counters[i].sense_sent += 1;
+                let msg = Sense {
+                    version: WIRE_VERSION,
+                    id: ids[i],
+                    tick: k,
+                    t,
+                    goal_bearing: m.goal_bearing,
+                    contact: m.contact.map(|c| (c.range_m, c.bearing)),
+                };
+                drop_err(sense_pubs[i].put(wire::encode(&msg)).wait());
+            }
+        }
+        // Collect the answers.
+        match o.clock {
+            Clock::Lockstep { deadline } => {
+                let until = tokio::time::Instant::now() + deadline;
+                loop {
+                    if lock(&shared.inbox)?.all_alive_answered() {
+                        break;
+                    }
+                    tokio::select! {
+                        () = shared.notify.notified() => {}
+                        () = tokio::time::sleep_until(until) => break,
+                        () = &mut shutdown => { interrupted = true; break; }
+                    }
+                }
+                rtts.push(tick_start.elapsed().as_secs_f64() * 1e3);
+            }
+            Clock::Realtime { speed } => {
+                let slot_end = started + period.div_f64(speed) * u32::try_from(k + 1).unwrap_or(u32::MAX);
+                tokio::select! {
+                    () = tokio::time::sleep_until(tokio::time::Instant::from_std(slot_end)) => {}
+                    () = &mut shutdown => interrupted = true,
+                }
+            }
+        }
+        if interrupted {
+            break;
+        }
+        // Apply the hold and the failsafe.
+        let (commands, alive): (Vec<Option<WheelSpeeds>>, Vec<bool>) = {
+            let mut inbox = lock(&shared.inbox)?;
+            let c = inbox.take();
+            let a = (0..ids.len()).map(|i| inbox.is_alive(i)).collect();
+            (c, a)
+        };
+        let mut events = Vec::new();
+        for i in 0..ids.len() {
+            let mut loss = LinkLoss { sample: !alive[i], command: false };
+            let mut stopped_now = false;
+            match commands[i] {
+                Some(u) => {
+                    missing[i] = 0;
+                    if stale[i] {
+                        stale[i] = false;
+                        events.push(Event::Resumed { t, id: VehicleId(ids[i]) });
+                    }
+                    world.hold(i, u);
+                }
+                None => {
+                    loss.command = true;
+                    missing[i] += 1;
+                    if missing[i] >= s.cmd_timeout_samples && !stale[i] {
+                        stale[i] = true;
+                        stopped_now = true;
+                        world.hold(i, WheelSpeeds::STOP);
+                        events.push(Event::StaleStop { t, id: VehicleId(ids[i]) });
+                    }
+                }
+            }
+            if loss.sample || loss.command {
+                let mut inbox = lock(&shared.inbox)?;
+                inbox.counters[i].cmd_lost += u64::from(loss.command);
+                inbox.counters[i].stale_stops += u64::from(stopped_now);
+                drop(inbox);
+                world.mark_lost(i, loss, stopped_now);
+            }
+        }
+        for e in &events {
+            recorder.event(e)?;
+        }
+        recorder.sample(&world)?;
+        for (i, p) in pose_pubs.iter().enumerate() {
+            drop_err(p.put(serde_json::to_vec(&pose_json(&world, i))?).wait());
+        }
+        if k < samples {
+            let mut physics_events = Vec::new();
+            world.advance(&mut |e| physics_events.push(e));
+            for e in &physics_events {
+                recorder.event(e)?;
+            }
+        }
+        publish_state(&world, "running", &stale, &rtts, started)?;
+    }
+    drain_liveliness(&shared, &world, &mut recorder)?;
+    publish_state(&world, "finished", &stale, &rtts, started)?;
+    write_timing(&o.out, &rtts, started, world.tick())?;
+    let metrics = finish(recorder, &world, &ids, s, interrupted)?;
+    Ok(if interrupted { Outcome::Interrupted(metrics) } else { Outcome::Complete(metrics) })
+}
+
+fn drop_err(r: zenoh::Result<()>) {
+    if let Err(e) = r {
+        tracing::warn!("publish: {e}");
+    }
+}
+
+fn pose_json(world: &World, i: usize) -> PoseJson {
+    let pose = world.poses()[i];
+    let p = world.points()[i];
+    PoseJson {
+        id: world.ids()[i].0,
+        tick: world.tick(),
+        t: world.time_s(),
+        x_c: pose.x_c,
+        y_c: pose.y_c,
+        theta: pose.theta,
+        x_p: p.x,
+        y_p: p.y,
+    }
+}
+
+fn drain_liveliness(shared: &Shared, world: &World, recorder: &mut RunRecorder) -> anyhow::Result<()> {
+    let changes: Vec<(VehicleId, bool)> = std::mem::take(&mut *lock(&shared.liveliness)?);
+    for (id, up) in changes {
+        let t = world.time_s();
+        let e = if up { Event::AgentJoined { t, id } } else { Event::AgentLeft { t, id } };
+        tracing::info!("{e:?}");
+        recorder.event(&e)?;
+    }
+    Ok(())
+}
+
+fn write_timing(out: &std::path::Path, rtts: &[f64], started: Instant, ticks: u64) -> anyhow::Result<()> {
+    let mut sorted = rtts.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let elapsed = started.elapsed().as_secs_f64();
+    let t = Timing {
+        ticks: rtts.len() as u64,
+        p50_ms: percentile(&sorted, 50.0),
+        p99_ms: percentile(&sorted, 99.0),
+        ticks_per_s: if elapsed > 0.0 { ticks as f64 / elapsed } else { 0.0 },
+    };
+    let path = out.join("timing.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&t)? + "\n")
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
+fn finish(
+    mut recorder: RunRecorder,
+    world: &World,
+    ids: &[u32],
+    s: &Scenario,
+    interrupted: bool,
+) -> anyhow::Result<RunMetrics> {
+    let t = world.time_s();
+    if interrupted {
+        recorder.event(&Event::RunInterrupted { t })?;
+    } else {
+        recorder.event(&Event::RunFinished { t, samples: world.tick() + 1 })?;
+    }
+    let metrics = world.metrics().finish(ids);
+    let title = format!("{} — seed {} (distributed)", s.name, s.seed);
+    recorder.finish(&metrics, &title, s.goal)?;
+    Ok(metrics)
+}

@@ -1,0 +1,122 @@
+//! The world's Zenoh session: by default an embedded router on loopback (so one
+//! machine needs nothing else), optionally serving Zenoh's REST plugin; or a
+//! client of outside routers.
+
+use anyhow::{Context, bail};
+use scentswarm_agent::session::{ClientOptions, client_config};
+use std::net::{SocketAddr, TcpListener};
+use std::path::PathBuf;
+use zenoh::internal::plugins::PluginsManager;
+use zenoh::internal::runtime::RuntimeBuilder;
+
+/// How the world joins the Zenoh network.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Network {
+    /// Be the router, listening on these endpoints, with the REST plugin on `rest` if given.
+    Embedded {
+        /// Endpoints to listen on (default `tcp/127.0.0.1:7447`).
+        listen: Vec<String>,
+        /// Where the REST plugin's HTTP server listens.
+        rest: Option<SocketAddr>,
+        /// A Zenoh JSON5 configuration applied first.
+        config_file: Option<PathBuf>,
+    },
+    /// Be a client of these routers.
+    Client(ClientOptions),
+}
+
+fn insert(config: &mut zenoh::Config, key: &str, json5: &str) -> anyhow::Result<()> {
+    config.insert_json5(key, json5).map_err(|e| anyhow::anyhow!("Zenoh configuration {key} = {json5}: {e}"))
+}
+
+/// Fails with one sentence if a TCP address is already taken.
+fn check_free(addr: &str, what: &str) -> anyhow::Result<()> {
+    match TcpListener::bind(addr) {
+        Ok(l) => {
+            drop(l);
+            Ok(())
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::AddrInUse => {
+            bail!("{what} {addr} is already in use (another world or router running?); choose another with --listen or --rest")
+        }
+        Err(e) => bail!("{what} {addr} cannot be opened: {e}"),
+    }
+}
+
+/// Waits up to 5 s for something to accept TCP connections on `addr`.
+async fn wait_listening(addr: SocketAddr) -> anyhow::Result<()> {
+    let deadline = tokio::time::Instant::now() + std::time::Duration::from_secs(5);
+    loop {
+        match tokio::net::TcpStream::connect(addr).await {
+            Ok(_) => return Ok(()),
+            Err(e) if tokio::time::Instant::now() >= deadline => return Err(e.into()),
+            Err(_) => tokio::time::sleep(std::time::Duration::from_millis(50)).await,
+        }
+    }
+}
+
+/// The router's configuration.
+pub fn router_config(listen: &[String], rest: Option<SocketAddr>, config_file: Option<&PathBuf>) -> anyhow::Result<zenoh::Config> {
+    let mut config = match config_file {
+        Some(p) => zenoh::Config::from_file(p)
+            .map_err(|e| anyhow::anyhow!("{}: not a usable Zenoh configuration: {e}", p.display()))?,
+        None => zenoh::Config::default(),
+    };
+    insert(&mut config, "mode", "\"router\"")?;
+    if config_file.is_none() {
+        insert(&mut config, "scouting/multicast/enabled", "false")?;
+    }
+    if !listen.is_empty() {
+        insert(&mut config, "listen/endpoints", &serde_json::to_string(listen).context("endpoints")?)?;
+    }
+    if let Some(addr) = rest {
+        insert(&mut config, "plugins/rest/http_port", &format!("\"{addr}\""))?;
+    }
+    Ok(config)
+}
+
+/// Opens the world's session.
+pub async fn open(network: &Network) -> anyhow::Result<zenoh::Session> {
+    match network {
+        Network::Client(o) => {
+            let config = client_config(o)?;
+            zenoh::open(config)
+                .await
+                .map_err(|e| anyhow::anyhow!("cannot reach a Zenoh router at {}: {e}", o.connect.join(", ")))
+        }
+        Network::Embedded { listen, rest, config_file } => {
+            for ep in listen {
+                if let Some(addr) = ep.strip_prefix("tcp/") {
+                    check_free(addr, "Zenoh endpoint")?;
+                }
+            }
+            if let Some(addr) = rest {
+                check_free(&addr.to_string(), "REST address")?;
+            }
+            let config = router_config(listen, *rest, config_file.as_ref())?;
+            let mut plugins = PluginsManager::static_plugins_only();
+            if rest.is_some() {
+                // Not `required`: Zenoh panics when a required plugin fails. We check below.
+                plugins.declare_static_plugin::<zenoh_plugin_rest::RestPlugin, &str>("rest", false);
+            }
+            let mut runtime = RuntimeBuilder::new(config)
+                .plugins_manager(plugins)
+                .build()
+                .await
+                .map_err(|e| anyhow::anyhow!("cannot build the embedded Zenoh router: {e}"))?;
+            // As zenoh::open does: the session first, then the listeners.
+            let session = zenoh::session::init(runtime.clone().into())
+                .await
+                .map_err(|e| anyhow::anyhow!("cannot open a session on the embedded router: {e}"))?;
+            runtime.start().await.map_err(|e| {
+                anyhow::anyhow!("cannot start the embedded Zenoh router on {}: {e}", listen.join(", "))
+            })?;
+            if let Some(addr) = rest {
+                wait_listening(*addr).await.with_context(|| {
+                    format!("the REST plugin did not start on {addr}")
+                })?;
+            }
+            Ok(session)
+        }
+    }
+}
