@@ -24,11 +24,17 @@ struct Args {
     /// A Zenoh JSON5 configuration file.
     #[arg(long)]
     zenoh_config: Option<PathBuf>,
+    /// Benchmark only: echo every Sense back as the Cmd, with no model.
+    #[arg(long, hide = true)]
+    echo: bool,
 }
 
 async fn shutdown_signal() {
     use tokio::signal::unix::{SignalKind, signal};
-    match (signal(SignalKind::terminate()), signal(SignalKind::interrupt())) {
+    match (
+        signal(SignalKind::terminate()),
+        signal(SignalKind::interrupt()),
+    ) {
         (Ok(mut term), Ok(mut int)) => {
             tokio::select! {
                 _ = term.recv() => {}
@@ -43,8 +49,9 @@ fn main() -> ExitCode {
     let args = Args::parse();
     tracing_subscriber::fmt()
         .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn,scentswarm_agent=info")),
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
+                tracing_subscriber::EnvFilter::new("warn,scentswarm_agent=info")
+            }),
         )
         .with_writer(std::io::stderr)
         .init();
@@ -52,7 +59,11 @@ fn main() -> ExitCode {
         eprintln!("agent: {e:#}");
         return ExitCode::FAILURE;
     }
-    let runtime = match tokio::runtime::Builder::new_multi_thread().worker_threads(1).enable_all().build() {
+    let runtime = match tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()
+    {
         Ok(rt) => rt,
         Err(e) => {
             eprintln!("agent: cannot start the async runtime: {e}");
@@ -66,7 +77,15 @@ fn main() -> ExitCode {
             open_timeout: None,
         };
         let session = session::open_client(&opts).await?;
-        let r = node::run(AgentOptions { run: args.run.clone(), id: VehicleId(args.id) }, session.clone(), shutdown_signal()).await;
+        let o = AgentOptions {
+            run: args.run.clone(),
+            id: VehicleId(args.id),
+        };
+        let r = if args.echo {
+            node::echo(o, session.clone(), shutdown_signal()).await
+        } else {
+            node::run(o, session.clone(), shutdown_signal()).await
+        };
         let _ = session.close().await;
         r
     });

@@ -36,7 +36,10 @@ fn parse_spawn(bytes: &[u8], id: VehicleId) -> anyhow::Result<SpawnRecord> {
 }
 
 /// Asks the world for the spawn record until it answers with a valid one.
-pub async fn fetch_spawn(session: &zenoh::Session, o: &AgentOptions) -> anyhow::Result<SpawnRecord> {
+pub async fn fetch_spawn(
+    session: &zenoh::Session,
+    o: &AgentOptions,
+) -> anyhow::Result<SpawnRecord> {
     let key = keys::world_spawn(&o.run, o.id);
     let mut wait = Duration::from_millis(100);
     loop {
@@ -51,7 +54,10 @@ pub async fn fetch_spawn(session: &zenoh::Session, o: &AgentOptions) -> anyhow::
                     Ok(r) => return Ok(r),
                     Err(e) => tracing::warn!("{key}: {e:#}"),
                 },
-                Err(e) => tracing::warn!("{key}: the world refused: {:?}", e.payload().try_to_string()),
+                Err(e) => tracing::warn!(
+                    "{key}: the world refused: {:?}",
+                    e.payload().try_to_string()
+                ),
             }
         }
         tracing::info!("no spawn record at {key} yet; asking again in {wait:?}");
@@ -66,11 +72,17 @@ fn measurement_of(s: &Sense, id: VehicleId) -> Result<Measurement, &'static str>
         return Err("for another vehicle");
     }
     let contact = match s.contact {
-        Some((r, a)) if r > 0.0 => Some(NeighbourContact { range_m: r, bearing: angle::wrap_two_pi(a) }),
+        Some((r, a)) if r > 0.0 => Some(NeighbourContact {
+            range_m: r,
+            bearing: angle::wrap_two_pi(a),
+        }),
         Some(_) => return Err("range not positive"),
         None => None,
     };
-    Ok(Measurement { goal_bearing: angle::wrap_two_pi(s.goal_bearing), contact })
+    Ok(Measurement {
+        goal_bearing: angle::wrap_two_pi(s.goal_bearing),
+        contact,
+    })
 }
 
 /// Runs the agent until `shutdown` resolves.
@@ -107,7 +119,11 @@ pub async fn run(
                 Ok(s) => serde_json::to_vec(&*s).unwrap_or_default(),
                 Err(_) => b"{}".to_vec(),
             };
-            if let Err(e) = query.reply(&reply_key, json).encoding(Encoding::APPLICATION_JSON).wait() {
+            if let Err(e) = query
+                .reply(&reply_key, json)
+                .encoding(Encoding::APPLICATION_JSON)
+                .wait()
+            {
                 tracing::warn!("reply on {reply_key}: {e}");
             }
         })
@@ -141,35 +157,49 @@ pub async fn run(
             },
             () = &mut shutdown => break,
         };
-        let mut st = state.lock().map_err(|_| anyhow::anyhow!("agent state poisoned"))?;
-        st.counters.received += 1;
-        let sense = match wire::decode::<Sense>(&sample.payload().to_bytes()) {
-            Ok(s) => s,
-            Err(e) => {
-                st.counters.rejected += 1;
-                tracing::debug!("rejected Sense: {e}");
-                continue;
+        // Checks and counts under the state lock; never across the publish below.
+        let checked = {
+            let mut st = state
+                .lock()
+                .map_err(|_| anyhow::anyhow!("agent state poisoned"))?;
+            st.counters.received += 1;
+            match wire::decode::<Sense>(&sample.payload().to_bytes()) {
+                Err(e) => {
+                    st.counters.rejected += 1;
+                    tracing::debug!("rejected Sense: {e}");
+                    None
+                }
+                Ok(sense) => match measurement_of(&sense, o.id) {
+                    Err(why) => {
+                        st.counters.rejected += 1;
+                        tracing::debug!("rejected Sense for tick {}: {why}", sense.tick);
+                        None
+                    }
+                    Ok(_) if last_tick.is_some_and(|t| sense.tick <= t) => {
+                        st.counters.out_of_order += 1;
+                        None
+                    }
+                    Ok(m) => Some((sense, m)),
+                },
             }
         };
-        let m = match measurement_of(&sense, o.id) {
-            Ok(m) => m,
-            Err(why) => {
-                st.counters.rejected += 1;
-                tracing::debug!("rejected Sense for tick {}: {why}", sense.tick);
-                continue;
-            }
-        };
-        if last_tick.is_some_and(|t| sense.tick <= t) {
-            st.counters.out_of_order += 1;
-            continue;
-        }
+        let Some((sense, m)) = checked else { continue };
         last_tick = Some(sense.tick);
         let u = law.command(&mut controller, &m);
-        let cmd = Cmd { version: WIRE_VERSION, id: o.id.0, tick: sense.tick, u1: u.left, u2: u.right };
+        let cmd = Cmd {
+            version: WIRE_VERSION,
+            id: o.id.0,
+            tick: sense.tick,
+            u1: u.left,
+            u2: u.right,
+        };
         if let Err(e) = publisher.put(wire::encode(&cmd)).await {
             tracing::warn!("publish {cmd_key}: {e}");
             continue;
         }
+        let mut st = state
+            .lock()
+            .map_err(|_| anyhow::anyhow!("agent state poisoned"))?;
         st.counters.answered += 1;
         st.last_sense = Some(SenseJson::from(&sense));
         st.last_cmd = Some(CmdJson::from(&cmd));
@@ -179,17 +209,68 @@ pub async fn run(
     Ok(())
 }
 
+/// The bare echo of the distributed benchmark: answers every message on
+/// `sense/{id}` with the same bytes on `cmd/{id}`, with no decoding and no model,
+/// so the benchmark can measure what Zenoh alone costs.
+pub async fn echo(
+    o: AgentOptions,
+    session: zenoh::Session,
+    shutdown: impl Future<Output = ()>,
+) -> anyhow::Result<()> {
+    tokio::pin!(shutdown);
+    let cmd_key = keys::cmd(&o.run, o.id);
+    let publisher = session
+        .declare_publisher(&cmd_key)
+        .await
+        .map_err(|e| anyhow::anyhow!("publisher {cmd_key}: {e}"))?;
+    let sense_key = keys::sense(&o.run, o.id);
+    let subscriber = session
+        .declare_subscriber(&sense_key)
+        .await
+        .map_err(|e| anyhow::anyhow!("subscribe {sense_key}: {e}"))?;
+    let alive_key = keys::alive(&o.run, o.id);
+    let _token = session
+        .liveliness()
+        .declare_token(&alive_key)
+        .await
+        .map_err(|e| anyhow::anyhow!("liveliness token {alive_key}: {e}"))?;
+    loop {
+        tokio::select! {
+            s = subscriber.recv_async() => match s {
+                Ok(sample) => {
+                    if let Err(e) = publisher.put(sample.payload().clone()).await {
+                        tracing::warn!("publish {cmd_key}: {e}");
+                    }
+                }
+                Err(_) => break,
+            },
+            () = &mut shutdown => break,
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn foreign_or_impossible_senses_are_refused() {
-        let good = Sense { version: WIRE_VERSION, id: 4, tick: 1, t: 1.0, goal_bearing: 7.0, contact: Some((2.0, -1.0)) };
+        let good = Sense {
+            version: WIRE_VERSION,
+            id: 4,
+            tick: 1,
+            t: 1.0,
+            goal_bearing: 7.0,
+            contact: Some((2.0, -1.0)),
+        };
         let m = measurement_of(&good, VehicleId(4)).expect("valid");
         assert!((0.0..std::f64::consts::TAU).contains(&m.goal_bearing));
         assert!(measurement_of(&good, VehicleId(5)).is_err());
-        let zero = Sense { contact: Some((0.0, 1.0)), ..good };
+        let zero = Sense {
+            contact: Some((0.0, 1.0)),
+            ..good
+        };
         assert!(measurement_of(&zero, VehicleId(4)).is_err());
     }
 

@@ -26,7 +26,11 @@ pub struct ClientOptions {
 
 impl Default for ClientOptions {
     fn default() -> Self {
-        Self { connect: vec![DEFAULT_ENDPOINT.to_string()], config_file: None, open_timeout: None }
+        Self {
+            connect: vec![DEFAULT_ENDPOINT.to_string()],
+            config_file: None,
+            open_timeout: None,
+        }
     }
 }
 
@@ -39,8 +43,9 @@ fn insert(config: &mut zenoh::Config, key: &str, json5: &str) -> anyhow::Result<
 /// The client configuration for these options.
 pub fn client_config(o: &ClientOptions) -> anyhow::Result<zenoh::Config> {
     let mut config = match &o.config_file {
-        Some(path) => zenoh::Config::from_file(path)
-            .map_err(|e| anyhow::anyhow!("{}: not a usable Zenoh configuration: {e}", path.display()))?,
+        Some(path) => zenoh::Config::from_file(path).map_err(|e| {
+            anyhow::anyhow!("{}: not a usable Zenoh configuration: {e}", path.display())
+        })?,
         None => zenoh::Config::default(),
     };
     if o.config_file.is_none() {
@@ -57,7 +62,9 @@ pub fn client_config(o: &ClientOptions) -> anyhow::Result<zenoh::Config> {
         let list = serde_json::to_string(&o.connect).context("endpoint list")?;
         insert(&mut config, "connect/endpoints", &list)?;
     }
-    let timeout = o.open_timeout.map_or(-1, |d| i64::try_from(d.as_millis()).unwrap_or(i64::MAX));
+    let timeout = o
+        .open_timeout
+        .map_or(-1, |d| i64::try_from(d.as_millis()).unwrap_or(i64::MAX));
     insert(&mut config, "connect/timeout_ms", &timeout.to_string())?;
     Ok(config)
 }
@@ -66,7 +73,10 @@ pub fn client_config(o: &ClientOptions) -> anyhow::Result<zenoh::Config> {
 pub async fn open_client(o: &ClientOptions) -> anyhow::Result<zenoh::Session> {
     let config = client_config(o)?;
     zenoh::open(config).await.map_err(|e| {
-        anyhow::anyhow!("cannot reach a Zenoh router at {}: {e}", o.connect.join(", "))
+        anyhow::anyhow!(
+            "cannot reach a Zenoh router at {}: {e}",
+            o.connect.join(", ")
+        )
     })
 }
 
@@ -109,12 +119,18 @@ pub fn check_zenoh_runtime(value: &str) -> anyhow::Result<()> {
         .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
         .from_str(value)
         .map_err(|e| anyhow::anyhow!("ZENOH_RUNTIME is not valid: {e}"))?;
-    let named = [("app", &pool.app), ("acc", &pool.acc), ("tx", &pool.tx), ("rx", &pool.rx), ("net", &pool.net)];
+    let named = [
+        ("app", &pool.app),
+        ("acc", &pool.acc),
+        ("tx", &pool.tx),
+        ("rx", &pool.rx),
+        ("net", &pool.net),
+    ];
     for (name, p) in named {
-        if let Some(p) = p {
-            if p.worker_threads == Some(0) || p.max_blocking_threads == Some(0) {
-                bail!("ZENOH_RUNTIME: {name} needs at least one thread");
-            }
+        if let Some(p) = p
+            && (p.worker_threads == Some(0) || p.max_blocking_threads == Some(0))
+        {
+            bail!("ZENOH_RUNTIME: {name} needs at least one thread");
         }
     }
     Ok(())
@@ -136,15 +152,26 @@ mod tests {
     #[test]
     fn lean_runtime_is_valid_and_bad_ones_are_not() {
         check_zenoh_runtime(LEAN_ZENOH_RUNTIME).expect("the launcher's value is valid");
-        check_zenoh_runtime("(rx:(handover:app),app:(worker_threads:2))").expect("the zenoh docs' form");
-        for bad in ["(", "(app:(worker_threads:0))", "(app:(workers:1))", "(foo:(worker_threads:1))", "42", "(rx:(handover:gpu))"] {
+        check_zenoh_runtime("(rx:(handover:app),app:(worker_threads:2))")
+            .expect("the zenoh docs' form");
+        for bad in [
+            "(",
+            "(app:(worker_threads:0))",
+            "(app:(workers:1))",
+            "(foo:(worker_threads:1))",
+            "42",
+            "(rx:(handover:gpu))",
+        ] {
             assert!(check_zenoh_runtime(bad).is_err(), "{bad}");
         }
     }
 
     #[test]
     fn bad_endpoints_are_named() {
-        let o = ClientOptions { connect: vec!["nonsense".into()], ..ClientOptions::default() };
+        let o = ClientOptions {
+            connect: vec!["nonsense".into()],
+            ..ClientOptions::default()
+        };
         let e = client_config(&o).expect_err("not an endpoint");
         assert!(e.to_string().contains("connect/endpoints"), "{e}");
     }

@@ -85,7 +85,11 @@ pub struct CmdJson {
 
 impl From<&Cmd> for CmdJson {
     fn from(c: &Cmd) -> Self {
-        Self { tick: c.tick, u1: c.u1, u2: c.u2 }
+        Self {
+            tick: c.tick,
+            u1: c.u1,
+            u2: c.u2,
+        }
     }
 }
 

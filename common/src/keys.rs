@@ -26,8 +26,13 @@ impl FromStr for RunName {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let ok = !s.is_empty()
             && s.len() <= 64
-            && s.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
-        if ok { Ok(Self(s.to_string())) } else { Err(BadRunName(s.to_string())) }
+            && s.bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+        if ok {
+            Ok(Self(s.to_string()))
+        } else {
+            Err(BadRunName(s.to_string()))
+        }
     }
 }
 
@@ -156,7 +161,13 @@ mod tests {
     fn ids_are_read_back_strictly() {
         let r = run();
         assert_eq!(id_of("swarm/demo/cmd/12", &r, "cmd"), Some(VehicleId(12)));
-        for bad in ["swarm/demo/cmd/", "swarm/demo/cmd/+1", "swarm/demo/cmd/1/x", "swarm/other/cmd/1", "swarm/demo/cmd/99999999999"] {
+        for bad in [
+            "swarm/demo/cmd/",
+            "swarm/demo/cmd/+1",
+            "swarm/demo/cmd/1/x",
+            "swarm/other/cmd/1",
+            "swarm/demo/cmd/99999999999",
+        ] {
             assert_eq!(id_of(bad, &r, "cmd"), None, "{bad}");
         }
     }

@@ -49,7 +49,12 @@ impl SpawnRecord {
 
     /// The control law and the vehicle's fresh controller state.
     pub fn controller(&self) -> (ControlLaw, VehicleController) {
-        let law = ControlLaw::new(self.params, self.fuzzy_and, self.kalman, self.sample_period_s);
+        let law = ControlLaw::new(
+            self.params,
+            self.fuzzy_and,
+            self.kalman,
+            self.sample_period_s,
+        );
         let state = law.spawn(self.controller, self.ekf_prior);
         (law, state)
     }

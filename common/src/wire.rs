@@ -74,7 +74,9 @@ pub enum DecodeError {
 }
 
 fn config() -> impl bincode::config::Config {
-    bincode::config::standard().with_fixed_int_encoding().with_little_endian()
+    bincode::config::standard()
+        .with_fixed_int_encoding()
+        .with_little_endian()
 }
 
 /// A message that can cross the wire.
@@ -86,16 +88,24 @@ pub trait WireMessage: Serialize + DeserializeOwned {
 impl WireMessage for Sense {
     fn first_non_finite(&self) -> Option<&'static str> {
         let (r, a) = self.contact.unwrap_or((0.0, 0.0));
-        [("t", self.t), ("goal_bearing", self.goal_bearing), ("contact.range", r), ("contact.bearing", a)]
-            .into_iter()
-            .find(|(_, v)| !v.is_finite())
-            .map(|(name, _)| name)
+        [
+            ("t", self.t),
+            ("goal_bearing", self.goal_bearing),
+            ("contact.range", r),
+            ("contact.bearing", a),
+        ]
+        .into_iter()
+        .find(|(_, v)| !v.is_finite())
+        .map(|(name, _)| name)
     }
 }
 
 impl WireMessage for Cmd {
     fn first_non_finite(&self) -> Option<&'static str> {
-        [("u1", self.u1), ("u2", self.u2)].into_iter().find(|(_, v)| !v.is_finite()).map(|(n, _)| n)
+        [("u1", self.u1), ("u2", self.u2)]
+            .into_iter()
+            .find(|(_, v)| !v.is_finite())
+            .map(|(n, _)| n)
     }
 }
 
@@ -134,7 +144,14 @@ mod tests {
     use proptest::prelude::*;
 
     fn sense() -> Sense {
-        Sense { version: WIRE_VERSION, id: 3, tick: 9, t: 9.0, goal_bearing: 1.25, contact: Some((2.5, 4.0)) }
+        Sense {
+            version: WIRE_VERSION,
+            id: 3,
+            tick: 9,
+            t: 9.0,
+            goal_bearing: 1.25,
+            contact: Some((2.5, 4.0)),
+        }
     }
 
     #[test]
@@ -143,7 +160,13 @@ mod tests {
         assert_eq!(decode::<Sense>(&encode(&s)), Ok(s));
         let none = Sense { contact: None, ..s };
         assert_eq!(decode::<Sense>(&encode(&none)), Ok(none));
-        let c = Cmd { version: WIRE_VERSION, id: 3, tick: 9, u1: 0.1, u2: -0.2 };
+        let c = Cmd {
+            version: WIRE_VERSION,
+            id: 3,
+            tick: 9,
+            u1: 0.1,
+            u2: -0.2,
+        };
         assert_eq!(decode::<Cmd>(&encode(&c)), Ok(c));
         assert!(encode(&s).len() <= MAX_MESSAGE_BYTES);
     }
@@ -154,21 +177,45 @@ mod tests {
         let mut trailing = good.clone();
         trailing.push(0);
         assert_eq!(decode::<Sense>(&trailing), Err(DecodeError::Trailing(1)));
-        assert!(matches!(decode::<Sense>(&good[..good.len() - 1]), Err(DecodeError::Malformed(_))));
+        assert!(matches!(
+            decode::<Sense>(&good[..good.len() - 1]),
+            Err(DecodeError::Malformed(_))
+        ));
         let mut version = good.clone();
         version[0] = 9;
-        assert_eq!(decode::<Sense>(&version), Err(DecodeError::Version { got: 9 }));
-        let nan = Sense { goal_bearing: f64::NAN, ..sense() };
-        assert_eq!(decode::<Sense>(&encode(&nan)), Err(DecodeError::NotFinite("goal_bearing")));
-        let inf = Cmd { version: WIRE_VERSION, id: 1, tick: 1, u1: f64::INFINITY, u2: 0.0 };
-        assert_eq!(decode::<Cmd>(&encode(&inf)), Err(DecodeError::NotFinite("u1")));
+        assert_eq!(
+            decode::<Sense>(&version),
+            Err(DecodeError::Version { got: 9 })
+        );
+        let nan = Sense {
+            goal_bearing: f64::NAN,
+            ..sense()
+        };
+        assert_eq!(
+            decode::<Sense>(&encode(&nan)),
+            Err(DecodeError::NotFinite("goal_bearing"))
+        );
+        let inf = Cmd {
+            version: WIRE_VERSION,
+            id: 1,
+            tick: 1,
+            u1: f64::INFINITY,
+            u2: 0.0,
+        };
+        assert_eq!(
+            decode::<Cmd>(&encode(&inf)),
+            Err(DecodeError::NotFinite("u1"))
+        );
         assert_eq!(decode::<Cmd>(&[]), Err(DecodeError::TooShort(0)));
         assert_eq!(decode::<Cmd>(&[0; 65]), Err(DecodeError::TooLong(65)));
         // A Sense is not a Cmd.
         assert!(decode::<Cmd>(&good).is_err());
         let mut bad_option = good.clone();
         bad_option[30] = 7; // 2 + 4 + 8 + 8 + 8 bytes in: the Option tag
-        assert!(decode::<Sense>(&bad_option).is_err(), "option tag must be 0 or 1");
+        assert!(
+            decode::<Sense>(&bad_option).is_err(),
+            "option tag must be 0 or 1"
+        );
     }
 
     proptest! {

@@ -167,5 +167,13 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     if matches!(a.target, BenchTarget::Sim | BenchTarget::All) {
         bench_sim(a)?;
     }
+    if a.target == BenchTarget::Distributed {
+        let sizes = if a.agents.is_empty() {
+            vec![10, 100, 500]
+        } else {
+            a.agents.clone()
+        };
+        crate::bench_distributed::run(&sizes, a.ticks)?;
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -17,6 +17,12 @@ pub struct Cli {
 /// The commands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Run a scenario as a world process and one agent process per vehicle, over Zenoh.
+    Up(crate::up::UpArgs),
+    /// Show the live state of a run (world and agents).
+    Status(crate::status::StatusArgs),
+    /// Run a Zenoh router (with the REST plugin if asked) for worlds that --connect.
+    Router(crate::router::RouterArgs),
     /// Run a scenario in process and write its run directory.
     Sim(SimArgs),
     /// Reproduce the paper's results over many seeds and write REPORT.md with figures.
@@ -122,7 +128,9 @@ pub enum BenchTarget {
     Controllers,
     /// Vehicle-samples per second of the in-process simulation, against N.
     Sim,
-    /// Both.
+    /// The world and agent processes over Zenoh against a bare Zenoh echo.
+    Distributed,
+    /// Controllers and simulation (not distributed).
     All,
 }
 
@@ -145,6 +153,9 @@ pub struct BenchArgs {
     /// Controller of the simulated vehicles.
     #[arg(long, value_enum, default_value_t = ControllerArg::Fuzzy)]
     pub controller: ControllerArg,
+    /// Ticks per swarm size for `distributed` (after 10 warm-up ticks).
+    #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u32).range(10..=100_000))]
+    pub ticks: u32,
 }
 
 pub use scentswarm_world::scenario_args::ValidateArgs;

@@ -2,12 +2,17 @@
 //! its parsed arguments to a result. `main` only parses flags and prints errors.
 
 pub mod bench;
+pub mod bench_distributed;
 pub mod cli;
 pub mod eval;
 pub mod export;
+pub mod procs;
 pub mod reproduce;
+pub mod router;
 pub mod sim;
 pub mod stats;
+pub mod status;
+pub mod up;
 
 use std::process::ExitCode;
 
@@ -19,6 +24,9 @@ pub fn run(cli: cli::Cli) -> anyhow::Result<ExitCode> {
         cli::Command::Eval(a) => eval::run(&a),
         cli::Command::Export(a) => export::run(&a),
         cli::Command::Bench(a) => bench::run(&a),
+        cli::Command::Up(a) => up::run(&a),
+        cli::Command::Router(a) => router::run(&a),
+        cli::Command::Status(a) => status::run(&a),
         cli::Command::Validate(a) => scentswarm_world::scenario_args::validate(&a),
     }
 }

@@ -1,11 +1,11 @@
 //! `scentswarm sim`: run a scenario in process, with a progress bar, into a run directory.
 
 use crate::cli::SimArgs;
-use scentswarm_world::scenario_args;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use scentswarm_world::metrics::Summary;
 use scentswarm_world::record::RunRecorder;
+use scentswarm_world::scenario_args;
 use scentswarm_world::{RunMetrics, Simulation};
 use std::process::ExitCode;
 

@@ -36,7 +36,7 @@ struct Args {
     #[arg(long, value_enum, default_value_t = ClockArg::Lockstep)]
     clock: ClockArg,
     /// Speed factor of the realtime clock (simulated seconds per second).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     speed: f64,
     /// Longest wait for one lockstep tick's answers, ms.
     #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(1..=600_000))]
@@ -60,7 +60,10 @@ struct Args {
 
 async fn shutdown_signal() {
     use tokio::signal::unix::{SignalKind, signal};
-    match (signal(SignalKind::terminate()), signal(SignalKind::interrupt())) {
+    match (
+        signal(SignalKind::terminate()),
+        signal(SignalKind::interrupt()),
+    ) {
         (Ok(mut term), Ok(mut int)) => {
             tokio::select! {
                 _ = term.recv() => {}
@@ -74,7 +77,9 @@ async fn shutdown_signal() {
 fn run(args: Args) -> anyhow::Result<ExitCode> {
     let scenario = scenario_args::resolve(&args.scenario)?;
     let clock = match args.clock {
-        ClockArg::Lockstep => Clock::Lockstep { deadline: Duration::from_millis(args.deadline_ms) },
+        ClockArg::Lockstep => Clock::Lockstep {
+            deadline: Duration::from_millis(args.deadline_ms),
+        },
         ClockArg::Realtime => {
             anyhow::ensure!(
                 args.speed.is_finite() && args.speed > 0.0 && args.speed <= 1e6,
@@ -85,9 +90,16 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
     };
     let network = if args.connect.is_empty() {
-        Network::Embedded { listen: args.listen.clone(), rest: args.rest, config_file: args.zenoh_config.clone() }
+        Network::Embedded {
+            listen: args.listen.clone(),
+            rest: args.rest,
+            config_file: args.zenoh_config.clone(),
+        }
     } else {
-        anyhow::ensure!(args.rest.is_none(), "--rest needs the embedded router; it cannot be combined with --connect");
+        anyhow::ensure!(
+            args.rest.is_none(),
+            "--rest needs the embedded router; it cannot be combined with --connect"
+        );
         Network::Client(ClientOptions {
             connect: args.connect.clone(),
             config_file: args.zenoh_config.clone(),
@@ -101,7 +113,8 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
         .build()
         .map_err(|e| anyhow::anyhow!("cannot start the async runtime: {e}"))?;
     rt.block_on(async {
-        let session = router::open(&network).await?;
+        let ws = router::open(&network).await?;
+        let session = ws.session.clone();
         let opts = WorldOptions {
             run: args.run.clone(),
             scenario,
@@ -109,12 +122,15 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
             clock,
             join_timeout: Duration::from_secs(args.join_timeout_s),
         };
-        let outcome = node::run(opts, session.clone(), shutdown_signal()).await;
-        let _ = session.close().await;
+        let outcome = node::run(opts, session, shutdown_signal()).await;
+        ws.close().await;
         match outcome? {
             Outcome::Complete(_) => Ok(ExitCode::SUCCESS),
             Outcome::Interrupted(_) => {
-                eprintln!("world: interrupted; the run directory {} covers the samples taken", args.out.display());
+                eprintln!(
+                    "world: interrupted; the run directory {} covers the samples taken",
+                    args.out.display()
+                );
                 Ok(ExitCode::from(130))
             }
         }
@@ -125,8 +141,9 @@ fn main() -> ExitCode {
     let args = Args::parse();
     tracing_subscriber::fmt()
         .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn,scentswarm_world=info")),
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
+                tracing_subscriber::EnvFilter::new("warn,scentswarm_world=info")
+            }),
         )
         .with_writer(std::io::stderr)
         .init();

@@ -2,7 +2,7 @@
 //! overshoot and link losses, accumulated sample by sample.
 
 use scentswarm_common::{Point, Pose, WheelSpeeds};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 
 /// Distance from the goal that counts as arrived, metres.
@@ -11,7 +11,7 @@ pub const ARRIVAL_RADIUS_M: f64 = 2.0;
 pub const SUCCESS_DISTANCE_RATIO: f64 = 0.25;
 
 /// Per-vehicle figures.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct VehicleMetrics {
     /// Distance of P to the goal at t = 0, m.
     pub initial_distance_m: f64,
@@ -82,7 +82,7 @@ pub struct MetricsAccumulator {
 }
 
 /// Swarm-wide figures.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Number of vehicles.
     pub vehicles: usize,
@@ -133,7 +133,7 @@ pub struct Summary {
 }
 
 /// What metrics.json holds.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunMetrics {
     /// Swarm-wide figures.
     pub summary: Summary,

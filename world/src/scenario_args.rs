@@ -58,7 +58,7 @@ pub struct ScenarioArgs {
     #[arg(long, value_enum)]
     pub noise: Option<NoiseArg>,
     /// Simulated duration in seconds (a whole number of sample periods).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
 }
 
@@ -69,7 +69,6 @@ pub struct ValidateArgs {
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
 }
-
 
 /// A built-in name, or else a file path.
 pub fn load(name_or_path: &str) -> anyhow::Result<Scenario> {

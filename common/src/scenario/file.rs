@@ -60,11 +60,19 @@ pub struct VehicleFile {
     pub y_m: f64,
     /// Heading, degrees counter-clockwise from the x axis (0 when neither it nor
     /// `theta_rad` is given).
-    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "finite_opt")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "finite_opt"
+    )]
     pub theta_deg: Option<f64>,
     /// Heading in radians, instead of `theta_deg`. The resolved scenario.toml uses it,
     /// so that reading the file back gives every heading bit for bit.
-    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "finite_opt")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "finite_opt"
+    )]
     pub theta_rad: Option<Spanned<f64>>,
     /// Controller; the scenario's `controller` when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -131,7 +139,10 @@ impl FiniteValue for Spanned<f64> {
         if v.get_ref().is_finite() {
             Ok(v)
         } else {
-            Err(de::Error::custom(format!("must be a finite number, got {}", v.get_ref())))
+            Err(de::Error::custom(format!(
+                "must be a finite number, got {}",
+                v.get_ref()
+            )))
         }
     }
 }
@@ -372,7 +383,11 @@ pub fn parse(file: &str, text: &str, default_name: &str) -> Result<Scenario, Sce
                 };
                 s.vehicles.push(VehicleSpec {
                     id: VehicleId(id),
-                    pose: Pose { x_c: v.x_m, y_c: v.y_m, theta },
+                    pose: Pose {
+                        x_c: v.x_m,
+                        y_c: v.y_m,
+                        theta,
+                    },
                     controller: v.controller.unwrap_or(raw.controller),
                 });
             }

@@ -180,7 +180,13 @@ mod tests {
     }
 
     fn cmd(id: u32, tick: u64, u1: f64) -> Vec<u8> {
-        encode(&Cmd { version: WIRE_VERSION, id, tick, u1, u2: 0.1 })
+        encode(&Cmd {
+            version: WIRE_VERSION,
+            id,
+            tick,
+            u1,
+            u2: 0.1,
+        })
     }
 
     #[test]
@@ -188,17 +194,46 @@ mod tests {
         let mut b = inbox(false);
         b.begin_tick(3);
         assert_eq!(b.offer("swarm/r/cmd/4", &cmd(4, 3, 0.2)), Verdict::Fresh);
-        assert_eq!(b.offer("swarm/r/cmd/4", &cmd(4, 3, 0.2)), Verdict::Dropped("tick already answered"));
-        assert_eq!(b.offer("swarm/r/cmd/9", &cmd(4, 3, 0.2)), Verdict::Dropped("payload is for another vehicle"));
-        assert_eq!(b.offer("swarm/r/cmd/9", &cmd(9, 4, 0.2)), Verdict::Dropped("tick from the future"));
-        assert_eq!(b.offer("swarm/r/cmd/9", &cmd(9, 2, 0.2)), Verdict::Dropped("late"));
-        assert_eq!(b.offer("swarm/r/cmd/5", &cmd(5, 3, 0.2)), Verdict::Dropped("no such vehicle"));
-        let sense = encode(&Sense { version: WIRE_VERSION, id: 9, tick: 3, t: 3.0, goal_bearing: 0.0, contact: None });
-        assert_eq!(b.offer("swarm/r/cmd/9", &sense), Verdict::Dropped("malformed"));
+        assert_eq!(
+            b.offer("swarm/r/cmd/4", &cmd(4, 3, 0.2)),
+            Verdict::Dropped("tick already answered")
+        );
+        assert_eq!(
+            b.offer("swarm/r/cmd/9", &cmd(4, 3, 0.2)),
+            Verdict::Dropped("payload is for another vehicle")
+        );
+        assert_eq!(
+            b.offer("swarm/r/cmd/9", &cmd(9, 4, 0.2)),
+            Verdict::Dropped("tick from the future")
+        );
+        assert_eq!(
+            b.offer("swarm/r/cmd/9", &cmd(9, 2, 0.2)),
+            Verdict::Dropped("late")
+        );
+        assert_eq!(
+            b.offer("swarm/r/cmd/5", &cmd(5, 3, 0.2)),
+            Verdict::Dropped("no such vehicle")
+        );
+        let sense = encode(&Sense {
+            version: WIRE_VERSION,
+            id: 9,
+            tick: 3,
+            t: 3.0,
+            goal_bearing: 0.0,
+            contact: None,
+        });
+        assert_eq!(
+            b.offer("swarm/r/cmd/9", &sense),
+            Verdict::Dropped("malformed")
+        );
         assert_eq!(b.offer("swarm/r/cmd/9", &cmd(9, 3, 7.0)), Verdict::Fresh);
         let taken = b.take();
         assert_eq!(taken[0], Some(WheelSpeeds::new(0.2, 0.1)));
-        assert_eq!(taken[1], Some(WheelSpeeds::new(0.45, 0.1)), "clamped to v_max");
+        assert_eq!(
+            taken[1],
+            Some(WheelSpeeds::new(0.45, 0.1)),
+            "clamped to v_max"
+        );
         assert_eq!(b.counters[1].cmd_clamped, 1);
         assert_eq!(b.counters[1].cmd_rejected, 3);
         assert_eq!(b.counters[0].cmd_duplicate, 1);
@@ -215,6 +250,9 @@ mod tests {
         assert_eq!(b.offer("swarm/r/cmd/4", &cmd(4, 4, 0.1)), Verdict::Accepted);
         assert!(!b.all_alive_answered(), "a late answer is not this tick's");
         assert_eq!(b.offer("swarm/r/cmd/4", &cmd(4, 5, 0.1)), Verdict::Fresh);
-        assert!(b.all_alive_answered(), "vehicle 9 has no agent, so it is not waited for");
+        assert!(
+            b.all_alive_answered(),
+            "vehicle 9 has no agent, so it is not waited for"
+        );
     }
 }

@@ -14,20 +14,24 @@ use crate::metrics::RunMetrics;
 use crate::record::{Recorder, RunRecorder};
 use anyhow::Context;
 use inbox::{Inbox, Verdict};
+use scentswarm_common::WheelSpeeds;
 use scentswarm_common::keys::{self, RunName};
 use scentswarm_common::scenario::{Scenario, VehicleId};
 use scentswarm_common::spawn::SpawnRecord;
 use scentswarm_common::wire::{self, Sense, WIRE_VERSION};
-use scentswarm_common::WheelSpeeds;
 use state::{PoseJson, Timing, VehicleJson, WorldStateJson, percentile};
 use std::future::Future;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use tokio::sync::Notify;
 use zenoh::Wait;
 use zenoh::bytes::Encoding;
 use zenoh::sample::SampleKind;
+
+/// Longest age of the `world/state` answer while a run is going, wall time.
+pub const STATE_REFRESH: Duration = Duration::from_millis(100);
 
 /// How the world's clock advances.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -87,7 +91,8 @@ struct Shared {
 }
 
 fn lock<T>(m: &Mutex<T>) -> anyhow::Result<std::sync::MutexGuard<'_, T>> {
-    m.lock().map_err(|_| anyhow::anyhow!("a Zenoh callback panicked while holding the world's state"))
+    m.lock()
+        .map_err(|_| anyhow::anyhow!("a Zenoh callback panicked while holding the world's state"))
 }
 
 /// Runs the world until the scenario's end or `shutdown`.
@@ -102,7 +107,12 @@ pub async fn run(
     let ids: Vec<u32> = s.vehicles.iter().map(|v| v.id.0).collect();
     let accept_late = matches!(o.clock, Clock::Realtime { .. });
     let shared = Arc::new(Shared {
-        inbox: Mutex::new(Inbox::new(run.clone(), &ids, s.params.v_max_m_s, accept_late)),
+        inbox: Mutex::new(Inbox::new(
+            run.clone(),
+            &ids,
+            s.params.v_max_m_s,
+            accept_late,
+        )),
         notify: Notify::new(),
         state: Mutex::new(None),
         liveliness: Mutex::new(Vec::new()),
@@ -116,15 +126,25 @@ pub async fn run(
         .vehicles
         .iter()
         .filter_map(|v| SpawnRecord::of(s, v.id))
-        .map(|r| (keys::world_spawn(run, r.id), serde_json::to_vec(&r).unwrap_or_default()))
+        .map(|r| {
+            (
+                keys::world_spawn(run, r.id),
+                serde_json::to_vec(&r).unwrap_or_default(),
+            )
+        })
         .collect();
     let _spawn = session
         .declare_queryable(keys::world_spawn_all(run))
         .callback(move |query| {
             for (key, json) in &spawn_records {
-                let Ok(ke) = zenoh::key_expr::KeyExpr::new(key.as_str()) else { continue };
+                let Ok(ke) = zenoh::key_expr::KeyExpr::new(key.as_str()) else {
+                    continue;
+                };
                 if query.key_expr().intersects(&ke) {
-                    let _ = query.reply(key, json.clone()).encoding(Encoding::APPLICATION_JSON).wait();
+                    let _ = query
+                        .reply(key, json.clone())
+                        .encoding(Encoding::APPLICATION_JSON)
+                        .wait();
                 }
             }
         })
@@ -139,7 +159,10 @@ pub async fn run(
         .callback(move |query| {
             let json = sh.state.lock().ok().and_then(|s| s.clone());
             if let Some(json) = json {
-                let _ = query.reply(&reply_key, json).encoding(Encoding::APPLICATION_JSON).wait();
+                let _ = query
+                    .reply(&reply_key, json)
+                    .encoding(Encoding::APPLICATION_JSON)
+                    .wait();
             }
         })
         .await
@@ -167,14 +190,16 @@ pub async fn run(
         .declare_subscriber(keys::alive_all(run))
         .history(true)
         .callback(move |sample| {
-            let Some(id) = keys::id_of(sample.key_expr().as_str(), &alive_run, "alive") else { return };
+            let Some(id) = keys::id_of(sample.key_expr().as_str(), &alive_run, "alive") else {
+                return;
+            };
             let up = sample.kind() == SampleKind::Put;
-            if let Ok(mut inbox) = sh.inbox.lock() {
-                if let Some(i) = inbox.index(id.0) {
-                    inbox.set_alive(i, up);
-                    if let Ok(mut l) = sh.liveliness.lock() {
-                        l.push((id, up));
-                    }
+            if let Ok(mut inbox) = sh.inbox.lock()
+                && let Some(i) = inbox.index(id.0)
+            {
+                inbox.set_alive(i, up);
+                if let Ok(mut l) = sh.liveliness.lock() {
+                    l.push((id, up));
                 }
             }
             sh.notify.notify_one();
@@ -185,14 +210,28 @@ pub async fn run(
     let mut sense_pubs = Vec::with_capacity(ids.len());
     let mut pose_pubs = Vec::with_capacity(ids.len());
     for v in &s.vehicles {
-        sense_pubs.push(session.declare_publisher(keys::sense(run, v.id)).await.map_err(z("declare a Sense publisher".into()))?);
-        pose_pubs.push(
+        sense_pubs.push(
             session
-                .declare_publisher(keys::world_pose(run, v.id))
-                .encoding(Encoding::APPLICATION_JSON)
+                .declare_publisher(keys::sense(run, v.id))
                 .await
-                .map_err(z("declare a pose publisher".into()))?,
+                .map_err(z("declare a Sense publisher".into()))?,
         );
+        let publisher = session
+            .declare_publisher(keys::world_pose(run, v.id))
+            .encoding(Encoding::APPLICATION_JSON)
+            .await
+            .map_err(z("declare a pose publisher".into()))?;
+        // Poses are built and routed only while someone subscribes to them: with
+        // 500 vehicles that is a third of the router's work per tick saved.
+        let watched = Arc::new(AtomicBool::new(false));
+        let w = Arc::clone(&watched);
+        publisher
+            .matching_listener()
+            .callback(move |m| w.store(m.matching(), Ordering::Relaxed))
+            .background()
+            .await
+            .map_err(z("watch pose subscribers".into()))?;
+        pose_pubs.push((publisher, watched));
     }
 
     let mut world = World::new(s);
@@ -200,7 +239,22 @@ pub async fn run(
     let mut stale = vec![false; ids.len()];
     let mut missing = vec![0u32; ids.len()];
     let mut rtts: Vec<f64> = Vec::new();
-    let publish_state = |world: &World, phase: &'static str, stale: &[bool], rtts: &[f64], started: Instant| -> anyhow::Result<()> {
+    // The JSON state is rebuilt at most every STATE_REFRESH (and on every phase
+    // change), not every tick: queries come a few times a second at most.
+    let mut last_state: Option<(Instant, &'static str)> = None;
+    let mut publish_state = |world: &World,
+                             phase: &'static str,
+                             stale: &[bool],
+                             rtts: &[f64],
+                             started: Instant|
+     -> anyhow::Result<()> {
+        if let Some((at, was)) = last_state
+            && was == phase
+            && at.elapsed() < STATE_REFRESH
+        {
+            return Ok(());
+        }
+        last_state = Some((Instant::now(), phase));
         let inbox = lock(&shared.inbox)?;
         let mut sorted = rtts.to_vec();
         sorted.sort_by(f64::total_cmp);
@@ -221,7 +275,11 @@ pub async fn run(
                 ticks: rtts.len() as u64,
                 p50_ms: percentile(&sorted, 50.0),
                 p99_ms: percentile(&sorted, 99.0),
-                ticks_per_s: if elapsed > 0.0 { world.tick() as f64 / elapsed } else { 0.0 },
+                ticks_per_s: if elapsed > 0.0 {
+                    world.tick() as f64 / elapsed
+                } else {
+                    0.0
+                },
             },
             vehicles: (0..ids.len())
                 .map(|i| VehicleJson {
@@ -260,8 +318,18 @@ pub async fn run(
             }
         }
     }
-    tracing::info!("run {run}: {} samples of {} vehicles, {} clock", samples + 1, ids.len(), o.clock.name());
-    recorder.event(&Event::RunStarted { t: 0.0, scenario: s.name.clone(), seed: s.seed, vehicles: ids.len() })?;
+    tracing::info!(
+        "run {run}: {} samples of {} vehicles, {} clock",
+        samples + 1,
+        ids.len(),
+        o.clock.name()
+    );
+    recorder.event(&Event::RunStarted {
+        t: 0.0,
+        scenario: s.name.clone(),
+        seed: s.seed,
+        vehicles: ids.len(),
+    })?;
 
     let started = Instant::now();
     let period = Duration::from_secs_f64(s.sample_period_s);
@@ -304,7 +372,8 @@ pub async fn run(
                 rtts.push(tick_start.elapsed().as_secs_f64() * 1e3);
             }
             Clock::Realtime { speed } => {
-                let slot_end = started + period.div_f64(speed) * u32::try_from(k + 1).unwrap_or(u32::MAX);
+                let slot_end =
+                    started + period.div_f64(speed) * u32::try_from(k + 1).unwrap_or(u32::MAX);
                 tokio::select! {
                     () = tokio::time::sleep_until(tokio::time::Instant::from_std(slot_end)) => {}
                     () = &mut shutdown => interrupted = true,
@@ -323,14 +392,20 @@ pub async fn run(
         };
         let mut events = Vec::new();
         for i in 0..ids.len() {
-            let mut loss = LinkLoss { sample: !alive[i], command: false };
+            let mut loss = LinkLoss {
+                sample: !alive[i],
+                command: false,
+            };
             let mut stopped_now = false;
             match commands[i] {
                 Some(u) => {
                     missing[i] = 0;
                     if stale[i] {
                         stale[i] = false;
-                        events.push(Event::Resumed { t, id: VehicleId(ids[i]) });
+                        events.push(Event::Resumed {
+                            t,
+                            id: VehicleId(ids[i]),
+                        });
                     }
                     world.hold(i, u);
                 }
@@ -341,7 +416,10 @@ pub async fn run(
                         stale[i] = true;
                         stopped_now = true;
                         world.hold(i, WheelSpeeds::STOP);
-                        events.push(Event::StaleStop { t, id: VehicleId(ids[i]) });
+                        events.push(Event::StaleStop {
+                            t,
+                            id: VehicleId(ids[i]),
+                        });
                     }
                 }
             }
@@ -357,8 +435,10 @@ pub async fn run(
             recorder.event(e)?;
         }
         recorder.sample(&world)?;
-        for (i, p) in pose_pubs.iter().enumerate() {
-            drop_err(p.put(serde_json::to_vec(&pose_json(&world, i))?).wait());
+        for (i, (p, watched)) in pose_pubs.iter().enumerate() {
+            if watched.load(Ordering::Relaxed) {
+                drop_err(p.put(serde_json::to_vec(&pose_json(&world, i))?).wait());
+            }
         }
         if k < samples {
             let mut physics_events = Vec::new();
@@ -373,7 +453,11 @@ pub async fn run(
     publish_state(&world, "finished", &stale, &rtts, started)?;
     write_timing(&o.out, &rtts, started, world.tick())?;
     let metrics = finish(recorder, &world, &ids, s, interrupted)?;
-    Ok(if interrupted { Outcome::Interrupted(metrics) } else { Outcome::Complete(metrics) })
+    Ok(if interrupted {
+        Outcome::Interrupted(metrics)
+    } else {
+        Outcome::Complete(metrics)
+    })
 }
 
 fn drop_err(r: zenoh::Result<()>) {
@@ -397,18 +481,31 @@ fn pose_json(world: &World, i: usize) -> PoseJson {
     }
 }
 
-fn drain_liveliness(shared: &Shared, world: &World, recorder: &mut RunRecorder) -> anyhow::Result<()> {
+fn drain_liveliness(
+    shared: &Shared,
+    world: &World,
+    recorder: &mut RunRecorder,
+) -> anyhow::Result<()> {
     let changes: Vec<(VehicleId, bool)> = std::mem::take(&mut *lock(&shared.liveliness)?);
     for (id, up) in changes {
         let t = world.time_s();
-        let e = if up { Event::AgentJoined { t, id } } else { Event::AgentLeft { t, id } };
+        let e = if up {
+            Event::AgentJoined { t, id }
+        } else {
+            Event::AgentLeft { t, id }
+        };
         tracing::info!("{e:?}");
         recorder.event(&e)?;
     }
     Ok(())
 }
 
-fn write_timing(out: &std::path::Path, rtts: &[f64], started: Instant, ticks: u64) -> anyhow::Result<()> {
+fn write_timing(
+    out: &std::path::Path,
+    rtts: &[f64],
+    started: Instant,
+    ticks: u64,
+) -> anyhow::Result<()> {
     let mut sorted = rtts.to_vec();
     sorted.sort_by(f64::total_cmp);
     let elapsed = started.elapsed().as_secs_f64();
@@ -416,7 +513,11 @@ fn write_timing(out: &std::path::Path, rtts: &[f64], started: Instant, ticks: u6
         ticks: rtts.len() as u64,
         p50_ms: percentile(&sorted, 50.0),
         p99_ms: percentile(&sorted, 99.0),
-        ticks_per_s: if elapsed > 0.0 { ticks as f64 / elapsed } else { 0.0 },
+        ticks_per_s: if elapsed > 0.0 {
+            ticks as f64 / elapsed
+        } else {
+            0.0
+        },
     };
     let path = out.join("timing.json");
     std::fs::write(&path, serde_json::to_string_pretty(&t)? + "\n")
@@ -434,7 +535,10 @@ fn finish(
     if interrupted {
         recorder.event(&Event::RunInterrupted { t })?;
     } else {
-        recorder.event(&Event::RunFinished { t, samples: world.tick() + 1 })?;
+        recorder.event(&Event::RunFinished {
+            t,
+            samples: world.tick() + 1,
+        })?;
     }
     let metrics = world.metrics().finish(ids);
     let title = format!("{} — seed {} (distributed)", s.name, s.seed);

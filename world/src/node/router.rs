@@ -26,7 +26,9 @@ pub enum Network {
 }
 
 fn insert(config: &mut zenoh::Config, key: &str, json5: &str) -> anyhow::Result<()> {
-    config.insert_json5(key, json5).map_err(|e| anyhow::anyhow!("Zenoh configuration {key} = {json5}: {e}"))
+    config
+        .insert_json5(key, json5)
+        .map_err(|e| anyhow::anyhow!("Zenoh configuration {key} = {json5}: {e}"))
 }
 
 /// Fails with one sentence if a TCP address is already taken.
@@ -37,7 +39,9 @@ fn check_free(addr: &str, what: &str) -> anyhow::Result<()> {
             Ok(())
         }
         Err(e) if e.kind() == std::io::ErrorKind::AddrInUse => {
-            bail!("{what} {addr} is already in use (another world or router running?); choose another with --listen or --rest")
+            bail!(
+                "{what} {addr} is already in use (another world or router running?); choose another with --listen or --rest"
+            )
         }
         Err(e) => bail!("{what} {addr} cannot be opened: {e}"),
     }
@@ -56,10 +60,15 @@ async fn wait_listening(addr: SocketAddr) -> anyhow::Result<()> {
 }
 
 /// The router's configuration.
-pub fn router_config(listen: &[String], rest: Option<SocketAddr>, config_file: Option<&PathBuf>) -> anyhow::Result<zenoh::Config> {
+pub fn router_config(
+    listen: &[String],
+    rest: Option<SocketAddr>,
+    config_file: Option<&PathBuf>,
+) -> anyhow::Result<zenoh::Config> {
     let mut config = match config_file {
-        Some(p) => zenoh::Config::from_file(p)
-            .map_err(|e| anyhow::anyhow!("{}: not a usable Zenoh configuration: {e}", p.display()))?,
+        Some(p) => zenoh::Config::from_file(p).map_err(|e| {
+            anyhow::anyhow!("{}: not a usable Zenoh configuration: {e}", p.display())
+        })?,
         None => zenoh::Config::default(),
     };
     insert(&mut config, "mode", "\"router\"")?;
@@ -67,56 +76,150 @@ pub fn router_config(listen: &[String], rest: Option<SocketAddr>, config_file: O
         insert(&mut config, "scouting/multicast/enabled", "false")?;
     }
     if !listen.is_empty() {
-        insert(&mut config, "listen/endpoints", &serde_json::to_string(listen).context("endpoints")?)?;
+        insert(
+            &mut config,
+            "listen/endpoints",
+            &serde_json::to_string(listen).context("endpoints")?,
+        )?;
     }
     if let Some(addr) = rest {
-        insert(&mut config, "plugins/rest/http_port", &format!("\"{addr}\""))?;
+        insert(
+            &mut config,
+            "plugins/rest/http_port",
+            &format!("\"{addr}\""),
+        )?;
     }
     Ok(config)
 }
 
-/// Opens the world's session.
-pub async fn open(network: &Network) -> anyhow::Result<zenoh::Session> {
+/// A router running in this process; it stops when dropped.
+pub struct EmbeddedRouter {
+    runtime: zenoh::internal::runtime::Runtime,
+}
+
+impl std::fmt::Debug for EmbeddedRouter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("EmbeddedRouter")
+    }
+}
+
+impl EmbeddedRouter {
+    /// Closes the router.
+    pub async fn close(self) {
+        let _ = self.runtime.close().await;
+    }
+}
+
+/// Starts a router in this process, listening on `listen`, with the REST plugin
+/// on `rest` if given. No session of ours lives in it: a session inside a router
+/// receives every client's link events, and in Zenoh 1.10 its admin callback can
+/// deadlock the router when hundreds of clients connect at once.
+pub async fn start_router(
+    listen: &[String],
+    rest: Option<SocketAddr>,
+    config_file: Option<&PathBuf>,
+) -> anyhow::Result<EmbeddedRouter> {
+    for ep in listen {
+        if let Some(addr) = ep.strip_prefix("tcp/") {
+            check_free(addr, "Zenoh endpoint")?;
+        }
+    }
+    if let Some(addr) = rest {
+        check_free(&addr.to_string(), "REST address")?;
+    }
+    let config = router_config(listen, rest, config_file)?;
+    let mut plugins = PluginsManager::static_plugins_only();
+    if rest.is_some() {
+        // Not `required`: Zenoh panics when a required plugin fails. We check below.
+        plugins.declare_static_plugin::<zenoh_plugin_rest::RestPlugin, &str>("rest", false);
+    }
+    let mut runtime = RuntimeBuilder::new(config)
+        .plugins_manager(plugins)
+        .build()
+        .await
+        .map_err(|e| anyhow::anyhow!("cannot build the embedded Zenoh router: {e}"))?;
+    runtime.start().await.map_err(|e| {
+        anyhow::anyhow!(
+            "cannot start the embedded Zenoh router on {}: {e}",
+            listen.join(", ")
+        )
+    })?;
+    if let Some(addr) = rest {
+        wait_listening(addr)
+            .await
+            .with_context(|| format!("the REST plugin did not start on {addr}"))?;
+    }
+    Ok(EmbeddedRouter { runtime })
+}
+
+/// The world's session, and the router it runs if it is the router.
+#[derive(Debug)]
+pub struct WorldSession {
+    /// The session the world publishes and subscribes on.
+    pub session: zenoh::Session,
+    /// The embedded router, if any.
+    pub router: Option<EmbeddedRouter>,
+}
+
+impl WorldSession {
+    /// Closes the session, then the router.
+    pub async fn close(self) {
+        let _ = self.session.close().await;
+        if let Some(r) = self.router {
+            r.close().await;
+        }
+    }
+}
+
+/// Opens the world's session: as a client of outside routers, or of a router it
+/// starts in this process (on loopback, like any other client).
+pub async fn open(network: &Network) -> anyhow::Result<WorldSession> {
     match network {
         Network::Client(o) => {
             let config = client_config(o)?;
-            zenoh::open(config)
-                .await
-                .map_err(|e| anyhow::anyhow!("cannot reach a Zenoh router at {}: {e}", o.connect.join(", ")))
-        }
-        Network::Embedded { listen, rest, config_file } => {
-            for ep in listen {
-                if let Some(addr) = ep.strip_prefix("tcp/") {
-                    check_free(addr, "Zenoh endpoint")?;
-                }
-            }
-            if let Some(addr) = rest {
-                check_free(&addr.to_string(), "REST address")?;
-            }
-            let config = router_config(listen, *rest, config_file.as_ref())?;
-            let mut plugins = PluginsManager::static_plugins_only();
-            if rest.is_some() {
-                // Not `required`: Zenoh panics when a required plugin fails. We check below.
-                plugins.declare_static_plugin::<zenoh_plugin_rest::RestPlugin, &str>("rest", false);
-            }
-            let mut runtime = RuntimeBuilder::new(config)
-                .plugins_manager(plugins)
-                .build()
-                .await
-                .map_err(|e| anyhow::anyhow!("cannot build the embedded Zenoh router: {e}"))?;
-            // As zenoh::open does: the session first, then the listeners.
-            let session = zenoh::session::init(runtime.clone().into())
-                .await
-                .map_err(|e| anyhow::anyhow!("cannot open a session on the embedded router: {e}"))?;
-            runtime.start().await.map_err(|e| {
-                anyhow::anyhow!("cannot start the embedded Zenoh router on {}: {e}", listen.join(", "))
+            let session = zenoh::open(config).await.map_err(|e| {
+                anyhow::anyhow!(
+                    "cannot reach a Zenoh router at {}: {e}",
+                    o.connect.join(", ")
+                )
             })?;
-            if let Some(addr) = rest {
-                wait_listening(*addr).await.with_context(|| {
-                    format!("the REST plugin did not start on {addr}")
-                })?;
-            }
-            Ok(session)
+            Ok(WorldSession {
+                session,
+                router: None,
+            })
+        }
+        Network::Embedded {
+            listen,
+            rest,
+            config_file,
+        } => {
+            let router = start_router(listen, *rest, config_file.as_ref()).await?;
+            let first = listen
+                .first()
+                .cloned()
+                .unwrap_or_else(|| scentswarm_agent::session::DEFAULT_ENDPOINT.to_string());
+            let local = first
+                .replace("0.0.0.0", "127.0.0.1")
+                .replace("[::]", "[::1]");
+            let o = ClientOptions {
+                connect: vec![local],
+                config_file: None,
+                open_timeout: Some(std::time::Duration::from_secs(5)),
+            };
+            let session = match zenoh::open(client_config(&o)?).await {
+                Ok(s) => s,
+                Err(e) => {
+                    router.close().await;
+                    bail!(
+                        "cannot open a session on the embedded router at {}: {e}",
+                        o.connect.join(", ")
+                    );
+                }
+            };
+            Ok(WorldSession {
+                session,
+                router: Some(router),
+            })
         }
     }
 }

@@ -1,0 +1,297 @@
+//! `scentswarm bench distributed`: lockstep tick round trips of the real swarm
+//! (a `world` process and N `agent` processes) against a bare Zenoh echo with the
+//! same topology, measured in the same run, so the protocol's overhead shows as
+//! a ratio.
+//!
+//! Bare echo: this process is the router (as the world is) and publishes 64 bytes
+//! on each `sense/{id}`; N `agent --echo` processes (same binary, same Zenoh
+//! settings) send the bytes straight back on `cmd/{id}`; a tick ends when all N
+//! answers are in. Protocol: `world --clock lockstep` on `random` with N vehicles,
+//! the fuzzy controller and the paper's noise, recording everything as usual.
+
+use crate::procs;
+use anyhow::{Context, bail};
+use scentswarm_agent::session::LEAN_ZENOH_RUNTIME;
+use scentswarm_common::keys::{self, RunName};
+use scentswarm_common::scenario::VehicleId;
+use scentswarm_world::node::router::{self, Network};
+use scentswarm_world::node::state::percentile;
+use std::process::Child;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+use zenoh::Wait;
+
+/// One measurement.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Figures {
+    /// Median round trip, ms.
+    pub p50_ms: f64,
+    /// 99th percentile round trip, ms.
+    pub p99_ms: f64,
+    /// Ticks per second, back to back.
+    pub ticks_per_s: f64,
+    /// Mean agent resident memory, MB.
+    pub rss_mean_mb: f64,
+    /// Largest agent resident memory, MB.
+    pub rss_max_mb: f64,
+}
+
+fn spawn_agents(run: &RunName, n: u32, port: u16, echo: bool) -> anyhow::Result<Vec<Child>> {
+    let agent = procs::beside("agent")?;
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    (0..n)
+        .map(|id| {
+            let mut args = vec![
+                "--run".into(),
+                run.to_string(),
+                "--id".into(),
+                id.to_string(),
+                "--connect".into(),
+                endpoint.clone(),
+            ];
+            if echo {
+                args.push("--echo".into());
+            }
+            procs::spawn(
+                &agent,
+                &args,
+                &[("ZENOH_RUNTIME", LEAN_ZENOH_RUNTIME)],
+                None,
+            )
+        })
+        .collect()
+}
+
+fn sample_rss(agents: &[Child], peaks: &mut Vec<(f64, f64)>) {
+    let kb: Vec<u64> = agents
+        .iter()
+        .filter_map(|c| procs::rss_kb(c.id()))
+        .collect();
+    if !kb.is_empty() {
+        let mean = kb.iter().sum::<u64>() as f64 / kb.len() as f64 / 1024.0;
+        let max = kb.iter().copied().max().unwrap_or(0) as f64 / 1024.0;
+        peaks.push((mean, max));
+    }
+}
+
+fn rss_of(peaks: &[(f64, f64)]) -> (f64, f64) {
+    (
+        peaks.iter().map(|p| p.0).fold(0.0, f64::max),
+        peaks.iter().map(|p| p.1).fold(0.0, f64::max),
+    )
+}
+
+/// The bare echo with N agents for `ticks` ticks (after 10 warm-up ticks).
+pub async fn bare_echo(n: u32, ticks: u32) -> anyhow::Result<Figures> {
+    let port = procs::free_port()?;
+    let run: RunName = format!("echo{n}").parse().context("run name")?;
+    // The same topology as the world: a router in this process, our session its client.
+    let ws = router::open(&Network::Embedded {
+        listen: vec![format!("tcp/127.0.0.1:{port}")],
+        rest: None,
+        config_file: None,
+    })
+    .await?;
+    let session = ws.session.clone();
+    let tick = Arc::new(AtomicU64::new(u64::MAX));
+    let answered = Arc::new(AtomicUsize::new(0));
+    let done = Arc::new(tokio::sync::Notify::new());
+    let (t2, a2, d2) = (Arc::clone(&tick), Arc::clone(&answered), Arc::clone(&done));
+    let _sub = session
+        .declare_subscriber(keys::cmd_all(&run))
+        .callback(move |s| {
+            let b = s.payload().to_bytes();
+            if b.len() >= 8
+                && u64::from_le_bytes(b[..8].try_into().unwrap_or([0; 8]))
+                    == t2.load(Ordering::Acquire)
+                && a2.fetch_add(1, Ordering::AcqRel) + 1 == n as usize
+            {
+                d2.notify_one();
+            }
+        })
+        .await
+        .map_err(|e| anyhow::anyhow!("subscribe: {e}"))?;
+    let mut pubs = Vec::new();
+    for id in 0..n {
+        pubs.push(
+            session
+                .declare_publisher(keys::sense(&run, VehicleId(id)))
+                .await
+                .map_err(|e| anyhow::anyhow!("publisher: {e}"))?,
+        );
+    }
+    let joined = Arc::new(AtomicUsize::new(0));
+    let j2 = Arc::clone(&joined);
+    let _alive = session
+        .liveliness()
+        .declare_subscriber(keys::alive_all(&run))
+        .callback(move |s| {
+            if s.kind() == zenoh::sample::SampleKind::Put {
+                j2.fetch_add(1, Ordering::AcqRel);
+            }
+        })
+        .await
+        .map_err(|e| anyhow::anyhow!("liveliness: {e}"))?;
+    let mut agents = spawn_agents(&run, n, port, true)?;
+    let result = async {
+        let until = Instant::now() + Duration::from_secs(120);
+        loop {
+            let alive = joined.load(Ordering::Acquire);
+            if alive >= n as usize {
+                break;
+            }
+            if Instant::now() > until {
+                bail!("only {alive} of {n} echo agents came up within 120 s");
+            }
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+        let mut rtts = Vec::new();
+        let mut peaks = Vec::new();
+        let mut started = Instant::now();
+        for k in 0..u64::from(ticks + 10) {
+            if k == 10 {
+                started = Instant::now();
+            }
+            answered.store(0, Ordering::Release);
+            tick.store(k, Ordering::Release);
+            let mut payload = [0u8; 64];
+            payload[..8].copy_from_slice(&k.to_le_bytes());
+            let t0 = Instant::now();
+            for p in &pubs {
+                p.put(payload.to_vec())
+                    .wait()
+                    .map_err(|e| anyhow::anyhow!("put: {e}"))?;
+            }
+            tokio::time::timeout(Duration::from_secs(10), async {
+                while answered.load(Ordering::Acquire) < n as usize {
+                    done.notified().await;
+                }
+            })
+            .await
+            .map_err(|_| anyhow::anyhow!("tick {k}: not every echo agent answered within 10 s"))?;
+            if k >= 10 {
+                rtts.push(t0.elapsed().as_secs_f64() * 1e3);
+            }
+            if k % 20 == 0 {
+                sample_rss(&agents, &mut peaks);
+            }
+        }
+        let secs = started.elapsed().as_secs_f64();
+        rtts.sort_by(f64::total_cmp);
+        let (rss_mean_mb, rss_max_mb) = rss_of(&peaks);
+        Ok(Figures {
+            p50_ms: percentile(&rtts, 50.0),
+            p99_ms: percentile(&rtts, 99.0),
+            ticks_per_s: f64::from(ticks) / secs,
+            rss_mean_mb,
+            rss_max_mb,
+        })
+    }
+    .await;
+    procs::stop_all(&mut agents, Duration::from_secs(5));
+    drop(session);
+    ws.close().await;
+    result
+}
+
+/// The real protocol: world process and N agents, lockstep, for `ticks` samples.
+pub fn protocol(n: u32, ticks: u32) -> anyhow::Result<Figures> {
+    let port = procs::free_port()?;
+    let run: RunName = format!("bench{n}").parse().context("run name")?;
+    let dir = tempfile::tempdir().context("temporary run directory")?;
+    let out = dir.path().join("run");
+    let world = procs::beside("world")?;
+    let args: Vec<String> = [
+        "--scenario",
+        "random",
+        "--agents",
+        &n.to_string(),
+        "--controller",
+        "fuzzy",
+        "--duration",
+        &ticks.to_string(),
+        "--clock",
+        "lockstep",
+        "--run",
+        run.as_str(),
+        "--listen",
+        &format!("tcp/127.0.0.1:{port}"),
+        "--out",
+        out.to_str().context("utf-8 path")?,
+        "--join-timeout-s",
+        "120",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let log = dir.path().join("world.log");
+    let mut w = procs::spawn(&world, &args, &[], Some(&log))?;
+    std::thread::sleep(Duration::from_millis(300));
+    let mut agents = spawn_agents(&run, n, port, false)?;
+    let mut peaks = Vec::new();
+    let status = loop {
+        if let Some(st) = w.try_wait().context("waiting for the world")? {
+            break st;
+        }
+        sample_rss(&agents, &mut peaks);
+        std::thread::sleep(Duration::from_millis(250));
+    };
+    procs::stop_all(&mut agents, Duration::from_secs(5));
+    if !status.success() {
+        let tail = std::fs::read_to_string(&log).unwrap_or_default();
+        bail!(
+            "the world failed ({status}):\n{}",
+            tail.lines().rev().take(10).collect::<Vec<_>>().join("\n")
+        );
+    }
+    let timing: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("timing.json"))
+            .context("the world wrote no timing.json")?,
+    )?;
+    let f = |k: &str| timing[k].as_f64().unwrap_or(f64::NAN);
+    let (rss_mean_mb, rss_max_mb) = rss_of(&peaks);
+    Ok(Figures {
+        p50_ms: f("p50_ms"),
+        p99_ms: f("p99_ms"),
+        ticks_per_s: f("ticks_per_s"),
+        rss_mean_mb,
+        rss_max_mb,
+    })
+}
+
+/// Runs the comparison for each N and prints the table.
+pub fn run(agents: &[u32], ticks: u32) -> anyhow::Result<()> {
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    println!(
+        "distributed lockstep: world + N agent processes vs a bare Zenoh echo, {ticks} ticks each, loopback"
+    );
+    println!(
+        "  {:>5} | {:>22} | {:>22} | {:>17} | {:>10}",
+        "N", "protocol p50/p99 (ms)", "echo p50/p99 (ms)", "ticks/s (ratio)", "agent RSS"
+    );
+    for &n in agents {
+        let echo = rt.block_on(bare_echo(n, ticks))?;
+        let ours = protocol(n, ticks)?;
+        println!(
+            "  {:>5} | {:>10.2} / {:>9.2} | {:>10.2} / {:>9.2} | {:>6.1} / {:>5.1} ({:.2}×) | {:.1} MB (max {:.1})",
+            n,
+            ours.p50_ms,
+            ours.p99_ms,
+            echo.p50_ms,
+            echo.p99_ms,
+            ours.ticks_per_s,
+            echo.ticks_per_s,
+            echo.ticks_per_s / ours.ticks_per_s,
+            ours.rss_mean_mb,
+            ours.rss_max_mb,
+        );
+    }
+    println!(
+        "  (ratio = echo ticks/s ÷ protocol ticks/s: the protocol's overhead; targets: ≤ 1.25×, ≥ 22 ticks/s at 500, RSS ≤ 15 MB)"
+    );
+    Ok(())
+}

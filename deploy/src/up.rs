@@ -1,0 +1,302 @@
+//! `scentswarm up`: a whole distributed run on this machine. Starts the `world`
+//! (which is also the Zenoh router, with the REST plugin) and one `agent` process
+//! per vehicle, shows live progress read from `world/state`, stops everything
+//! cleanly on Ctrl-C (SIGINT or SIGTERM) or at the scenario's end, and prints the
+//! summary. Logs go to `DIR/logs/`.
+
+use crate::procs;
+use crate::sim::{progress_bar, summary_text};
+use anyhow::{Context, bail};
+use clap::{Args, ValueEnum};
+use scentswarm_agent::session::{self, ClientOptions, LEAN_ZENOH_RUNTIME};
+use scentswarm_common::keys::{self, RunName};
+use scentswarm_common::scenario::file::to_toml;
+use scentswarm_world::RunMetrics;
+use scentswarm_world::scenario_args::{self, ScenarioArgs};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ExitCode};
+use std::time::{Duration, Instant};
+
+/// The clock of a distributed run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ClockArg {
+    /// The world waits for every live agent's answer to each tick.
+    Lockstep,
+    /// One sample per sample period of wall time, divided by --speed.
+    Realtime,
+}
+
+/// `scentswarm up`.
+#[derive(Debug, Args)]
+pub struct UpArgs {
+    /// The scenario (default: multi, fuzzy controller).
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Clock.
+    #[arg(long, value_enum, default_value_t = ClockArg::Realtime)]
+    pub clock: ClockArg,
+    /// Speed factor of the realtime clock.
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
+    pub speed: f64,
+    /// Run name: the `{run}` of every key.
+    #[arg(long, default_value = "demo")]
+    pub run: RunName,
+    /// Run directory (default: runs/RUN-UNIXTIME).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Loopback port of the world's Zenoh router.
+    #[arg(long, default_value_t = 7447)]
+    pub port: u16,
+    /// Address of Zenoh's REST API, or `none`.
+    #[arg(long, default_value = "127.0.0.1:8000")]
+    pub rest: String,
+    /// Longest wait for one lockstep tick's answers, ms.
+    #[arg(long, default_value_t = 2000)]
+    pub deadline_ms: u64,
+}
+
+fn world_args(a: &UpArgs, scenario_file: &Path, out: &Path) -> anyhow::Result<Vec<String>> {
+    let mut v: Vec<String> = vec![
+        "--scenario".into(),
+        scenario_file
+            .to_str()
+            .context("the run directory's path is not UTF-8")?
+            .into(),
+        "--run".into(),
+        a.run.to_string(),
+        "--out".into(),
+        out.to_str()
+            .context("the run directory's path is not UTF-8")?
+            .into(),
+        "--listen".into(),
+        format!("tcp/127.0.0.1:{}", a.port),
+        "--deadline-ms".into(),
+        a.deadline_ms.to_string(),
+    ];
+    match a.clock {
+        ClockArg::Lockstep => v.extend(["--clock".into(), "lockstep".into()]),
+        ClockArg::Realtime => v.extend([
+            "--clock".into(),
+            "realtime".into(),
+            "--speed".into(),
+            a.speed.to_string(),
+        ]),
+    }
+    if !a.rest.eq_ignore_ascii_case("none") {
+        let addr: std::net::SocketAddr = a
+            .rest
+            .parse()
+            .map_err(|_| anyhow::anyhow!("--rest '{}': expected HOST:PORT or none", a.rest))?;
+        v.extend(["--rest".into(), addr.to_string()]);
+    }
+    Ok(v)
+}
+
+/// The last lines of a log, for error messages.
+fn tail(path: &Path, lines: usize) -> String {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let v: Vec<&str> = text.lines().collect();
+    v[v.len().saturating_sub(lines)..].join("\n")
+}
+
+/// Progress read from the world's state.
+fn progress_line(state: &serde_json::Value) -> String {
+    let m = &state["metrics"];
+    let f = |v: &serde_json::Value| v.as_f64().map_or("—".to_string(), |x| format!("{x:.2}"));
+    format!(
+        "t {:>6.0} s | mean distance {} m | min separation {} m | agents alive {}",
+        state["t"].as_f64().unwrap_or(0.0),
+        f(&m["mean_final_distance_m"]),
+        f(&m["min_separation_m"]),
+        state["agents_alive"].as_u64().unwrap_or(0)
+    )
+}
+
+async fn query_state(session: &zenoh::Session, run: &RunName) -> Option<serde_json::Value> {
+    let replies = session
+        .get(keys::world_state(run))
+        .timeout(Duration::from_millis(500))
+        .await
+        .ok()?;
+    let reply = replies.recv_async().await.ok()?;
+    let sample = reply.result().ok()?;
+    serde_json::from_slice(&sample.payload().to_bytes()).ok()
+}
+
+async fn wait_port(port: u16, world: &mut Child, log: &Path) -> anyhow::Result<()> {
+    let until = Instant::now() + Duration::from_secs(20);
+    loop {
+        if tokio::net::TcpStream::connect(("127.0.0.1", port))
+            .await
+            .is_ok()
+        {
+            return Ok(());
+        }
+        if let Some(st) = world.try_wait()? {
+            bail!(
+                "the world exited ({st}) before it was ready:\n{}",
+                tail(log, 8)
+            );
+        }
+        if Instant::now() > until {
+            bail!(
+                "the world's router did not start listening on 127.0.0.1:{port} within 20 s:\n{}",
+                tail(log, 8)
+            );
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+async fn interrupted() {
+    use tokio::signal::unix::{SignalKind, signal};
+    match (
+        signal(SignalKind::terminate()),
+        signal(SignalKind::interrupt()),
+    ) {
+        (Ok(mut t), Ok(mut i)) => {
+            tokio::select! { _ = t.recv() => {}, _ = i.recv() => {} }
+        }
+        _ => std::future::pending().await,
+    }
+}
+
+/// Runs `up`.
+pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
+    let scenario = scenario_args::resolve(&a.scenario)?;
+    anyhow::ensure!(
+        a.speed.is_finite() && a.speed > 0.0,
+        "--speed must be greater than 0, got {}",
+        a.speed
+    );
+    let out = match &a.out {
+        Some(o) => o.clone(),
+        None => {
+            let secs = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_secs());
+            PathBuf::from("runs").join(format!("{}-{secs}", a.run))
+        }
+    };
+    let logs = out.join("logs");
+    std::fs::create_dir_all(&logs)
+        .with_context(|| format!("cannot create the run directory {}", out.display()))?;
+    let scenario_file = out.join("scenario.toml");
+    std::fs::write(&scenario_file, to_toml(&scenario))
+        .with_context(|| format!("cannot write {}", scenario_file.display()))?;
+    let world_bin = procs::beside("world")?;
+    let agent_bin = procs::beside("agent")?;
+    // A port in use is one clear sentence, before anything starts.
+    if std::net::TcpListener::bind(("127.0.0.1", a.port)).is_err() {
+        bail!(
+            "port {} on 127.0.0.1 is already in use (another run up?); choose another with --port",
+            a.port
+        );
+    }
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    rt.block_on(async {
+        let world_log = logs.join("world.log");
+        let mut world = procs::spawn(
+            &world_bin,
+            &world_args(a, &scenario_file, &out)?,
+            &[],
+            Some(&world_log),
+        )?;
+        if let Err(e) = wait_port(a.port, &mut world, &world_log).await {
+            procs::stop(&mut world, Duration::from_secs(5));
+            return Err(e);
+        }
+        let endpoint = format!("tcp/127.0.0.1:{}", a.port);
+        let zr = std::env::var("ZENOH_RUNTIME").unwrap_or_else(|_| LEAN_ZENOH_RUNTIME.to_string());
+        session::check_zenoh_runtime(&zr)?;
+        let mut agents = Vec::with_capacity(scenario.vehicles.len());
+        for v in &scenario.vehicles {
+            let args = vec![
+                "--run".into(),
+                a.run.to_string(),
+                "--id".into(),
+                v.id.to_string(),
+                "--connect".into(),
+                endpoint.clone(),
+            ];
+            let log = logs.join(format!("agent-{}.log", v.id));
+            match procs::spawn(&agent_bin, &args, &[("ZENOH_RUNTIME", &zr)], Some(&log)) {
+                Ok(c) => agents.push(c),
+                Err(e) => {
+                    procs::stop_all(&mut agents, Duration::from_secs(3));
+                    procs::stop(&mut world, Duration::from_secs(5));
+                    return Err(e);
+                }
+            }
+        }
+        let observer = session::open_client(&ClientOptions {
+            connect: vec![endpoint.clone()],
+            config_file: None,
+            open_timeout: Some(Duration::from_secs(5)),
+        })
+        .await;
+        let bar = progress_bar(scenario.sample_count() + 1, "samples");
+        eprintln!(
+            "run '{}': {} agents, {} clock; live state: swarm/{}/**{}",
+            a.run,
+            agents.len(),
+            match a.clock {
+                ClockArg::Lockstep => "lockstep".to_string(),
+                ClockArg::Realtime => format!("realtime ×{}", a.speed),
+            },
+            a.run,
+            if a.rest.eq_ignore_ascii_case("none") {
+                String::new()
+            } else {
+                format!(", REST on http://{}", a.rest)
+            }
+        );
+        let stop = interrupted();
+        tokio::pin!(stop);
+        let mut was_interrupted = false;
+        let status = loop {
+            if let Some(st) = world.try_wait()? {
+                break st;
+            }
+            tokio::select! {
+                () = &mut stop => {
+                    was_interrupted = true;
+                    bar.set_message("stopping");
+                    let st = procs::stop(&mut world, Duration::from_secs(15));
+                    break st.unwrap_or_default();
+                }
+                () = tokio::time::sleep(Duration::from_millis(250)) => {}
+            }
+            if let Ok(s) = &observer
+                && let Some(state) = query_state(s, &a.run).await
+            {
+                bar.set_position(state["tick"].as_u64().unwrap_or(0));
+                bar.set_message(progress_line(&state));
+            }
+        };
+        bar.finish_and_clear();
+        if let Ok(s) = observer {
+            let _ = s.close().await;
+        }
+        procs::stop_all(&mut agents, Duration::from_secs(5));
+        let metrics_path = out.join("metrics.json");
+        let metrics: Option<RunMetrics> = std::fs::read_to_string(&metrics_path)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok());
+        if let Some(m) = &metrics {
+            print!("{}", summary_text(m));
+        }
+        println!("run directory: {}", out.display());
+        if was_interrupted || status.code() == Some(130) {
+            eprintln!("interrupted: the records cover the samples taken");
+            return Ok(ExitCode::from(130));
+        }
+        if !status.success() {
+            bail!("the world failed ({status}):\n{}", tail(&world_log, 10));
+        }
+        Ok(ExitCode::SUCCESS)
+    })
+}

@@ -1,0 +1,386 @@
+//! The swarm as real processes over Zenoh on loopback: one world, one agent per
+//! vehicle, and a router of their own when the test needs one. Every test uses a
+//! fresh run name and port.
+
+mod support;
+
+use nix::sys::signal::Signal;
+use scentswarm_common::scenario::builtin;
+use scentswarm_common::wire::{self, Cmd, Sense, WIRE_VERSION};
+use scentswarm_world::Simulation;
+use scentswarm_world::record::TrajectoryCsv;
+use std::time::Duration;
+use support::*;
+
+fn world_args<'a>(run: &'a str, port: &'a str, out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut v = vec!["--run", run, "--out", out, "--listen", port];
+    v.extend_from_slice(extra);
+    v
+}
+
+fn start_agents(
+    run: &str,
+    endpoint: &str,
+    ids: std::ops::Range<u32>,
+    dir: &std::path::Path,
+) -> Vec<Proc> {
+    ids.map(|id| {
+        let ids = id.to_string();
+        Proc::start(
+            &bin("agent"),
+            &["--run", run, "--id", &ids, "--connect", endpoint],
+            Some(&dir.join(format!("agent{id}.log"))),
+        )
+    })
+    .collect()
+}
+
+#[test]
+fn a_lockstep_run_over_processes_equals_the_in_process_simulation() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("run");
+    let (run, port) = (run_name("lock"), free_port());
+    let listen = format!("tcp/127.0.0.1:{port}");
+    let out_s = out.to_str().expect("utf-8");
+    let mut world = Proc::start(
+        &bin("world"),
+        &world_args(
+            &run,
+            &listen,
+            out_s,
+            &["--scenario", "multi", "--clock", "lockstep"],
+        ),
+        Some(&dir.path().join("world.log")),
+    );
+    let _agents = start_agents(&run, &listen, 0..10, dir.path());
+    let st = world.wait_exit(Duration::from_secs(120));
+    assert!(
+        st.success(),
+        "world: {st}\n{}",
+        std::fs::read_to_string(dir.path().join("world.log")).unwrap_or_default()
+    );
+
+    let mut csv = TrajectoryCsv::new(Vec::new()).expect("header");
+    Simulation::new(&builtin::multi())
+        .run(&mut csv, &mut |_, _| {})
+        .expect("in memory");
+    let expected = csv.into_inner().expect("bytes");
+    let got = std::fs::read(out.join("trajectory.csv")).expect("trajectory.csv");
+    assert!(
+        got == expected,
+        "trajectory.csv differs from scentswarm sim"
+    );
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).expect("metrics"))
+            .expect("json");
+    assert_eq!(m["summary"]["lost_commands"], 0);
+    let joined = events(&out)
+        .iter()
+        .filter(|e| e["event"] == "agent_joined")
+        .count();
+    assert_eq!(joined, 10);
+}
+
+#[test]
+fn live_state_liveliness_and_bad_messages() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("run");
+    let (run, port) = (run_name("live"), free_port());
+    let listen = format!("tcp/127.0.0.1:{port}");
+    let out_s = out.to_str().expect("utf-8");
+    let mut world = Proc::start(
+        &bin("world"),
+        &world_args(
+            &run,
+            &listen,
+            out_s,
+            &[
+                "--scenario",
+                "ring",
+                "--agents",
+                "3",
+                "--clock",
+                "realtime",
+                "--speed",
+                "20",
+                "--duration",
+                "2000",
+            ],
+        ),
+        Some(&dir.path().join("world.log")),
+    );
+    let mut agents = start_agents(&run, &listen, 0..3, dir.path());
+    let client = Client::connect(port);
+    wait_for(
+        "three agents and some ticks",
+        Duration::from_secs(30),
+        || {
+            client
+                .world_state(&run)
+                .filter(|s| s["agents_alive"] == 3 && s["tick"].as_u64() > Some(10))
+        },
+    );
+
+    // Every agent answers on its own key, as JSON.
+    let states = client.get(&format!("swarm/{run}/agent/*/state"));
+    assert_eq!(states.len(), 3, "{states:?}");
+    for (key, v, encoding) in &states {
+        assert_eq!(key, &format!("swarm/{run}/agent/{}/state", v["id"]));
+        assert!(encoding.starts_with("application/json"), "{encoding}");
+        assert!(v["counters"]["answered"].as_u64() > Some(0));
+        assert_eq!(v["controller"], "fuzzy");
+    }
+    let poses = client.get(&format!("swarm/{run}/world/spawn/*"));
+    assert_eq!(poses.len(), 3, "one spawn record per vehicle");
+
+    // Bad messages are counted, never applied, and crash nothing.
+    let cmd1 = format!("swarm/{run}/cmd/1");
+    let good = |id: u32, tick: u64| {
+        wire::encode(&Cmd {
+            version: WIRE_VERSION,
+            id,
+            tick,
+            u1: 0.1,
+            u2: 0.1,
+        })
+    };
+    client.put(&cmd1, vec![0xff; 30]);
+    client.put(&cmd1, good(2, 1));
+    client.put(&cmd1, good(1, u64::MAX));
+    let mut nan = good(1, 1);
+    nan[22..30].copy_from_slice(&f64::NAN.to_le_bytes());
+    client.put(&cmd1, nan);
+    client.put(&format!("swarm/{run}/sense/1"), vec![1, 0, 9, 9, 9]);
+    client.put(
+        &format!("swarm/{run}/sense/1"),
+        wire::encode(&Sense {
+            version: WIRE_VERSION,
+            id: 2,
+            tick: u64::MAX,
+            t: 0.0,
+            goal_bearing: 0.0,
+            contact: None,
+        }),
+    );
+    wait_for(
+        "the world to count four rejected commands",
+        Duration::from_secs(10),
+        || {
+            client
+                .world_state(&run)
+                .filter(|s| s["vehicles"][1]["link"]["cmd_rejected"].as_u64() >= Some(4))
+        },
+    );
+    wait_for(
+        "agent 1 to count two rejected senses",
+        Duration::from_secs(10),
+        || {
+            client
+                .get(&format!("swarm/{run}/agent/1/state"))
+                .into_iter()
+                .find(|(_, v, _)| v["counters"]["rejected"].as_u64() >= Some(2))
+        },
+    );
+    assert!(
+        world.is_running() && agents.iter_mut().all(Proc::is_running),
+        "nothing crashed"
+    );
+
+    // A killed agent's token goes; its vehicle stops after cmd_timeout.
+    agents[2].signal(Signal::SIGKILL);
+    wait_for(
+        "vehicle 2 to be gone and stopped",
+        Duration::from_secs(10),
+        || {
+            client
+                .world_state(&run)
+                .filter(|s| s["agents_alive"] == 2 && s["vehicles"][2]["stale"] == true)
+        },
+    );
+
+    world.signal(Signal::SIGTERM);
+    let st = world.wait_exit(Duration::from_secs(20));
+    assert_eq!(st.code(), Some(130), "an interrupted run exits 130");
+    let ev = events(&out);
+    assert!(
+        ev.iter()
+            .any(|e| e["event"] == "agent_left" && e["id"] == 2),
+        "{ev:?}"
+    );
+    assert!(
+        ev.iter()
+            .any(|e| e["event"] == "stale_stop" && e["id"] == 2),
+        "{ev:?}"
+    );
+    assert!(ev.iter().any(|e| e["event"] == "run_interrupted"));
+    for f in ["trajectory.csv", "metrics.json", "paths.png", "timing.json"] {
+        assert!(out.join(f).is_file(), "{f} written after an interrupt");
+    }
+}
+
+#[test]
+fn the_swarm_survives_losing_its_router() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("run");
+    let (run, port) = (run_name("router"), free_port());
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let router_args = ["router", "--listen", &endpoint];
+    let mut router = Proc::start(
+        &bin("scentswarm"),
+        &router_args,
+        Some(&dir.path().join("router1.log")),
+    );
+    wait_for("the router to listen", Duration::from_secs(10), || {
+        std::net::TcpStream::connect(("127.0.0.1", port)).ok()
+    });
+    let out_s = out.to_str().expect("utf-8");
+    let mut world = Proc::start(
+        &bin("world"),
+        &[
+            "--run",
+            &run,
+            "--out",
+            out_s,
+            "--connect",
+            &endpoint,
+            "--scenario",
+            "ring",
+            "--agents",
+            "3",
+            "--clock",
+            "realtime",
+            "--speed",
+            "10",
+            "--duration",
+            "200",
+        ],
+        Some(&dir.path().join("world.log")),
+    );
+    let _agents = start_agents(&run, &endpoint, 0..3, dir.path());
+    let client = Client::connect(port);
+    wait_for("the run to get going", Duration::from_secs(30), || {
+        client
+            .world_state(&run)
+            .filter(|s| s["agents_alive"] == 3 && s["tick"].as_u64() > Some(20))
+    });
+    drop(client);
+
+    router.signal(Signal::SIGKILL);
+    router.wait_exit(Duration::from_secs(5));
+    std::thread::sleep(Duration::from_secs(2));
+    let _router2 = Proc::start(
+        &bin("scentswarm"),
+        &router_args,
+        Some(&dir.path().join("router2.log")),
+    );
+
+    let st = world.wait_exit(Duration::from_secs(90));
+    assert!(
+        st.success(),
+        "world: {st}\n{}",
+        std::fs::read_to_string(dir.path().join("world.log")).unwrap_or_default()
+    );
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).expect("csv");
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    let lost = rows.iter().filter(|r| r.ends_with(",1")).count();
+    assert!(lost > 0, "the outage should have cost some commands");
+    let last: Vec<&&str> = rows.iter().rev().take(3).collect();
+    assert!(
+        last.iter().all(|r| r.ends_with(",0,0")),
+        "every agent answers again at the end: {last:?}"
+    );
+}
+
+#[test]
+fn scentswarm_up_runs_a_swarm_and_stops_it_on_interrupt() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("up");
+    let port = free_port().to_string();
+    let run = run_name("up");
+    let out_s = out.to_str().expect("utf-8");
+    let complete = std::process::Command::new(bin("scentswarm"))
+        .args([
+            "up",
+            "--scenario",
+            "ring",
+            "--agents",
+            "4",
+            "--clock",
+            "lockstep",
+            "--duration",
+            "60",
+            "--port",
+            &port,
+            "--rest",
+            "none",
+            "--run",
+            &run,
+            "--out",
+            out_s,
+        ])
+        .output()
+        .expect("scentswarm up");
+    assert!(
+        complete.status.success(),
+        "{}",
+        String::from_utf8_lossy(&complete.stderr)
+    );
+    assert!(String::from_utf8_lossy(&complete.stdout).contains("collisions"));
+    assert!(out.join("logs/world.log").is_file() && out.join("logs/agent-3.log").is_file());
+    assert_eq!(
+        std::fs::read_to_string(out.join("trajectory.csv"))
+            .expect("csv")
+            .lines()
+            .count(),
+        1 + 4 * 61
+    );
+
+    let out2 = dir.path().join("up2");
+    let mut up = Proc::start(
+        &bin("scentswarm"),
+        &[
+            "up",
+            "--scenario",
+            "ring",
+            "--agents",
+            "3",
+            "--speed",
+            "2",
+            "--port",
+            &port,
+            "--rest",
+            "none",
+            "--run",
+            &run,
+            "--out",
+            out2.to_str().expect("utf-8"),
+        ],
+        Some(&dir.path().join("up2.log")),
+    );
+    let client = Client::connect(port.parse().expect("port"));
+    wait_for("the realtime run to start", Duration::from_secs(30), || {
+        client
+            .world_state(&run)
+            .filter(|s| s["phase"] == "running" && s["tick"].as_u64() > Some(2))
+    });
+    drop(client);
+    up.signal(Signal::SIGINT);
+    let st = up.wait_exit(Duration::from_secs(30));
+    assert_eq!(
+        st.code(),
+        Some(130),
+        "{}",
+        std::fs::read_to_string(dir.path().join("up2.log")).unwrap_or_default()
+    );
+    assert!(out2.join("metrics.json").is_file());
+    // No process of this run is left.
+    let leftover = std::fs::read_dir("/proc")
+        .expect("proc")
+        .filter_map(|e| e.ok())
+        .any(|e| {
+            std::fs::read(e.path().join("cmdline"))
+                .map(|c| String::from_utf8_lossy(&c).contains(&run))
+                .unwrap_or(false)
+        });
+    assert!(!leftover, "processes of run {run} are still running");
+}

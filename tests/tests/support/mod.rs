@@ -1,0 +1,196 @@
+//! Helpers for tests that start real processes: binaries from the target
+//! directory, free ports, fresh run names, children killed on drop, and waits
+//! with timeouts instead of fixed sleeps.
+
+#![allow(dead_code)]
+
+use nix::sys::signal::{Signal, kill};
+use nix::unistd::Pid;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+/// A binary of the workspace, built beside the test (cargo builds the binaries
+/// of every package that has integration tests: world, agent, scentswarm).
+pub fn bin(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("test binary path");
+    let dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target/<profile>");
+    let p = dir.join(name);
+    assert!(
+        p.is_file(),
+        "{} is missing: run `cargo build --workspace --bins` or `cargo test --workspace`",
+        p.display()
+    );
+    p
+}
+
+/// A free TCP port on loopback.
+pub fn free_port() -> u16 {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
+    l.local_addr().expect("addr").port()
+}
+
+/// A run name no other test uses.
+pub fn run_name(tag: &str) -> String {
+    static N: AtomicU32 = AtomicU32::new(0);
+    format!(
+        "{tag}{}x{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    )
+}
+
+/// The lean Zenoh runtime the launcher gives agents.
+pub const LEAN: &str = scentswarm_agent::session::LEAN_ZENOH_RUNTIME;
+
+/// A child process, killed when dropped.
+pub struct Proc {
+    pub child: Child,
+    pub name: String,
+}
+
+impl Proc {
+    pub fn start(program: &Path, args: &[&str], log: Option<&Path>) -> Proc {
+        let mut cmd = Command::new(program);
+        cmd.args(args)
+            .stdin(Stdio::null())
+            .env("ZENOH_RUNTIME", LEAN);
+        match log {
+            Some(p) => {
+                let f = std::fs::File::create(p).expect("log file");
+                cmd.stdout(f.try_clone().expect("dup")).stderr(f);
+            }
+            None => {
+                cmd.stdout(Stdio::null()).stderr(Stdio::null());
+            }
+        }
+        let child = cmd
+            .spawn()
+            .unwrap_or_else(|e| panic!("start {}: {e}", program.display()));
+        Proc {
+            child,
+            name: program.display().to_string(),
+        }
+    }
+
+    pub fn pid(&self) -> Pid {
+        Pid::from_raw(i32::try_from(self.child.id()).expect("pid fits"))
+    }
+
+    pub fn signal(&self, s: Signal) {
+        let _ = kill(self.pid(), s);
+    }
+
+    /// Waits for the process to exit, up to `timeout`.
+    pub fn wait_exit(&mut self, timeout: Duration) -> ExitStatus {
+        let until = Instant::now() + timeout;
+        loop {
+            if let Some(st) = self.child.try_wait().expect("try_wait") {
+                return st;
+            }
+            assert!(
+                Instant::now() < until,
+                "{} did not exit within {timeout:?}",
+                self.name
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
+    pub fn is_running(&mut self) -> bool {
+        matches!(self.child.try_wait(), Ok(None))
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if self.is_running() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// Polls `f` until it gives a value, failing after `timeout`.
+pub fn wait_for<T>(what: &str, timeout: Duration, mut f: impl FnMut() -> Option<T>) -> T {
+    let until = Instant::now() + timeout;
+    loop {
+        if let Some(v) = f() {
+            return v;
+        }
+        assert!(
+            Instant::now() < until,
+            "timed out after {timeout:?} waiting for {what}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// A blocking Zenoh client for tests.
+pub struct Client {
+    rt: tokio::runtime::Runtime,
+    session: zenoh::Session,
+}
+
+impl Client {
+    pub fn connect(port: u16) -> Client {
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .enable_all()
+            .build()
+            .expect("runtime");
+        let opts = scentswarm_agent::session::ClientOptions {
+            connect: vec![format!("tcp/127.0.0.1:{port}")],
+            config_file: None,
+            open_timeout: Some(Duration::from_secs(10)),
+        };
+        let session = rt
+            .block_on(scentswarm_agent::session::open_client(&opts))
+            .expect("client session");
+        Client { rt, session }
+    }
+
+    /// Every JSON reply to a query on `key`.
+    pub fn get(&self, key: &str) -> Vec<(String, serde_json::Value, String)> {
+        self.rt.block_on(async {
+            let Ok(replies) = self.session.get(key).timeout(Duration::from_secs(2)).await else {
+                return Vec::new();
+            };
+            let mut out = Vec::new();
+            while let Ok(r) = replies.recv_async().await {
+                if let Ok(s) = r.result()
+                    && let Ok(v) = serde_json::from_slice(&s.payload().to_bytes())
+                {
+                    out.push((s.key_expr().to_string(), v, s.encoding().to_string()));
+                }
+            }
+            out
+        })
+    }
+
+    /// The world's state, if it answers.
+    pub fn world_state(&self, run: &str) -> Option<serde_json::Value> {
+        self.get(&format!("swarm/{run}/world/state"))
+            .into_iter()
+            .next()
+            .map(|(_, v, _)| v)
+    }
+
+    pub fn put(&self, key: &str, bytes: Vec<u8>) {
+        self.rt
+            .block_on(async { self.session.put(key, bytes).await.expect("put") });
+    }
+}
+
+/// events.jsonl as JSON values.
+pub fn events(dir: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(dir.join("events.jsonl"))
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect()
+}
