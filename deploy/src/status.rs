@@ -93,18 +93,20 @@ pub fn run(a: &StatusArgs) -> anyhow::Result<ExitCode> {
         for v in w["vehicles"].as_array().into_iter().flatten() {
             let id = v["id"].as_u64();
             let agent = agents.iter().find(|x| x["id"].as_u64() == id);
+            // serde_json's Display ignores widths: format through strings.
+            let t = |x: &serde_json::Value| x.to_string();
             println!(
                 "{:>5} {:>10} {:>9} {:>9} {:>8} {:>8} {:>6} {:>6} {:>9} {:>9} {:>9}",
-                v["id"],
+                t(&v["id"]),
                 agent.and_then(|x| x["controller"].as_str()).unwrap_or("—"),
                 num(&v["x_p"], 2),
                 num(&v["y_p"], 2),
                 num(&v["u1"], 3),
                 num(&v["u2"], 3),
-                v["alive"],
-                v["stale"],
-                v["link"]["cmd_accepted"],
-                v["link"]["cmd_lost"],
+                t(&v["alive"]),
+                t(&v["stale"]),
+                t(&v["link"]["cmd_accepted"]),
+                t(&v["link"]["cmd_lost"]),
                 agent.map_or("—".to_string(), |x| x["counters"]["rejected"].to_string()),
             );
         }
