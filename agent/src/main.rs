@@ -29,22 +29,6 @@ struct Args {
     echo: bool,
 }
 
-async fn shutdown_signal() {
-    use tokio::signal::unix::{SignalKind, signal};
-    match (
-        signal(SignalKind::terminate()),
-        signal(SignalKind::interrupt()),
-    ) {
-        (Ok(mut term), Ok(mut int)) => {
-            tokio::select! {
-                _ = term.recv() => {}
-                _ = int.recv() => {}
-            }
-        }
-        _ => std::future::pending().await,
-    }
-}
-
 fn main() -> ExitCode {
     let args = Args::parse();
     tracing_subscriber::fmt()
@@ -82,9 +66,9 @@ fn main() -> ExitCode {
             id: VehicleId(args.id),
         };
         let r = if args.echo {
-            node::echo(o, session.clone(), shutdown_signal()).await
+            node::echo(o, session.clone(), session::shutdown_signal()).await
         } else {
-            node::run(o, session.clone(), shutdown_signal()).await
+            node::run(o, session.clone(), session::shutdown_signal()).await
         };
         let _ = session.close().await;
         r

@@ -66,6 +66,42 @@ pub async fn fetch_spawn(
     }
 }
 
+/// The agent's side of the link: Cmd publisher, Sense subscriber, and the
+/// liveliness token, declared last so the world never sees an agent that could
+/// still miss a Sense (declarations travel in order over one session).
+struct Link {
+    cmd_key: String,
+    publisher: zenoh::pubsub::Publisher<'static>,
+    subscriber:
+        zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+    _token: zenoh::liveliness::LivelinessToken,
+}
+
+async fn declare_link(session: &zenoh::Session, o: &AgentOptions) -> anyhow::Result<Link> {
+    let cmd_key = keys::cmd(&o.run, o.id);
+    let publisher = session
+        .declare_publisher(cmd_key.clone())
+        .await
+        .map_err(|e| anyhow::anyhow!("publisher {cmd_key}: {e}"))?;
+    let sense_key = keys::sense(&o.run, o.id);
+    let subscriber = session
+        .declare_subscriber(&sense_key)
+        .await
+        .map_err(|e| anyhow::anyhow!("subscribe {sense_key}: {e}"))?;
+    let alive_key = keys::alive(&o.run, o.id);
+    let token = session
+        .liveliness()
+        .declare_token(&alive_key)
+        .await
+        .map_err(|e| anyhow::anyhow!("liveliness token {alive_key}: {e}"))?;
+    Ok(Link {
+        cmd_key,
+        publisher,
+        subscriber,
+        _token: token,
+    })
+}
+
 /// Checks a decoded Sense for this vehicle and turns it into a measurement.
 fn measurement_of(s: &Sense, id: VehicleId) -> Result<Measurement, &'static str> {
     if s.id != id.0 {
@@ -129,24 +165,12 @@ pub async fn run(
         })
         .await
         .map_err(|e| anyhow::anyhow!("declare {state_key}: {e}"))?;
-    let cmd_key = keys::cmd(&o.run, o.id);
-    let publisher = session
-        .declare_publisher(&cmd_key)
-        .await
-        .map_err(|e| anyhow::anyhow!("publisher {cmd_key}: {e}"))?;
-    let sense_key = keys::sense(&o.run, o.id);
-    let subscriber = session
-        .declare_subscriber(&sense_key)
-        .await
-        .map_err(|e| anyhow::anyhow!("subscribe {sense_key}: {e}"))?;
-    // The token last: once the world sees it, the subscriber and publisher are
-    // already declared (in order, over the same session), so no Sense is missed.
-    let alive_key = keys::alive(&o.run, o.id);
-    let _token = session
-        .liveliness()
-        .declare_token(&alive_key)
-        .await
-        .map_err(|e| anyhow::anyhow!("liveliness token {alive_key}: {e}"))?;
+    let Link {
+        cmd_key,
+        publisher,
+        subscriber,
+        _token,
+    } = declare_link(&session, &o).await?;
 
     let mut last_tick: Option<u64> = None;
     loop {
@@ -218,22 +242,12 @@ pub async fn echo(
     shutdown: impl Future<Output = ()>,
 ) -> anyhow::Result<()> {
     tokio::pin!(shutdown);
-    let cmd_key = keys::cmd(&o.run, o.id);
-    let publisher = session
-        .declare_publisher(&cmd_key)
-        .await
-        .map_err(|e| anyhow::anyhow!("publisher {cmd_key}: {e}"))?;
-    let sense_key = keys::sense(&o.run, o.id);
-    let subscriber = session
-        .declare_subscriber(&sense_key)
-        .await
-        .map_err(|e| anyhow::anyhow!("subscribe {sense_key}: {e}"))?;
-    let alive_key = keys::alive(&o.run, o.id);
-    let _token = session
-        .liveliness()
-        .declare_token(&alive_key)
-        .await
-        .map_err(|e| anyhow::anyhow!("liveliness token {alive_key}: {e}"))?;
+    let Link {
+        cmd_key,
+        publisher,
+        subscriber,
+        _token,
+    } = declare_link(&session, &o).await?;
     loop {
         tokio::select! {
             s = subscriber.recv_async() => match s {

@@ -80,6 +80,24 @@ pub async fn open_client(o: &ClientOptions) -> anyhow::Result<zenoh::Session> {
     })
 }
 
+/// Resolves at the first SIGINT or SIGTERM: what every process of the swarm stops on.
+pub async fn shutdown_signal() {
+    use tokio::signal::unix::{SignalKind, signal};
+    match (
+        signal(SignalKind::terminate()),
+        signal(SignalKind::interrupt()),
+    ) {
+        (Ok(mut term), Ok(mut int)) => {
+            tokio::select! {
+                _ = term.recv() => {}
+                _ = int.recv() => {}
+            }
+        }
+        // Without signal handlers there is nothing to wait for: run to the end.
+        _ => std::future::pending().await,
+    }
+}
+
 /// One Zenoh runtime's parameters, as zenoh-runtime reads them.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]

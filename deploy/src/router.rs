@@ -38,10 +38,7 @@ pub fn run(a: &RouterArgs) -> anyhow::Result<ExitCode> {
             a.rest
                 .map_or(String::new(), |r| format!(", REST on http://{r}"))
         );
-        use tokio::signal::unix::{SignalKind, signal};
-        let mut term = signal(SignalKind::terminate())?;
-        let mut int = signal(SignalKind::interrupt())?;
-        tokio::select! { _ = term.recv() => {}, _ = int.recv() => {} }
+        scentswarm_agent::session::shutdown_signal().await;
         r.close().await;
         Ok(ExitCode::SUCCESS)
     })

@@ -148,19 +148,6 @@ async fn wait_port(port: u16, world: &mut Child, log: &Path) -> anyhow::Result<(
     }
 }
 
-async fn interrupted() {
-    use tokio::signal::unix::{SignalKind, signal};
-    match (
-        signal(SignalKind::terminate()),
-        signal(SignalKind::interrupt()),
-    ) {
-        (Ok(mut t), Ok(mut i)) => {
-            tokio::select! { _ = t.recv() => {}, _ = i.recv() => {} }
-        }
-        _ => std::future::pending().await,
-    }
-}
-
 /// Runs `up`.
 pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
     let scenario = scenario_args::resolve(&a.scenario)?;
@@ -254,7 +241,7 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
                 format!(", REST on http://{}", a.rest)
             }
         );
-        let stop = interrupted();
+        let stop = session::shutdown_signal();
         tokio::pin!(stop);
         let mut was_interrupted = false;
         let status = loop {

@@ -58,22 +58,6 @@ struct Args {
     rest: Option<SocketAddr>,
 }
 
-async fn shutdown_signal() {
-    use tokio::signal::unix::{SignalKind, signal};
-    match (
-        signal(SignalKind::terminate()),
-        signal(SignalKind::interrupt()),
-    ) {
-        (Ok(mut term), Ok(mut int)) => {
-            tokio::select! {
-                _ = term.recv() => {}
-                _ = int.recv() => {}
-            }
-        }
-        _ => std::future::pending().await,
-    }
-}
-
 fn run(args: Args) -> anyhow::Result<ExitCode> {
     let scenario = scenario_args::resolve(&args.scenario)?;
     let clock = match args.clock {
@@ -122,7 +106,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
             clock,
             join_timeout: Duration::from_secs(args.join_timeout_s),
         };
-        let outcome = node::run(opts, session, shutdown_signal()).await;
+        let outcome = node::run(opts, session, scentswarm_agent::session::shutdown_signal()).await;
         ws.close().await;
         match outcome? {
             Outcome::Complete(_) => Ok(ExitCode::SUCCESS),
