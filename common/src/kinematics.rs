@@ -128,12 +128,16 @@ impl WheelSpeeds {
 
 /// sinc(z) = sin(z)/z with sinc(0) = 1, accurate to the last bit near 0.
 pub fn sinc(z: f64) -> f64 {
-    // transition_from inlines the same formula to share sin(z) with cos(z).
+    sinc_given_sin(z, crate::math::sin(z))
+}
+
+/// sinc(z) when sin(z) is already known (the transition gets it with cos(z)).
+fn sinc_given_sin(z: f64, sin_z: f64) -> f64 {
     if z.abs() < 1e-4 {
         // Taylor: the next term, z⁴/120, is below 1e-18.
         1.0 - z * z / 6.0
     } else {
-        crate::math::sin(z) / z
+        sin_z / z
     }
 }
 
@@ -171,12 +175,7 @@ pub fn transition_from(
     let (v, omega) = wheels.unicycle(wheel_base_m);
     let half_turn = 0.5 * omega * dt;
     let (sh, ch) = crate::math::sin_cos(half_turn);
-    let sinc_h = if half_turn.abs() < 1e-4 {
-        1.0 - half_turn * half_turn / 6.0
-    } else {
-        sh / half_turn
-    };
-    let chord = v * dt * sinc_h;
+    let chord = v * dt * sinc_given_sin(half_turn, sh);
     let c = heading.cos * ch - heading.sin * sh;
     let s = heading.sin * ch + heading.cos * sh;
     Pose {

@@ -256,9 +256,6 @@ pub async fn run(
         }
         last_state = Some((Instant::now(), phase));
         let inbox = lock(&shared.inbox)?;
-        let mut sorted = rtts.to_vec();
-        sorted.sort_by(f64::total_cmp);
-        let elapsed = started.elapsed().as_secs_f64();
         let st = WorldStateJson {
             run: run.to_string(),
             scenario: s.name.clone(),
@@ -271,16 +268,7 @@ pub async fn run(
             metrics: world.metrics().finish(&ids).summary,
             faults: Vec::new(),
             unknown_commands: inbox.unknown,
-            timing: Timing {
-                ticks: rtts.len() as u64,
-                p50_ms: percentile(&sorted, 50.0),
-                p99_ms: percentile(&sorted, 99.0),
-                ticks_per_s: if elapsed > 0.0 {
-                    world.tick() as f64 / elapsed
-                } else {
-                    0.0
-                },
-            },
+            timing: timing(rtts, started, world.tick()),
             vehicles: (0..ids.len())
                 .map(|i| VehicleJson {
                     pose: pose_json(world, i),
@@ -500,16 +488,12 @@ fn drain_liveliness(
     Ok(())
 }
 
-fn write_timing(
-    out: &std::path::Path,
-    rtts: &[f64],
-    started: Instant,
-    ticks: u64,
-) -> anyhow::Result<()> {
+/// Round-trip percentiles so far and ticks per second of wall time since `started`.
+fn timing(rtts: &[f64], started: Instant, ticks: u64) -> Timing {
     let mut sorted = rtts.to_vec();
     sorted.sort_by(f64::total_cmp);
     let elapsed = started.elapsed().as_secs_f64();
-    let t = Timing {
+    Timing {
         ticks: rtts.len() as u64,
         p50_ms: percentile(&sorted, 50.0),
         p99_ms: percentile(&sorted, 99.0),
@@ -518,7 +502,16 @@ fn write_timing(
         } else {
             0.0
         },
-    };
+    }
+}
+
+fn write_timing(
+    out: &std::path::Path,
+    rtts: &[f64],
+    started: Instant,
+    ticks: u64,
+) -> anyhow::Result<()> {
+    let t = timing(rtts, started, ticks);
     let path = out.join("timing.json");
     std::fs::write(&path, serde_json::to_string_pretty(&t)? + "\n")
         .with_context(|| format!("cannot write {}", path.display()))

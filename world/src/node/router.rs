@@ -3,7 +3,7 @@
 //! client of outside routers.
 
 use anyhow::{Context, bail};
-use scentswarm_agent::session::{ClientOptions, client_config};
+use scentswarm_agent::session::{ClientOptions, client_config, open_client};
 use std::net::{SocketAddr, TcpListener};
 use std::path::PathBuf;
 use zenoh::internal::plugins::PluginsManager;
@@ -175,19 +175,10 @@ impl WorldSession {
 /// starts in this process (on loopback, like any other client).
 pub async fn open(network: &Network) -> anyhow::Result<WorldSession> {
     match network {
-        Network::Client(o) => {
-            let config = client_config(o)?;
-            let session = zenoh::open(config).await.map_err(|e| {
-                anyhow::anyhow!(
-                    "cannot reach a Zenoh router at {}: {e}",
-                    o.connect.join(", ")
-                )
-            })?;
-            Ok(WorldSession {
-                session,
-                router: None,
-            })
-        }
+        Network::Client(o) => Ok(WorldSession {
+            session: open_client(o).await?,
+            router: None,
+        }),
         Network::Embedded {
             listen,
             rest,
