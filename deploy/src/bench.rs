@@ -156,6 +156,35 @@ fn bench_sim(a: &BenchArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn bench_avr(a: &BenchArgs) -> anyhow::Result<ExitCode> {
+    crate::avr::check_tools()?;
+    let temp;
+    let dir = match &a.out {
+        Some(d) => d.clone(),
+        None => {
+            temp = tempfile::Builder::new()
+                .prefix("scentswarm-avr-")
+                .tempdir()
+                .context("cannot create a temporary directory")?;
+            temp.path().to_path_buf()
+        }
+    };
+    let random = usize::try_from(a.avr_inputs).context("--avr-inputs is too large")?;
+    let report = crate::avr::bench(&dir, random, a.seed)?;
+    crate::avr::print(&report, &dir);
+    if a.out.is_none() {
+        println!("  (a temporary directory, removed now: pass --out DIR to keep them)");
+    }
+    let failures = report.failures();
+    if failures.is_empty() {
+        return Ok(ExitCode::SUCCESS);
+    }
+    for f in failures {
+        eprintln!("bar not met: {f}");
+    }
+    Ok(ExitCode::FAILURE)
+}
+
 /// Runs `bench`.
 pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     if cfg!(debug_assertions) {
@@ -174,6 +203,9 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
             a.agents.clone()
         };
         crate::bench_distributed::run(&sizes, a.ticks)?;
+    }
+    if a.target == BenchTarget::Avr {
+        return bench_avr(a);
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -105,6 +105,8 @@ pub enum ExportFormat {
     Fis,
     /// fuzzylite language file.
     Fll,
+    /// Fixed-point C99 for 8-bit microcontrollers: `scentswarm_fuzzy.h` and `.c` in the `--out` directory.
+    C,
 }
 
 /// `scentswarm export`.
@@ -113,7 +115,7 @@ pub struct ExportArgs {
     /// File format.
     #[arg(long, value_enum)]
     pub format: ExportFormat,
-    /// Output file (stdout when absent).
+    /// Output file (stdout when absent); for `--format c`, the directory to write both files into (required).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// AND method of the exported system.
@@ -130,7 +132,9 @@ pub enum BenchTarget {
     Sim,
     /// The world and agent processes over Zenoh against a bare Zenoh echo.
     Distributed,
-    /// Controllers and simulation (not distributed).
+    /// The fixed-point C controller on a simulated ATmega328P (needs gcc-avr, avr-libc, libsimavr-dev).
+    Avr,
+    /// Controllers and simulation (not distributed, not AVR).
     All,
 }
 
@@ -156,6 +160,15 @@ pub struct BenchArgs {
     /// Ticks per swarm size for `distributed` (after 10 warm-up ticks).
     #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u32).range(10..=100_000))]
     pub ticks: u32,
+    /// Random inputs for `avr`, beside the 75 grid points and the 256 range bytes.
+    #[arg(long, default_value_t = 4000, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    pub avr_inputs: u64,
+    /// Seed of `avr`'s random inputs.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Directory that keeps `avr`'s artefacts (C files, firmware, inputs, outputs, report.json); a temporary one otherwise.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 pub use scentswarm_world::scenario_args::ValidateArgs;

@@ -1,6 +1,7 @@
 //! The `scentswarm` command line: one module per command, each a function from
 //! its parsed arguments to a result. `main` only parses flags and prints errors.
 
+pub mod avr;
 pub mod bench;
 pub mod bench_distributed;
 pub mod cli;

@@ -11,6 +11,7 @@
 
 pub mod exact;
 pub mod fuzzy;
+pub mod fuzzy_c;
 pub mod fuzzy_export;
 pub mod kalman;
 
