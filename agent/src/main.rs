@@ -21,9 +21,13 @@ struct Args {
     /// A router to connect to (repeatable).
     #[arg(long, default_value = session::DEFAULT_ENDPOINT)]
     connect: Vec<String>,
-    /// A Zenoh JSON5 configuration file.
+    /// A Zenoh JSON5 configuration file (in a secure run: this agent's credentials).
     #[arg(long)]
     zenoh_config: Option<PathBuf>,
+    /// How long to wait for the router at start, s (0: for ever). Once connected,
+    /// the agent rides out router restarts whatever this is.
+    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u64).range(0..=86_400))]
+    connect_timeout_s: u64,
     /// Benchmark only: echo every Sense back as the Cmd, with no model.
     #[arg(long, hide = true)]
     echo: bool,
@@ -32,11 +36,9 @@ struct Args {
 fn main() -> ExitCode {
     let args = Args::parse();
     tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
-                tracing_subscriber::EnvFilter::new("warn,scentswarm_agent=info")
-            }),
-        )
+        .with_env_filter(scentswarm_agent::session::log_filter(
+            "warn,scentswarm_agent=info",
+        ))
         .with_writer(std::io::stderr)
         .init();
     if let Err(e) = session::check_zenoh_runtime_env() {
@@ -58,7 +60,8 @@ fn main() -> ExitCode {
         let opts = ClientOptions {
             connect: args.connect.clone(),
             config_file: args.zenoh_config.clone(),
-            open_timeout: None,
+            open_timeout: (args.connect_timeout_s > 0)
+                .then(|| std::time::Duration::from_secs(args.connect_timeout_s)),
         };
         let session = session::open_client(&opts).await?;
         let o = AgentOptions {

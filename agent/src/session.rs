@@ -40,12 +40,50 @@ fn insert(config: &mut zenoh::Config, key: &str, json5: &str) -> anyhow::Result<
         .map_err(|e| anyhow::anyhow!("Zenoh configuration {key} = {json5}: {e}"))
 }
 
+/// Refuses a configuration file that holds a password other users can read.
+pub fn check_private(path: &std::path::Path) -> anyhow::Result<()> {
+    use std::os::unix::fs::PermissionsExt;
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read the Zenoh configuration {}", path.display()))?;
+    if text.contains("password") {
+        let mode = std::fs::metadata(path)
+            .with_context(|| format!("cannot read {}", path.display()))?
+            .permissions()
+            .mode();
+        if mode & 0o077 != 0 {
+            bail!(
+                "{} holds a password but other users may read it (mode {:o}): chmod 600 it",
+                path.display(),
+                mode & 0o777
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Loads a Zenoh configuration file, with a sentence that names it on failure.
+pub fn load_config(path: &std::path::Path) -> anyhow::Result<zenoh::Config> {
+    check_private(path)?;
+    zenoh::Config::from_file(path)
+        .map_err(|e| anyhow::anyhow!("{}: not a usable Zenoh configuration: {e}", path.display()))
+}
+
+/// The log filter of every process: `RUST_LOG` if set, else `default`; Zenoh's
+/// session never logs at debug level, because there it prints its whole
+/// configuration, passwords included.
+pub fn log_filter(default: &str) -> tracing_subscriber::EnvFilter {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
+    match "zenoh::api::session=info".parse() {
+        Ok(d) => filter.add_directive(d),
+        Err(_) => filter,
+    }
+}
+
 /// The client configuration for these options.
 pub fn client_config(o: &ClientOptions) -> anyhow::Result<zenoh::Config> {
     let mut config = match &o.config_file {
-        Some(path) => zenoh::Config::from_file(path).map_err(|e| {
-            anyhow::anyhow!("{}: not a usable Zenoh configuration: {e}", path.display())
-        })?,
+        Some(path) => load_config(path)?,
         None => zenoh::Config::default(),
     };
     if o.config_file.is_none() {

@@ -54,6 +54,11 @@ pub fn sense(run: &RunName, id: VehicleId) -> String {
     format!("{ROOT}/{run}/sense/{id}")
 }
 
+/// `swarm/{run}/sense/*`: every vehicle's Sense (what the world publishes).
+pub fn sense_all(run: &RunName) -> String {
+    format!("{ROOT}/{run}/sense/*")
+}
+
 /// `swarm/{run}/cmd/{id}`: binary [`crate::wire::Cmd`], agent → world, once per Sense.
 pub fn cmd(run: &RunName, id: VehicleId) -> String {
     format!("{ROOT}/{run}/cmd/{id}")

@@ -16,6 +16,7 @@
 //! - [`wire`]: the binary Sense and Cmd messages and their strict decoder.
 //! - [`spawn`]: what an agent is told about its vehicle when it starts.
 
+pub mod access;
 pub mod angle;
 pub mod controller;
 pub mod keys;

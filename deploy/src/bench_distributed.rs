@@ -91,6 +91,7 @@ pub async fn bare_echo(n: u32, ticks: u32) -> anyhow::Result<Figures> {
         listen: vec![format!("tcp/127.0.0.1:{port}")],
         rest: None,
         config_file: None,
+        session_config: None,
     })
     .await?;
     let session = ws.session.clone();

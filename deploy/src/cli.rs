@@ -31,6 +31,8 @@ pub enum Command {
     Eval(EvalArgs),
     /// Write the fuzzy controller as a MATLAB/Octave .fis or fuzzylite .fll file.
     Export(ExportArgs),
+    /// Write credentials and access-control rules for a secure run on routers and machines set up by hand.
+    Secure(crate::secure::SecureArgs),
     /// Measure controller and simulation speed.
     Bench(BenchArgs),
     /// Check a scenario file and print what it resolves to.

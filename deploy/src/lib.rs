@@ -10,6 +10,7 @@ pub mod export;
 pub mod procs;
 pub mod reproduce;
 pub mod router;
+pub mod secure;
 pub mod sim;
 pub mod stats;
 pub mod status;
@@ -24,6 +25,7 @@ pub fn run(cli: cli::Cli) -> anyhow::Result<ExitCode> {
         cli::Command::Reproduce(a) => reproduce::run(&a),
         cli::Command::Eval(a) => eval::run(&a),
         cli::Command::Export(a) => export::run(&a),
+        cli::Command::Secure(a) => secure::run(&a),
         cli::Command::Bench(a) => bench::run(&a),
         cli::Command::Up(a) => up::run(&a),
         cli::Command::Router(a) => router::run(&a),

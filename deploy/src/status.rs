@@ -19,6 +19,9 @@ pub struct StatusArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// A Zenoh client configuration (in a secure run: `DIR/secure/observer.json5`).
+    #[arg(long)]
+    pub zenoh_config: Option<std::path::PathBuf>,
 }
 
 async fn get_all(session: &zenoh::Session, key: &str) -> anyhow::Result<Vec<serde_json::Value>> {
@@ -51,7 +54,7 @@ pub fn run(a: &StatusArgs) -> anyhow::Result<ExitCode> {
     rt.block_on(async {
         let session = session::open_client(&ClientOptions {
             connect: vec![a.connect.clone()],
-            config_file: None,
+            config_file: a.zenoh_config.clone(),
             open_timeout: Some(Duration::from_secs(3)),
         })
         .await?;

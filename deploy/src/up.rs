@@ -5,10 +5,12 @@
 //! summary. Logs go to `DIR/logs/`.
 
 use crate::procs;
+use crate::secure::{self, SecureFiles};
 use crate::sim::{progress_bar, summary_text};
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use scentswarm_agent::session::{self, ClientOptions, LEAN_ZENOH_RUNTIME};
+use scentswarm_common::access::Identity;
 use scentswarm_common::keys::{self, RunName};
 use scentswarm_common::scenario::file::to_toml;
 use scentswarm_world::RunMetrics;
@@ -53,9 +55,26 @@ pub struct UpArgs {
     /// Longest wait for one lockstep tick's answers, ms.
     #[arg(long, default_value_t = 2000)]
     pub deadline_ms: u64,
+    /// Authenticate every process (user and password per identity, generated into
+    /// DIR/secure/) and confine each to its own keys with Zenoh's access control.
+    /// REST is off: it has no authentication.
+    #[arg(long)]
+    pub secure: bool,
 }
 
-fn world_args(a: &UpArgs, scenario_file: &Path, out: &Path) -> anyhow::Result<Vec<String>> {
+/// Path as a flag value.
+fn arg(p: &Path) -> anyhow::Result<String> {
+    p.to_str()
+        .map(String::from)
+        .with_context(|| format!("the path {} is not UTF-8", p.display()))
+}
+
+fn world_args(
+    a: &UpArgs,
+    scenario_file: &Path,
+    out: &Path,
+    secure: Option<&SecureFiles>,
+) -> anyhow::Result<Vec<String>> {
     let mut v: Vec<String> = vec![
         "--scenario".into(),
         scenario_file
@@ -82,7 +101,14 @@ fn world_args(a: &UpArgs, scenario_file: &Path, out: &Path) -> anyhow::Result<Ve
             a.speed.to_string(),
         ]),
     }
-    if !a.rest.eq_ignore_ascii_case("none") {
+    if let Some(f) = secure {
+        v.extend([
+            "--zenoh-config".into(),
+            arg(&f.router_config())?,
+            "--session-config".into(),
+            arg(&f.client_config(Identity::World))?,
+        ]);
+    } else if !a.rest.eq_ignore_ascii_case("none") {
         let addr: std::net::SocketAddr = a
             .rest
             .parse()
@@ -171,6 +197,21 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
     let scenario_file = out.join("scenario.toml");
     std::fs::write(&scenario_file, to_toml(&scenario))
         .with_context(|| format!("cannot write {}", scenario_file.display()))?;
+    let endpoint = format!("tcp/127.0.0.1:{}", a.port);
+    let secure = if a.secure {
+        let ids: Vec<_> = scenario.vehicles.iter().map(|v| v.id).collect();
+        let files = secure::write(
+            &out.join("secure"),
+            &a.run,
+            &ids,
+            std::slice::from_ref(&endpoint),
+            std::slice::from_ref(&endpoint),
+        )?;
+        Some(files)
+    } else {
+        None
+    };
+    let rest_on = secure.is_none() && !a.rest.eq_ignore_ascii_case("none");
     let world_bin = procs::beside("world")?;
     let agent_bin = procs::beside("agent")?;
     // A port in use is one clear sentence, before anything starts.
@@ -188,7 +229,7 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
         let world_log = logs.join("world.log");
         let mut world = procs::spawn(
             &world_bin,
-            &world_args(a, &scenario_file, &out)?,
+            &world_args(a, &scenario_file, &out, secure.as_ref())?,
             &[],
             Some(&world_log),
         )?;
@@ -196,12 +237,11 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
             procs::stop(&mut world, Duration::from_secs(5));
             return Err(e);
         }
-        let endpoint = format!("tcp/127.0.0.1:{}", a.port);
         let zr = std::env::var("ZENOH_RUNTIME").unwrap_or_else(|_| LEAN_ZENOH_RUNTIME.to_string());
         session::check_zenoh_runtime(&zr)?;
         let mut agents = Vec::with_capacity(scenario.vehicles.len());
         for v in &scenario.vehicles {
-            let args = vec![
+            let mut args = vec![
                 "--run".into(),
                 a.run.to_string(),
                 "--id".into(),
@@ -209,6 +249,12 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
                 "--connect".into(),
                 endpoint.clone(),
             ];
+            if let Some(f) = &secure {
+                args.extend([
+                    "--zenoh-config".into(),
+                    arg(&f.client_config(Identity::Agent(v.id)))?,
+                ]);
+            }
             let log = logs.join(format!("agent-{}.log", v.id));
             match procs::spawn(&agent_bin, &args, &[("ZENOH_RUNTIME", &zr)], Some(&log)) {
                 Ok(c) => agents.push(c),
@@ -221,7 +267,7 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
         }
         let observer = session::open_client(&ClientOptions {
             connect: vec![endpoint.clone()],
-            config_file: None,
+            config_file: secure.as_ref().map(|f| f.client_config(Identity::Observer)),
             open_timeout: Some(Duration::from_secs(5)),
         })
         .await;
@@ -235,12 +281,20 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
                 ClockArg::Realtime => format!("realtime ×{}", a.speed),
             },
             a.run,
-            if a.rest.eq_ignore_ascii_case("none") {
-                String::new()
-            } else {
+            if rest_on {
                 format!(", REST on http://{}", a.rest)
+            } else {
+                String::new()
             }
         );
+        if let Some(f) = &secure {
+            eprintln!(
+                "secure: users and access rules in {} (mode 0600); look with --zenoh-config {}, change faults with --zenoh-config {}",
+                f.dir.display(),
+                f.client_config(Identity::Observer).display(),
+                f.client_config(Identity::Operator).display()
+            );
+        }
         let stop = session::shutdown_signal();
         tokio::pin!(stop);
         let mut was_interrupted = false;

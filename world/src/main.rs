@@ -50,9 +50,14 @@ struct Args {
     /// Join these routers as a client instead of being the router.
     #[arg(long)]
     connect: Vec<String>,
-    /// A Zenoh JSON5 configuration file.
+    /// A Zenoh JSON5 configuration file: the embedded router's, or the world's
+    /// own client configuration with --connect.
     #[arg(long)]
     zenoh_config: Option<PathBuf>,
+    /// The Zenoh client configuration of the world's own session on its embedded
+    /// router (in a secure run: its credentials).
+    #[arg(long)]
+    session_config: Option<PathBuf>,
     /// Serve Zenoh's REST API on this address (embedded router only), e.g. 127.0.0.1:8000.
     #[arg(long)]
     rest: Option<SocketAddr>,
@@ -78,8 +83,13 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
             listen: args.listen.clone(),
             rest: args.rest,
             config_file: args.zenoh_config.clone(),
+            session_config: args.session_config.clone(),
         }
     } else {
+        anyhow::ensure!(
+            args.session_config.is_none(),
+            "--session-config is for the embedded router; with --connect give the world's configuration with --zenoh-config"
+        );
         anyhow::ensure!(
             args.rest.is_none(),
             "--rest needs the embedded router; it cannot be combined with --connect"
@@ -124,11 +134,9 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
 fn main() -> ExitCode {
     let args = Args::parse();
     tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
-                tracing_subscriber::EnvFilter::new("warn,scentswarm_world=info")
-            }),
-        )
+        .with_env_filter(scentswarm_agent::session::log_filter(
+            "warn,scentswarm_world=info",
+        ))
         .with_writer(std::io::stderr)
         .init();
     match run(args) {

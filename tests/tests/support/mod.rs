@@ -132,12 +132,17 @@ pub fn wait_for<T>(what: &str, timeout: Duration, mut f: impl FnMut() -> Option<
 
 /// A blocking Zenoh client for tests.
 pub struct Client {
-    rt: tokio::runtime::Runtime,
-    session: zenoh::Session,
+    pub rt: tokio::runtime::Runtime,
+    pub session: zenoh::Session,
 }
 
 impl Client {
     pub fn connect(port: u16) -> Client {
+        Client::open(port, None, Duration::from_secs(10)).expect("client session")
+    }
+
+    /// A session with this Zenoh client configuration (credentials), or the error.
+    pub fn open(port: u16, config: Option<&Path>, timeout: Duration) -> anyhow::Result<Client> {
         let rt = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(1)
             .enable_all()
@@ -145,13 +150,11 @@ impl Client {
             .expect("runtime");
         let opts = scentswarm_agent::session::ClientOptions {
             connect: vec![format!("tcp/127.0.0.1:{port}")],
-            config_file: None,
-            open_timeout: Some(Duration::from_secs(10)),
+            config_file: config.map(Path::to_path_buf),
+            open_timeout: Some(timeout),
         };
-        let session = rt
-            .block_on(scentswarm_agent::session::open_client(&opts))
-            .expect("client session");
-        Client { rt, session }
+        let session = rt.block_on(scentswarm_agent::session::open_client(&opts))?;
+        Ok(Client { rt, session })
     }
 
     /// Every JSON reply to a query on `key`.

@@ -22,7 +22,7 @@ use scentswarm_common::wire::{self, Sense, WIRE_VERSION};
 use state::{PoseJson, Timing, VehicleJson, WorldStateJson, percentile};
 use std::future::Future;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use tokio::sync::Notify;
@@ -88,6 +88,7 @@ struct Shared {
     notify: Notify,
     state: Mutex<Option<Vec<u8>>>,
     liveliness: Mutex<Vec<(VehicleId, bool)>>,
+    fault_requests: AtomicU64,
 }
 
 fn lock<T>(m: &Mutex<T>) -> anyhow::Result<std::sync::MutexGuard<'_, T>> {
@@ -116,6 +117,7 @@ pub async fn run(
         notify: Notify::new(),
         state: Mutex::new(None),
         liveliness: Mutex::new(Vec::new()),
+        fault_requests: AtomicU64::new(0),
     });
     let mut recorder = RunRecorder::create(&o.out, s)
         .with_context(|| format!("cannot write the run directory {}", o.out.display()))?;
@@ -182,6 +184,34 @@ pub async fn run(
         })
         .await
         .map_err(z("subscribe to commands".into()))?;
+
+    // ctl/faults: counted and refused until fault injection exists, so that who
+    // may put here (access control) can be seen in world/state.
+    let sh = Arc::clone(&shared);
+    let _fault_puts = session
+        .declare_subscriber(keys::ctl_faults(run))
+        .callback(move |sample| {
+            sh.fault_requests.fetch_add(1, Ordering::Relaxed);
+            tracing::warn!(
+                "{}: refused a fault profile of {} bytes: this version has no fault injection",
+                sample.key_expr(),
+                sample.payload().len()
+            );
+        })
+        .await
+        .map_err(z("subscribe to ctl/faults".into()))?;
+    let faults_key = keys::ctl_faults(run);
+    let reply_key = faults_key.clone();
+    let _fault_gets = session
+        .declare_queryable(&faults_key)
+        .callback(move |query| {
+            let _ = query
+                .reply(&reply_key, "{\"active\":[]}")
+                .encoding(Encoding::APPLICATION_JSON)
+                .wait();
+        })
+        .await
+        .map_err(z(format!("declare {faults_key}")))?;
 
     let sh = Arc::clone(&shared);
     let alive_run = run.clone();
@@ -268,6 +298,7 @@ pub async fn run(
             metrics: world.metrics().finish(&ids).summary,
             faults: Vec::new(),
             unknown_commands: inbox.unknown,
+            fault_requests_rejected: shared.fault_requests.load(Ordering::Relaxed),
             timing: timing(rtts, started, world.tick()),
             vehicles: (0..ids.len())
                 .map(|i| VehicleJson {

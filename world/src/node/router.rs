@@ -3,7 +3,7 @@
 //! client of outside routers.
 
 use anyhow::{Context, bail};
-use scentswarm_agent::session::{ClientOptions, client_config, open_client};
+use scentswarm_agent::session::{ClientOptions, client_config, load_config, open_client};
 use std::net::{SocketAddr, TcpListener};
 use std::path::PathBuf;
 use zenoh::internal::plugins::PluginsManager;
@@ -20,6 +20,9 @@ pub enum Network {
         rest: Option<SocketAddr>,
         /// A Zenoh JSON5 configuration applied first.
         config_file: Option<PathBuf>,
+        /// The Zenoh client configuration of the world's own session (its
+        /// credentials in a secure run).
+        session_config: Option<PathBuf>,
     },
     /// Be a client of these routers.
     Client(ClientOptions),
@@ -66,9 +69,7 @@ pub fn router_config(
     config_file: Option<&PathBuf>,
 ) -> anyhow::Result<zenoh::Config> {
     let mut config = match config_file {
-        Some(p) => zenoh::Config::from_file(p).map_err(|e| {
-            anyhow::anyhow!("{}: not a usable Zenoh configuration: {e}", p.display())
-        })?,
+        Some(p) => load_config(p)?,
         None => zenoh::Config::default(),
     };
     insert(&mut config, "mode", "\"router\"")?;
@@ -83,6 +84,14 @@ pub fn router_config(
         )?;
     }
     if let Some(addr) = rest {
+        if config
+            .get_json("access_control/enabled")
+            .is_ok_and(|v| v.trim() == "true")
+        {
+            bail!(
+                "Zenoh's REST plugin has no authentication: it cannot be served by a router with access control (drop --rest)"
+            );
+        }
         insert(
             &mut config,
             "plugins/rest/http_port",
@@ -183,6 +192,7 @@ pub async fn open(network: &Network) -> anyhow::Result<WorldSession> {
             listen,
             rest,
             config_file,
+            session_config,
         } => {
             let router = start_router(listen, *rest, config_file.as_ref()).await?;
             let first = listen
@@ -194,7 +204,7 @@ pub async fn open(network: &Network) -> anyhow::Result<WorldSession> {
                 .replace("[::]", "[::1]");
             let o = ClientOptions {
                 connect: vec![local],
-                config_file: None,
+                config_file: session_config.clone(),
                 open_timeout: Some(std::time::Duration::from_secs(5)),
             };
             let session = match zenoh::open(client_config(&o)?).await {

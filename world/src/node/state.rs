@@ -83,6 +83,9 @@ pub struct WorldStateJson {
     pub faults: Vec<serde_json::Value>,
     /// Messages on cmd keys of no vehicle of this run.
     pub unknown_commands: u64,
+    /// Puts received on `ctl/faults`; each is rejected (and logged) until fault
+    /// injection exists.
+    pub fault_requests_rejected: u64,
     /// Round-trip times.
     pub timing: Timing,
     /// Every vehicle.

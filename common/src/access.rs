@@ -1,0 +1,305 @@
+//! Who may do what on a run's key space: the identities of a secure run and the
+//! Zenoh access-control rules that confine each one (Zenoh's own `access_control`
+//! configuration, enforced by the router on every message in and out).
+//!
+//! - `world`: publishes every Sense and pose, takes every Cmd, serves the world's
+//!   queryables and `ctl/faults`, watches liveliness.
+//! - `agent-{id}`: subscribes to its own `sense/{id}`, asks its own spawn record,
+//!   publishes its own `cmd/{id}`, serves its own state and holds its own token.
+//! - `operator`: everything the observer may, and puts on `ctl/faults`.
+//! - `observer`: read only: gets `world/state`, `agent/*/state`, `ctl/faults`,
+//!   subscribes to poses and liveliness.
+//!
+//! Every rule allows; anything not allowed is denied (`default_permission: deny`).
+//! Each allowed message needs two rules: ingress at the sender's face and egress
+//! at the receiver's.
+
+use crate::keys::{self, RunName};
+use crate::scenario::VehicleId;
+use serde::Serialize;
+
+/// One party of a secure run, authenticated by its user name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Identity {
+    /// The world process.
+    World,
+    /// The agent of one vehicle.
+    Agent(VehicleId),
+    /// A person who may change faults.
+    Operator,
+    /// A person or tool that may only look.
+    Observer,
+}
+
+impl Identity {
+    /// The Zenoh user name: `world`, `agent-{id}`, `operator`, `observer`.
+    pub fn user(&self) -> String {
+        match self {
+            Identity::World => "world".into(),
+            Identity::Agent(id) => format!("agent-{id}"),
+            Identity::Operator => "operator".into(),
+            Identity::Observer => "observer".into(),
+        }
+    }
+
+    /// Every identity of a run with these vehicles: world, agents, operator, observer.
+    pub fn all(ids: &[VehicleId]) -> Vec<Identity> {
+        let mut v = vec![Identity::World];
+        v.extend(ids.iter().map(|&id| Identity::Agent(id)));
+        v.extend([Identity::Operator, Identity::Observer]);
+        v
+    }
+}
+
+/// Zenoh's `access_control` configuration object.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AccessControl {
+    /// Always true.
+    pub enabled: bool,
+    /// Always `deny`.
+    pub default_permission: &'static str,
+    /// What is allowed.
+    pub rules: Vec<Rule>,
+    /// Who is who (by user name).
+    pub subjects: Vec<Subject>,
+    /// Which rules apply to whom.
+    pub policies: Vec<Policy>,
+}
+
+/// One allow rule.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Rule {
+    /// Unique id.
+    pub id: String,
+    /// Message kinds (`put`, `declare_subscriber`, `query`, `reply`, ...).
+    pub messages: Vec<&'static str>,
+    /// `ingress` (into the router from the subject) or `egress` (out to it).
+    pub flows: Vec<&'static str>,
+    /// Always `allow`.
+    pub permission: &'static str,
+    /// Key expressions the rule covers.
+    pub key_exprs: Vec<String>,
+}
+
+/// One subject: the transports authenticated as these user names.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Subject {
+    /// Unique id.
+    pub id: String,
+    /// User names (usrpwd authentication).
+    pub usernames: Vec<String>,
+}
+
+/// Rules applied to subjects.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Policy {
+    /// Rule ids.
+    pub rules: Vec<String>,
+    /// Subject ids.
+    pub subjects: Vec<String>,
+}
+
+const IN: &str = "ingress";
+const EG: &str = "egress";
+
+/// The rules of one identity, as (flow, messages, keys).
+fn grants(run: &RunName, who: Identity) -> Vec<(&'static str, Vec<&'static str>, Vec<String>)> {
+    let r = run;
+    let state = keys::world_state(r);
+    let faults = keys::ctl_faults(r);
+    let agents = keys::agent_state_all(r);
+    let poses = keys::world_pose_all(r);
+    let alive = keys::alive_all(r);
+    let observer = vec![
+        (
+            IN,
+            vec!["query"],
+            vec![state.clone(), agents.clone(), faults.clone()],
+        ),
+        (IN, vec!["declare_subscriber"], vec![poses.clone()]),
+        (
+            IN,
+            vec!["declare_liveliness_subscriber", "liveliness_query"],
+            vec![alive.clone()],
+        ),
+        (
+            EG,
+            vec!["reply", "declare_queryable"],
+            vec![state.clone(), agents.clone(), faults.clone()],
+        ),
+        (EG, vec!["put"], vec![poses.clone()]),
+        (EG, vec!["liveliness_token"], vec![alive.clone()]),
+    ];
+    match who {
+        Identity::World => vec![
+            (IN, vec!["put"], vec![keys::sense_all(r), poses.clone()]),
+            (
+                IN,
+                vec!["declare_subscriber"],
+                vec![keys::cmd_all(r), faults.clone()],
+            ),
+            (
+                IN,
+                vec!["declare_queryable", "reply"],
+                vec![state.clone(), keys::world_spawn_all(r), faults.clone()],
+            ),
+            (
+                IN,
+                vec!["declare_liveliness_subscriber", "liveliness_query"],
+                vec![alive.clone()],
+            ),
+            (EG, vec!["put"], vec![keys::cmd_all(r), faults.clone()]),
+            (
+                EG,
+                vec!["query"],
+                vec![state, keys::world_spawn_all(r), faults],
+            ),
+            (
+                EG,
+                vec!["declare_subscriber"],
+                vec![keys::sense_all(r), poses],
+            ),
+            (EG, vec!["liveliness_token"], vec![alive]),
+        ],
+        Identity::Agent(id) => {
+            let sense = keys::sense(r, id);
+            let cmd = keys::cmd(r, id);
+            let spawn = keys::world_spawn(r, id);
+            let own = keys::agent_state(r, id);
+            vec![
+                (IN, vec!["declare_subscriber"], vec![sense.clone()]),
+                (IN, vec!["put"], vec![cmd.clone()]),
+                (IN, vec!["query"], vec![spawn.clone()]),
+                (IN, vec!["declare_queryable", "reply"], vec![own.clone()]),
+                (IN, vec!["liveliness_token"], vec![keys::alive(r, id)]),
+                (EG, vec!["put"], vec![sense]),
+                (EG, vec!["reply"], vec![spawn]),
+                // Queries and the world's declarations arrive as wildcards: the
+                // agent still answers only on its own key (ingress above).
+                (EG, vec!["query"], vec![keys::agent_state_all(r)]),
+                (EG, vec!["declare_subscriber"], vec![keys::cmd_all(r)]),
+                (
+                    EG,
+                    vec!["declare_queryable"],
+                    vec![keys::world_spawn_all(r)],
+                ),
+            ]
+        }
+        Identity::Operator => {
+            let mut v = observer;
+            v.push((IN, vec!["put"], vec![faults.clone()]));
+            v.push((EG, vec!["declare_subscriber"], vec![faults]));
+            v
+        }
+        Identity::Observer => observer,
+    }
+}
+
+/// The access-control configuration of a run with these vehicles.
+pub fn access_control(run: &RunName, ids: &[VehicleId]) -> AccessControl {
+    let mut ac = AccessControl {
+        enabled: true,
+        default_permission: "deny",
+        rules: Vec::new(),
+        subjects: Vec::new(),
+        policies: Vec::new(),
+    };
+    for who in Identity::all(ids) {
+        let user = who.user();
+        let mut rule_ids = Vec::new();
+        for (k, (flow, messages, key_exprs)) in grants(run, who).into_iter().enumerate() {
+            let id = format!("{user}-{k}");
+            rule_ids.push(id.clone());
+            ac.rules.push(Rule {
+                id,
+                messages,
+                flows: vec![flow],
+                permission: "allow",
+                key_exprs,
+            });
+        }
+        ac.subjects.push(Subject {
+            id: user.clone(),
+            usernames: vec![user.clone()],
+        });
+        ac.policies.push(Policy {
+            rules: rule_ids,
+            subjects: vec![user],
+        });
+    }
+    ac
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run() -> RunName {
+        "demo".parse().expect("run name")
+    }
+
+    fn allowed(ac: &AccessControl, user: &str, flow: &str, message: &str) -> Vec<String> {
+        let policy = ac
+            .policies
+            .iter()
+            .find(|p| p.subjects == [user])
+            .expect("a policy per user");
+        ac.rules
+            .iter()
+            .filter(|r| policy.rules.contains(&r.id))
+            .filter(|r| r.flows.contains(&flow) && r.messages.contains(&message))
+            .flat_map(|r| r.key_exprs.clone())
+            .collect()
+    }
+
+    #[test]
+    fn an_agent_may_only_touch_its_own_keys() {
+        let ac = access_control(&run(), &[VehicleId(2), VehicleId(3)]);
+        assert_eq!(allowed(&ac, "agent-2", IN, "put"), ["swarm/demo/cmd/2"]);
+        assert_eq!(
+            allowed(&ac, "agent-2", IN, "declare_subscriber"),
+            ["swarm/demo/sense/2"]
+        );
+        assert_eq!(
+            allowed(&ac, "agent-2", IN, "query"),
+            ["swarm/demo/world/spawn/2"]
+        );
+        for (flow, message) in [(IN, "put"), (IN, "declare_subscriber"), (EG, "put")] {
+            let keys = allowed(&ac, "agent-2", flow, message);
+            assert!(
+                keys.iter().all(|k| !k.contains('*') && !k.ends_with('3')),
+                "{keys:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn only_the_world_publishes_sense_and_only_the_operator_puts_faults() {
+        let ac = access_control(&run(), &[VehicleId(0)]);
+        for user in ["agent-0", "operator", "observer"] {
+            let puts = allowed(&ac, user, IN, "put");
+            assert!(
+                puts.iter()
+                    .all(|k| !k.contains("/sense/") && !k.contains("/pose/"))
+            );
+        }
+        assert_eq!(
+            allowed(&ac, "operator", IN, "put"),
+            ["swarm/demo/ctl/faults"]
+        );
+        assert!(allowed(&ac, "observer", IN, "put").is_empty());
+        assert!(allowed(&ac, "world", IN, "put").contains(&"swarm/demo/sense/*".to_string()));
+    }
+
+    #[test]
+    fn every_identity_has_one_subject_and_policy() {
+        let ids: Vec<VehicleId> = (0..10).map(VehicleId).collect();
+        let ac = access_control(&run(), &ids);
+        assert_eq!(ac.subjects.len(), 13);
+        assert_eq!(ac.policies.len(), 13);
+        let mut rule_ids: Vec<&str> = ac.rules.iter().map(|r| r.id.as_str()).collect();
+        rule_ids.sort_unstable();
+        rule_ids.dedup();
+        assert_eq!(rule_ids.len(), ac.rules.len(), "rule ids are unique");
+    }
+}
