@@ -2,7 +2,6 @@
 //! Sense → controller → Cmd loop.
 
 use crate::state::{AgentState, CmdJson, Counters, SenseJson, ekf_of};
-use anyhow::Context;
 use scentswarm_common::keys::{self, RunName};
 use scentswarm_common::scenario::VehicleId;
 use scentswarm_common::spawn::SpawnRecord;
@@ -25,14 +24,7 @@ pub struct AgentOptions {
 
 /// Why a spawn record could not be used.
 fn parse_spawn(bytes: &[u8], id: VehicleId) -> anyhow::Result<SpawnRecord> {
-    let r: SpawnRecord = serde_json::from_slice(bytes).context("malformed spawn record")?;
-    anyhow::ensure!(r.id == id, "spawn record is for vehicle {}, not {id}", r.id);
-    anyhow::ensure!(
-        r.wire_version == WIRE_VERSION,
-        "the world speaks wire version {}, this agent {WIRE_VERSION}",
-        r.wire_version
-    );
-    Ok(r)
+    Ok(SpawnRecord::decode(bytes, id)?)
 }
 
 /// Asks the world for the spawn record until it answers with a valid one.

@@ -68,13 +68,18 @@ pub fn load_config(path: &std::path::Path) -> anyhow::Result<zenoh::Config> {
         .map_err(|e| anyhow::anyhow!("{}: not a usable Zenoh configuration: {e}", path.display()))
 }
 
-/// The log filter of every process: `RUST_LOG` if set, else `default`; Zenoh's
-/// session never logs at debug level, because there it prints its whole
-/// configuration, passwords included.
+/// The log filter of every process: `RUST_LOG` if set, else `default` (where
+/// Zenoh's connection attempts are not logged: a failure to connect is reported
+/// once, as an error). Zenoh's session logs warnings only, whatever `RUST_LOG`
+/// says, because at debug level it prints its whole configuration, passwords
+/// included.
 pub fn log_filter(default: &str) -> tracing_subscriber::EnvFilter {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
-    match "zenoh::api::session=info".parse() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
+        tracing_subscriber::EnvFilter::new(format!(
+            "{default},zenoh::net::runtime::orchestrator=error"
+        ))
+    });
+    match "zenoh::api::session=warn".parse() {
         Ok(d) => filter.add_directive(d),
         Err(_) => filter,
     }
@@ -107,13 +112,32 @@ pub fn client_config(o: &ClientOptions) -> anyhow::Result<zenoh::Config> {
     Ok(config)
 }
 
+/// A Zenoh error as a sentence: without the source location Zenoh appends.
+pub fn zenoh_error_text(e: &dyn std::fmt::Display) -> String {
+    let text = e.to_string();
+    match text.rfind(" at /") {
+        Some(i)
+            if text
+                .trim_end_matches('.')
+                .ends_with(|c: char| c.is_ascii_digit()) =>
+        {
+            text[..i].trim_end().to_string()
+        }
+        _ => text,
+    }
+}
+
 /// Opens a client session, with a sentence that says what failed.
 pub async fn open_client(o: &ClientOptions) -> anyhow::Result<zenoh::Session> {
     let config = client_config(o)?;
     zenoh::open(config).await.map_err(|e| {
+        let within = o
+            .open_timeout
+            .map_or(String::new(), |d| format!(" within {} s", d.as_secs_f64()));
         anyhow::anyhow!(
-            "cannot reach a Zenoh router at {}: {e}",
-            o.connect.join(", ")
+            "cannot reach a Zenoh router at {}{within} (is it running, and does it accept these credentials?): {}",
+            o.connect.join(", "),
+            zenoh_error_text(&e)
         )
     })
 }

@@ -7,6 +7,29 @@ use crate::params::VehicleParams;
 use crate::scenario::{Scenario, VehicleId};
 use crate::wire::WIRE_VERSION;
 use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Why a spawn record is refused.
+#[derive(Debug, Error, PartialEq)]
+pub enum SpawnError {
+    /// Not a spawn record (bad JSON, a missing or unknown field, a bad value).
+    #[error("malformed spawn record: {0}")]
+    Malformed(String),
+    /// A record for another vehicle.
+    #[error("spawn record is for vehicle {got}, not {want}")]
+    WrongVehicle {
+        /// The id in the record.
+        got: VehicleId,
+        /// The id asked for.
+        want: VehicleId,
+    },
+    /// Another wire version.
+    #[error("the world speaks wire version {got}, this agent {WIRE_VERSION}")]
+    WrongVersion {
+        /// The world's version.
+        got: u16,
+    },
+}
 
 /// What the world tells an agent about its vehicle.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -32,6 +55,26 @@ pub struct SpawnRecord {
 }
 
 impl SpawnRecord {
+    /// Decodes the JSON record of vehicle `id` strictly: unknown fields, bad
+    /// values (parameters are checked as a scenario's are), another vehicle or
+    /// another wire version are refused.
+    pub fn decode(bytes: &[u8], id: VehicleId) -> Result<Self, SpawnError> {
+        let r: SpawnRecord =
+            serde_json::from_slice(bytes).map_err(|e| SpawnError::Malformed(e.to_string()))?;
+        if r.id != id {
+            return Err(SpawnError::WrongVehicle {
+                got: r.id,
+                want: id,
+            });
+        }
+        if r.wire_version != WIRE_VERSION {
+            return Err(SpawnError::WrongVersion {
+                got: r.wire_version,
+            });
+        }
+        Ok(r)
+    }
+
     /// The record of vehicle `id` of a scenario, if it has one.
     pub fn of(s: &Scenario, id: VehicleId) -> Option<Self> {
         let v = s.vehicles.iter().find(|v| v.id == id)?;

@@ -204,6 +204,15 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
         };
         crate::bench_distributed::run(&sizes, a.ticks)?;
     }
+    if a.target == BenchTarget::Flood {
+        let n = a
+            .agents
+            .first()
+            .copied()
+            .filter(|_| a.agents.len() == 1)
+            .unwrap_or(10);
+        crate::bench_distributed::run_flood(n, a.ticks.max(1000), a.flood_rate, 2000)?;
+    }
     if a.target == BenchTarget::Avr {
         return bench_avr(a);
     }

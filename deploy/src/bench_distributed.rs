@@ -14,11 +14,12 @@ use anyhow::{Context, bail};
 use scentswarm_agent::session::LEAN_ZENOH_RUNTIME;
 use scentswarm_common::keys::{self, RunName};
 use scentswarm_common::scenario::VehicleId;
+use scentswarm_common::wire;
 use scentswarm_world::node::router::{self, Network};
 use scentswarm_world::node::state::percentile;
 use std::process::Child;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 
@@ -196,8 +197,83 @@ pub async fn bare_echo(n: u32, ticks: u32) -> anyhow::Result<Figures> {
     result
 }
 
+/// A confused or hostile agent: puts on `cmd/0` at `per_s` messages a second until
+/// `stop`, cycling through a stale command, one for a tick far in the future and
+/// 30 bytes of garbage. Returns the messages sent and vehicle 0's link counters
+/// from the last `world/state` it read (every half second).
+async fn flood(
+    port: u16,
+    run: RunName,
+    per_s: u32,
+    stop: Arc<AtomicBool>,
+) -> anyhow::Result<(u64, serde_json::Value)> {
+    let session =
+        scentswarm_agent::session::open_client(&scentswarm_agent::session::ClientOptions {
+            connect: vec![format!("tcp/127.0.0.1:{port}")],
+            config_file: None,
+            open_timeout: Some(Duration::from_secs(20)),
+        })
+        .await?;
+    let publisher = session
+        .declare_publisher(keys::cmd(&run, VehicleId(0)))
+        .await
+        .map_err(|e| anyhow::anyhow!("flood publisher: {e}"))?;
+    let cmd = |tick| {
+        wire::encode(&wire::Cmd {
+            version: wire::WIRE_VERSION,
+            id: 0,
+            tick,
+            u1: 0.45,
+            u2: -0.45,
+        })
+    };
+    let payloads = [cmd(0), cmd(u64::MAX), vec![0xA5; 30]];
+    // Bursts every millisecond, as many as keep the average rate.
+    let start = Instant::now();
+    let mut sent = 0u64;
+    let mut link = serde_json::Value::Null;
+    let mut last_look = Instant::now();
+    let mut tick = tokio::time::interval(Duration::from_millis(1));
+    while !stop.load(Ordering::Relaxed) {
+        tick.tick().await;
+        if last_look.elapsed() > Duration::from_millis(500) {
+            last_look = Instant::now();
+            if let Ok(replies) = session.get(keys::world_state(&run)).await
+                && let Ok(reply) = replies.recv_async().await
+                && let Ok(sample) = reply.result()
+                && let Ok(v) =
+                    serde_json::from_slice::<serde_json::Value>(&sample.payload().to_bytes())
+            {
+                link = v["vehicles"][0]["link"].clone();
+            }
+        }
+        let due = (start.elapsed().as_secs_f64() * f64::from(per_s)) as u64;
+        while sent < due {
+            let p = &payloads[(sent % 3) as usize];
+            publisher
+                .put(p.clone())
+                .await
+                .map_err(|e| anyhow::anyhow!("flood put: {e}"))?;
+            sent += 1;
+        }
+    }
+    let _ = session.close().await;
+    Ok((sent, link))
+}
+
 /// The real protocol: world process and N agents, lockstep, for `ticks` samples.
 pub fn protocol(n: u32, ticks: u32) -> anyhow::Result<Figures> {
+    protocol_with(n, ticks, None).map(|(f, _)| f)
+}
+
+/// [`protocol`], with a flood of `flood_per_s` messages a second on `cmd/0`
+/// during the run if given; also returns the messages the flood sent and the
+/// seconds it ran.
+pub fn protocol_with(
+    n: u32,
+    ticks: u32,
+    flood_per_s: Option<u32>,
+) -> anyhow::Result<(Figures, Option<(u64, f64, serde_json::Value)>)> {
     let port = procs::free_port()?;
     let run: RunName = format!("bench{n}").parse().context("run name")?;
     let dir = tempfile::tempdir().context("temporary run directory")?;
@@ -230,6 +306,19 @@ pub fn protocol(n: u32, ticks: u32) -> anyhow::Result<Figures> {
     let mut w = procs::spawn(&world, &args, &[], Some(&log))?;
     std::thread::sleep(Duration::from_millis(300));
     let mut agents = spawn_agents(&run, n, port, false)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let flooder = flood_per_s.map(|per_s| {
+        let (stop, run) = (Arc::clone(&stop), run.clone());
+        std::thread::spawn(move || -> anyhow::Result<(u64, f64, serde_json::Value)> {
+            let rt = tokio::runtime::Builder::new_multi_thread()
+                .worker_threads(1)
+                .enable_all()
+                .build()?;
+            let start = Instant::now();
+            let (sent, link) = rt.block_on(flood(port, run, per_s, stop))?;
+            Ok((sent, start.elapsed().as_secs_f64(), link))
+        })
+    });
     let mut peaks = Vec::new();
     let status = loop {
         if let Some(st) = w.try_wait().context("waiting for the world")? {
@@ -237,6 +326,14 @@ pub fn protocol(n: u32, ticks: u32) -> anyhow::Result<Figures> {
         }
         sample_rss(&agents, &mut peaks);
         std::thread::sleep(Duration::from_millis(250));
+    };
+    stop.store(true, Ordering::Relaxed);
+    let flooded = match flooder {
+        Some(h) => Some(
+            h.join()
+                .map_err(|_| anyhow::anyhow!("the flood thread panicked"))??,
+        ),
+        None => None,
     };
     procs::stop_all(&mut agents, Duration::from_secs(5));
     if !status.success() {
@@ -252,13 +349,54 @@ pub fn protocol(n: u32, ticks: u32) -> anyhow::Result<Figures> {
     )?;
     let f = |k: &str| timing[k].as_f64().unwrap_or(f64::NAN);
     let (rss_mean_mb, rss_max_mb) = rss_of(&peaks);
-    Ok(Figures {
+    let figures = Figures {
         p50_ms: f("p50_ms"),
         p99_ms: f("p99_ms"),
         ticks_per_s: f("ticks_per_s"),
         rss_mean_mb,
         rss_max_mb,
-    })
+    };
+    Ok((figures, flooded))
+}
+
+/// `bench flood`: the world's lockstep tick with and without a flood on `cmd/0`.
+pub fn run_flood(n: u32, ticks: u32, per_s: u32, deadline_ms: u64) -> anyhow::Result<()> {
+    println!(
+        "command flood: world + {n} agents, lockstep, {ticks} ticks; a client floods cmd/0 at {per_s} msg/s (stale, future-tick and garbage commands)"
+    );
+    println!(
+        "  {:>22} | {:>9} | {:>9} | {:>8} | {:>22}",
+        "", "p50 (ms)", "p99 (ms)", "ticks/s", "flood sent"
+    );
+    let (quiet, _) = protocol_with(n, ticks, None)?;
+    println!(
+        "  {:>22} | {:>9.2} | {:>9.2} | {:>8.1} | {:>22}",
+        "no flood", quiet.p50_ms, quiet.p99_ms, quiet.ticks_per_s, "—"
+    );
+    let (loud, sent) = protocol_with(n, ticks, Some(per_s))?;
+    let (sent, secs, link) = sent.unwrap_or((0, 0.0, serde_json::Value::Null));
+    println!(
+        "  {:>22} | {:>9.2} | {:>9.2} | {:>8.1} | {:>9} ({:>7.0}/s)",
+        format!("flood {per_s} msg/s"),
+        loud.p50_ms,
+        loud.p99_ms,
+        loud.ticks_per_s,
+        sent,
+        sent as f64 / secs.max(1e-9)
+    );
+    println!(
+        "  vehicle 0's link in world/state (last look, before the end): {} received, {} accepted, {} rejected, {} duplicate, {} late",
+        link["cmd_received"],
+        link["cmd_accepted"],
+        link["cmd_rejected"],
+        link["cmd_duplicate"],
+        link["cmd_late"]
+    );
+    println!(
+        "  tick deadline {deadline_ms} ms: p99 with the flood is {:.1}% of it",
+        100.0 * loud.p99_ms / deadline_ms as f64
+    );
+    Ok(())
 }
 
 /// Runs the comparison for each N and prints the table.

@@ -134,6 +134,8 @@ pub enum BenchTarget {
     Sim,
     /// The world and agent processes over Zenoh against a bare Zenoh echo.
     Distributed,
+    /// The world's lockstep tick under a flood of commands on one vehicle's key (--flood-rate).
+    Flood,
     /// The fixed-point C controller on a simulated ATmega328P (needs gcc-avr, avr-libc, libsimavr-dev).
     Avr,
     /// Controllers and simulation (not distributed, not AVR).
@@ -162,6 +164,9 @@ pub struct BenchArgs {
     /// Ticks per swarm size for `distributed` (after 10 warm-up ticks).
     #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u32).range(10..=100_000))]
     pub ticks: u32,
+    /// Messages per second of the `flood` benchmark.
+    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub flood_rate: u32,
     /// Random inputs for `avr`, beside the 75 grid points and the 256 range bytes.
     #[arg(long, default_value_t = 4000, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
     pub avr_inputs: u64,

@@ -165,7 +165,7 @@ impl Recorder for PathHistory {
 #[derive(Debug, Error)]
 pub enum RecordError {
     /// A file of the run directory could not be written.
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         /// The file.
         path: PathBuf,

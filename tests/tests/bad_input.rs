@@ -1,0 +1,164 @@
+//! Bad files, flags and networks: each gives one clear sentence on stderr and a
+//! non-zero exit, never a panic or a backtrace.
+
+mod support;
+
+use std::process::Command;
+use support::*;
+
+/// Runs a binary and returns (exit code, stderr without colour codes).
+fn fails(program: &str, args: &[&str]) -> (i32, String) {
+    let o = Command::new(bin(program))
+        .args(args)
+        .env("ZENOH_RUNTIME", LEAN)
+        .env_remove("RUST_LOG")
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    (o.status.code().unwrap_or(-1), err)
+}
+
+/// One line on stderr, naming `needle`, and a failure exit code.
+fn assert_one_sentence(program: &str, args: &[&str], needle: &str) {
+    let (code, err) = fails(program, args);
+    assert_ne!(code, 0, "{program} {args:?} succeeded");
+    assert!(
+        !err.contains("panicked") && !err.contains("backtrace"),
+        "{err}"
+    );
+    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "{program} {args:?} printed:\n{err}");
+    assert!(
+        lines[0].contains(needle),
+        "{program} {args:?}: '{}' lacks '{needle}'",
+        lines[0]
+    );
+    assert!(
+        !lines[0].contains(".rs:"),
+        "a source location leaked: {}",
+        lines[0]
+    );
+}
+
+#[test]
+fn missing_and_unwritable_files() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let missing = dir.path().join("nope.toml");
+    let missing = missing.to_str().expect("utf-8");
+    assert_one_sentence("scentswarm", &["validate", missing], "nope.toml");
+    assert_one_sentence(
+        "scentswarm",
+        &["sim", "--scenario", missing, "--out", "x"],
+        "nope.toml",
+    );
+    assert_one_sentence("world", &["--scenario", missing, "--out", "x"], "nope.toml");
+    // A run directory under a regular file cannot be created, even by root.
+    let file = dir.path().join("plain");
+    std::fs::write(&file, "x").expect("write");
+    let under = file.join("run");
+    let under = under.to_str().expect("utf-8");
+    assert_one_sentence(
+        "scentswarm",
+        &["sim", "--scenario", "single", "--out", under],
+        "run directory",
+    );
+    let port = free_port().to_string();
+    let listen = format!("tcp/127.0.0.1:{port}");
+    assert_one_sentence(
+        "world",
+        &["--scenario", "single", "--out", under, "--listen", &listen],
+        "run directory",
+    );
+    // A directory where a scenario file should be.
+    let d = dir.path().to_str().expect("utf-8");
+    assert_one_sentence("scentswarm", &["validate", d], d);
+    let cfg = dir.path().join("missing.json5");
+    let cfg = cfg.to_str().expect("utf-8");
+    assert_one_sentence(
+        "agent",
+        &[
+            "--run",
+            "x",
+            "--id",
+            "0",
+            "--zenoh-config",
+            cfg,
+            "--connect-timeout-s",
+            "1",
+        ],
+        "missing.json5",
+    );
+}
+
+#[test]
+fn ports_in_use_and_routers_out_of_reach() {
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
+    let port = taken.local_addr().expect("addr").port().to_string();
+    let listen = format!("tcp/127.0.0.1:{port}");
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("run");
+    let out = out.to_str().expect("utf-8");
+    assert_one_sentence(
+        "world",
+        &["--scenario", "single", "--out", out, "--listen", &listen],
+        "in use",
+    );
+    assert_one_sentence(
+        "scentswarm",
+        &["up", "--port", &port, "--out", out],
+        "in use",
+    );
+    assert_one_sentence("scentswarm", &["router", "--listen", &listen], "in use");
+
+    // Nothing listens on a port we just freed.
+    let free = free_port().to_string();
+    let nowhere = format!("tcp/127.0.0.1:{free}");
+    assert_one_sentence(
+        "agent",
+        &[
+            "--run",
+            "x",
+            "--id",
+            "0",
+            "--connect",
+            &nowhere,
+            "--connect-timeout-s",
+            "1",
+        ],
+        "cannot reach a Zenoh router",
+    );
+    assert_one_sentence(
+        "scentswarm",
+        &["status", "--connect", &nowhere],
+        "cannot reach a Zenoh router",
+    );
+    assert_one_sentence(
+        "world",
+        &["--scenario", "single", "--out", out, "--connect", &nowhere],
+        "cannot reach a Zenoh router",
+    );
+}
+
+#[test]
+fn bad_flags_are_refused_by_name() {
+    let (code, err) = fails("agent", &["--run", "x", "--id", "minus-one"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--id"), "{err}");
+    let (code, err) = fails("scentswarm", &["bench", "avr", "--avr-inputs", "0"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--avr-inputs"), "{err}");
+    assert_one_sentence(
+        "world",
+        &[
+            "--scenario",
+            "single",
+            "--out",
+            "x",
+            "--clock",
+            "realtime",
+            "--speed",
+            "-3",
+        ],
+        "--speed",
+    );
+}
