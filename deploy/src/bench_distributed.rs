@@ -197,6 +197,9 @@ pub async fn bare_echo(n: u32, ticks: u32) -> anyhow::Result<Figures> {
     result
 }
 
+/// What a flood did: messages sent, seconds, vehicle 0's last link counters.
+pub type FloodReport = (u64, f64, serde_json::Value);
+
 /// A confused or hostile agent: puts on `cmd/0` at `per_s` messages a second until
 /// `stop`, cycling through a stale command, one for a tick far in the future and
 /// 30 bytes of garbage. Returns the messages sent and vehicle 0's link counters
@@ -273,7 +276,7 @@ pub fn protocol_with(
     n: u32,
     ticks: u32,
     flood_per_s: Option<u32>,
-) -> anyhow::Result<(Figures, Option<(u64, f64, serde_json::Value)>)> {
+) -> anyhow::Result<(Figures, Option<FloodReport>)> {
     let port = procs::free_port()?;
     let run: RunName = format!("bench{n}").parse().context("run name")?;
     let dir = tempfile::tempdir().context("temporary run directory")?;
@@ -309,7 +312,7 @@ pub fn protocol_with(
     let stop = Arc::new(AtomicBool::new(false));
     let flooder = flood_per_s.map(|per_s| {
         let (stop, run) = (Arc::clone(&stop), run.clone());
-        std::thread::spawn(move || -> anyhow::Result<(u64, f64, serde_json::Value)> {
+        std::thread::spawn(move || -> anyhow::Result<FloodReport> {
             let rt = tokio::runtime::Builder::new_multi_thread()
                 .worker_threads(1)
                 .enable_all()

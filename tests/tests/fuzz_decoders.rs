@@ -90,9 +90,12 @@ fn valid_sense(rng: &mut impl Rng) -> Sense {
         tick: rng.random_range(0..1000),
         t: rng.random_range(0.0..1000.0),
         goal_bearing: rng.random_range(0.0..std::f64::consts::TAU),
-        contact: rng
-            .random_bool(0.7)
-            .then(|| (rng.random_range(0.01..10.0), rng.random_range(0.0..6.28))),
+        contact: rng.random_bool(0.7).then(|| {
+            (
+                rng.random_range(0.01..10.0),
+                rng.random_range(0.0..std::f64::consts::TAU),
+            )
+        }),
     }
 }
 
