@@ -19,6 +19,7 @@
 pub mod access;
 pub mod angle;
 pub mod controller;
+pub mod faults;
 pub mod keys;
 pub mod kinematics;
 pub mod math;

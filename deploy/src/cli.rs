@@ -31,6 +31,8 @@ pub enum Command {
     Eval(EvalArgs),
     /// Write the fuzzy controller as a MATLAB/Octave .fis or fuzzylite .fll file.
     Export(ExportArgs),
+    /// Sweep a fault's level over seeds, in process: a table and plots.
+    Sweep(crate::sweep::SweepArgs),
     /// Write credentials and access-control rules for a secure run on routers and machines set up by hand.
     Secure(crate::secure::SecureArgs),
     /// Measure controller and simulation speed.

@@ -14,6 +14,7 @@ pub mod secure;
 pub mod sim;
 pub mod stats;
 pub mod status;
+pub mod sweep;
 pub mod up;
 
 use std::process::ExitCode;
@@ -26,6 +27,7 @@ pub fn run(cli: cli::Cli) -> anyhow::Result<ExitCode> {
         cli::Command::Eval(a) => eval::run(&a),
         cli::Command::Export(a) => export::run(&a),
         cli::Command::Secure(a) => secure::run(&a),
+        cli::Command::Sweep(a) => sweep::run(&a),
         cli::Command::Bench(a) => bench::run(&a),
         cli::Command::Up(a) => up::run(&a),
         cli::Command::Router(a) => router::run(&a),

@@ -76,6 +76,37 @@ pub enum Event {
         /// The vehicle.
         id: VehicleId,
     },
+    /// A fault came into force.
+    FaultStarted {
+        /// Simulated time, s.
+        t: f64,
+        /// Its index in the scenario's faults.
+        fault: usize,
+        /// Its kind.
+        kind: scentswarm_common::faults::FaultKind,
+    },
+    /// A fault ended.
+    FaultEnded {
+        /// Simulated time, s.
+        t: f64,
+        /// Its index in the scenario's faults.
+        fault: usize,
+        /// Its kind.
+        kind: scentswarm_common::faults::FaultKind,
+    },
+    /// A fault kept a message from its receiver.
+    MessageDropped {
+        /// Simulated time, s.
+        t: f64,
+        /// The vehicle.
+        id: VehicleId,
+        /// Which message.
+        link: scentswarm_common::faults::Link,
+        /// Why.
+        reason: scentswarm_common::faults::DropReason,
+        /// Index of the fault.
+        fault: usize,
+    },
     /// The run was interrupted before its end.
     RunInterrupted {
         /// Simulated time, s.

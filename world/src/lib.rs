@@ -9,6 +9,7 @@
 
 pub mod engine;
 pub mod grid;
+pub mod links;
 pub mod metrics;
 pub mod node;
 pub mod plot;

@@ -3,6 +3,7 @@
 //! faults produces the same trajectory bit for bit.
 
 use crate::engine::{Event, World};
+use crate::links::{FaultCounters, FaultyLinks};
 use crate::metrics::RunMetrics;
 use crate::record::Recorder;
 use scentswarm_common::WheelSpeeds;
@@ -19,6 +20,9 @@ pub struct Simulation {
     samples: u64,
     name: String,
     seed: u64,
+    links: Option<FaultyLinks>,
+    /// Events of the control step, handed to the recorder with the sample's.
+    pending: Vec<Event>,
 }
 
 /// The control law a scenario's vehicles share.
@@ -42,6 +46,8 @@ impl Simulation {
             samples: s.sample_count(),
             name: s.name.clone(),
             seed: s.seed,
+            links: FaultyLinks::new(s),
+            pending: Vec::new(),
         }
     }
 
@@ -55,13 +61,31 @@ impl Simulation {
         &self.controllers
     }
 
-    /// Senses, runs every controller and holds the commands.
-    fn control(&mut self) {
+    /// What the scenario's faults did so far (`None` without faults).
+    pub fn fault_counters(&self) -> Option<FaultCounters> {
+        self.links.as_ref().map(FaultyLinks::counters)
+    }
+
+    /// Senses, runs every controller and holds the commands (through the
+    /// faulty links when the scenario has faults).
+    fn control(&mut self, recorder: &mut dyn Recorder) -> io::Result<()> {
         let (law, controllers) = (&self.law, &mut self.controllers);
-        self.world.sense_and_control(|i, m| {
-            let u: WheelSpeeds = law.command(&mut controllers[i], m);
-            Some(u)
-        });
+        match &mut self.links {
+            None => {
+                self.world.sense_and_control(|i, m| {
+                    let u: WheelSpeeds = law.command(&mut controllers[i], m);
+                    Some(u)
+                });
+            }
+            Some(links) => {
+                let pending = &mut self.pending;
+                links.control(&mut self.world, law, controllers, &mut |e| pending.push(e));
+                for e in pending.drain(..) {
+                    recorder.event(&e)?;
+                }
+            }
+        }
+        Ok(())
     }
 
     fn advance(&mut self, recorder: &mut dyn Recorder) -> io::Result<()> {
@@ -72,7 +96,7 @@ impl Simulation {
 
     /// One whole sample (sense, control, record, advance), whatever the scenario's length.
     pub fn step(&mut self, recorder: &mut dyn Recorder) -> io::Result<()> {
-        self.control();
+        self.control(recorder)?;
         recorder.sample(&self.world)?;
         self.advance(recorder)
     }
@@ -91,7 +115,7 @@ impl Simulation {
             vehicles: self.world.ids().len(),
         })?;
         for k in 0..=self.samples {
-            self.control();
+            self.control(recorder)?;
             recorder.sample(&self.world)?;
             if k < self.samples {
                 self.advance(recorder)?;

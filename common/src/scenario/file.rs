@@ -279,6 +279,9 @@ pub struct ScenarioFile {
     /// The vehicles.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub vehicles: Vec<VehicleFile>,
+    /// Network faults, in force from their start for their duration (spec §6).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub faults: Vec<Spanned<crate::faults::FaultSpec>>,
 }
 
 /// Reads and validates a scenario file.
@@ -314,6 +317,7 @@ pub fn parse(file: &str, text: &str, default_name: &str) -> Result<Scenario, Sce
         default_controller: raw.controller,
         layout: None,
         vehicles: Vec::new(),
+        faults: raw.faults.iter().map(|f| f.get_ref().clone()).collect(),
     };
     if let Some(l) = &raw.layout {
         let layout = l.get_ref().resolve().map_err(|(f, m)| at(l.span(), f, m))?;
@@ -393,6 +397,12 @@ pub fn parse(file: &str, text: &str, default_name: &str) -> Result<Scenario, Sce
             }
         }
     }
+    let ids: Vec<u32> = s.vehicles.iter().map(|v| v.id.0).collect();
+    for (n, f) in raw.faults.iter().enumerate() {
+        f.get_ref()
+            .validate(&ids)
+            .map_err(|(field, message)| at(f.span(), &format!("faults[{n}].{field}"), message))?;
+    }
     Ok(s)
 }
 
@@ -426,6 +436,11 @@ pub fn to_toml(s: &Scenario) -> String {
                 theta_rad: Some(Spanned::new(0..0, v.pose.theta)),
                 controller: Some(v.controller),
             })
+            .collect(),
+        faults: s
+            .faults
+            .iter()
+            .map(|f| Spanned::new(0..0, f.clone()))
             .collect(),
     };
     // Every field is a plain number, string or table: serialising cannot fail.

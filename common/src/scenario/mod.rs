@@ -90,6 +90,8 @@ pub struct Scenario {
     pub layout: Option<Layout>,
     /// The vehicles, with unique ids.
     pub vehicles: Vec<VehicleSpec>,
+    /// Network faults between the world and the agents (spec §6).
+    pub faults: Vec<crate::faults::FaultSpec>,
 }
 
 /// Changes requested on the command line, checked and applied together.

@@ -1,0 +1,340 @@
+//! `scentswarm sweep loss`: the swarm against packet loss, in process (the same
+//! faults as a distributed run, spec §6). For each controller, loss model
+//! (independent, or Gilbert–Elliott bursts with the same long-run loss) and loss
+//! level, runs the scenario over N seeds with that loss on both directions of
+//! every vehicle and reports success rate (spec §4), collisions, minimum
+//! separation, final distance and time to 2 m: a table (`SWEEP.md`, `sweep.csv`)
+//! and plots.
+
+use anyhow::{Context, bail};
+use clap::{Args, Subcommand};
+use rayon::prelude::*;
+use scentswarm_common::controller::ControllerKind;
+use scentswarm_common::faults::FaultSpec;
+use scentswarm_common::scenario::{Overrides, Scenario};
+use scentswarm_world::Simulation;
+use scentswarm_world::metrics::Summary;
+use scentswarm_world::plot::{Chart, Mark, Series, write_chart};
+use scentswarm_world::record::NullRecorder;
+use scentswarm_world::scenario_args::{ControllerArg, load};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+fn mean(xs: &[f64]) -> f64 {
+    if xs.is_empty() {
+        return f64::NAN;
+    }
+    xs.iter().sum::<f64>() / xs.len() as f64
+}
+
+/// Mean length of a bad burst, in messages, of the `--burst on` model (1/r).
+const BURST_MEAN_LENGTH: f64 = 4.0;
+
+/// `scentswarm sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// What to sweep.
+    #[command(subcommand)]
+    pub what: SweepKind,
+}
+
+/// Sweeps.
+#[derive(Debug, Subcommand)]
+pub enum SweepKind {
+    /// Packet loss on both directions of every vehicle.
+    Loss(LossArgs),
+}
+
+/// `scentswarm sweep loss`.
+#[derive(Debug, Args)]
+pub struct LossArgs {
+    /// A built-in scenario or a scenario file (its own faults are replaced).
+    #[arg(long, default_value = "multi")]
+    pub scenario: String,
+    /// Controllers to compare.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "exact,fuzzy")]
+    pub controller: Vec<ControllerArg>,
+    /// Loss levels (long-run share of messages lost, each direction).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0,0.1,0.2,0.3,0.4,0.5,0.6"
+    )]
+    pub levels: Vec<f64>,
+    /// Loss models: off = independent loss, on = Gilbert–Elliott bursts (mean burst 4 messages) with the same long-run loss.
+    #[arg(long, value_delimiter = ',', default_value = "off,on")]
+    pub burst: Vec<BurstArg>,
+    /// Seeds per point (the scenario's seed plus 0..N).
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..=10_000))]
+    pub seeds: u64,
+    /// Samples without a command before the world stops a vehicle (default: the scenario's, 3).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub cmd_timeout: Option<u32>,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Loss model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BurstArg {
+    /// Independent loss.
+    Off,
+    /// Gilbert–Elliott bursts.
+    On,
+}
+
+/// One point of the sweep, over its seeds.
+#[derive(Debug, Clone)]
+struct Point {
+    controller: ControllerKind,
+    burst: BurstArg,
+    level: f64,
+    runs: Vec<Summary>,
+}
+
+impl Point {
+    fn success_rate(&self) -> f64 {
+        100.0 * self.runs.iter().filter(|s| s.success).count() as f64 / self.runs.len() as f64
+    }
+    fn collisions(&self) -> usize {
+        self.runs.iter().map(|s| s.collisions).sum()
+    }
+    fn min_separation(&self) -> f64 {
+        self.runs
+            .iter()
+            .filter_map(|s| s.min_separation_m)
+            .fold(f64::INFINITY, f64::min)
+    }
+    fn mean_final(&self) -> f64 {
+        mean(
+            &self
+                .runs
+                .iter()
+                .map(|s| s.mean_final_distance_m)
+                .collect::<Vec<_>>(),
+        )
+    }
+    fn max_final(&self) -> f64 {
+        self.runs
+            .iter()
+            .map(|s| s.max_final_distance_m)
+            .fold(0.0, f64::max)
+    }
+    fn time_to_2m(&self) -> Option<f64> {
+        let t: Vec<f64> = self
+            .runs
+            .iter()
+            .filter_map(|s| s.mean_time_to_2m_s)
+            .collect();
+        (!t.is_empty()).then(|| mean(&t))
+    }
+    fn stale_stops(&self) -> f64 {
+        mean(
+            &self
+                .runs
+                .iter()
+                .map(|s| s.stale_stops as f64)
+                .collect::<Vec<_>>(),
+        )
+    }
+}
+
+fn fault(burst: BurstArg, level: f64) -> Vec<FaultSpec> {
+    if level == 0.0 {
+        return Vec::new();
+    }
+    vec![match burst {
+        BurstArg::Off => FaultSpec::loss(level),
+        BurstArg::On => FaultSpec::burst_with_mean(level, 1.0 / BURST_MEAN_LENGTH),
+    }]
+}
+
+fn scenario_for(
+    base: &Scenario,
+    c: ControllerKind,
+    burst: BurstArg,
+    level: f64,
+    k: u64,
+) -> anyhow::Result<Scenario> {
+    let mut s = base.clone();
+    s.apply(&Overrides {
+        controller: Some(c),
+        seed: Some(base.seed.wrapping_add(k)),
+        ..Overrides::default()
+    })?;
+    s.faults = fault(burst, level);
+    let ids: Vec<u32> = s.vehicles.iter().map(|v| v.id.0).collect();
+    for f in &s.faults {
+        f.validate(&ids)
+            .map_err(|(field, m)| anyhow::anyhow!("loss level {level}: {field}: {m}"))?;
+    }
+    Ok(s)
+}
+
+fn burst_name(b: BurstArg) -> &'static str {
+    match b {
+        BurstArg::Off => "independent",
+        BurstArg::On => "burst",
+    }
+}
+
+/// Runs `sweep`.
+pub fn run(a: &SweepArgs) -> anyhow::Result<ExitCode> {
+    let SweepKind::Loss(a) = &a.what;
+    for &l in &a.levels {
+        if !(0.0..1.0).contains(&l) {
+            bail!("--levels: each level must be in [0, 1), got {l}");
+        }
+    }
+    let mut base = load(&a.scenario)?;
+    if let Some(t) = a.cmd_timeout {
+        base.cmd_timeout_samples = t;
+    }
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("cannot create the directory {}", a.out.display()))?;
+    let mut jobs = Vec::new();
+    for &c in &a.controller {
+        for &b in &a.burst {
+            for &l in &a.levels {
+                jobs.push((ControllerKind::from(c), b, l));
+            }
+        }
+    }
+    let total = jobs.len() as u64 * a.seeds;
+    let bar = crate::sim::progress_bar(total, "runs");
+    let points: Vec<Point> = jobs
+        .par_iter()
+        .map(|&(controller, burst, level)| {
+            let runs = (0..a.seeds)
+                .map(|k| {
+                    let s = scenario_for(&base, controller, burst, level, k)?;
+                    let m = Simulation::new(&s)
+                        .run(&mut NullRecorder, &mut |_, _| {})
+                        .context("in-process run")?;
+                    bar.inc(1);
+                    Ok(m.summary)
+                })
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            Ok(Point {
+                controller,
+                burst,
+                level,
+                runs,
+            })
+        })
+        .collect::<anyhow::Result<_>>()?;
+    bar.finish_and_clear();
+
+    let mut md = format!(
+        "# Loss sweep: `{}`, {} seeds per point\n\nLoss on both directions of every vehicle; burst = Gilbert–Elliott with mean bad burst {BURST_MEAN_LENGTH} messages and the same long-run loss. Success as spec §4 defines it (no collision, mean final distance ≤ 25% of the mean initial distance). Min separation: least over the seeds. Final distance: mean over seeds of the mean, and the largest. Time to 2 m: mean over seeds of the mean over the vehicles that got there.\n\n",
+        base.name, a.seeds
+    );
+    md.push_str("| controller | loss model | loss | success | collisions | min separation (m) | final distance mean / max (m) | time to 2 m (s) | stale stops per run |\n|---|---|---|---|---|---|---|---|---|\n");
+    let mut csv = String::from(
+        "controller,loss_model,loss,success_pct,collisions,min_separation_m,mean_final_distance_m,max_final_distance_m,time_to_2m_s,stale_stops\n",
+    );
+    for p in &points {
+        let t2 = p
+            .time_to_2m()
+            .map_or("—".to_string(), |t| format!("{t:.0}"));
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.0}% | {:.0}% | {} | {:.2} | {:.2} / {:.2} | {} | {:.1} |",
+            p.controller,
+            burst_name(p.burst),
+            100.0 * p.level,
+            p.success_rate(),
+            p.collisions(),
+            p.min_separation(),
+            p.mean_final(),
+            p.max_final(),
+            t2,
+            p.stale_stops()
+        );
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{}",
+            p.controller,
+            burst_name(p.burst),
+            p.level,
+            p.success_rate(),
+            p.collisions(),
+            p.min_separation(),
+            p.mean_final(),
+            p.max_final(),
+            p.time_to_2m().map_or(String::new(), |t| t.to_string()),
+            p.stale_stops()
+        );
+    }
+    let write = |name: &str, text: &str| {
+        let path = a.out.join(name);
+        std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))
+    };
+    write("SWEEP.md", &md)?;
+    write("sweep.csv", &csv)?;
+    let palette = |c: ControllerKind, b: BurstArg| {
+        use plotters::style::RGBColor;
+        match (c, b) {
+            (ControllerKind::Exact, BurstArg::Off) => RGBColor(200, 40, 40),
+            (ControllerKind::Exact, BurstArg::On) => RGBColor(240, 140, 120),
+            (ControllerKind::Fuzzy, BurstArg::Off) => RGBColor(30, 90, 200),
+            (ControllerKind::Fuzzy, BurstArg::On) => RGBColor(120, 170, 240),
+            (ControllerKind::Kalman, BurstArg::Off) => RGBColor(30, 150, 60),
+            (ControllerKind::Kalman, BurstArg::On) => RGBColor(130, 200, 140),
+        }
+    };
+    for (name, title, y, f) in [
+        (
+            "sweep_success",
+            "success rate against loss",
+            "success (%)",
+            Point::success_rate as fn(&Point) -> f64,
+        ),
+        (
+            "sweep_final_distance",
+            "mean final distance against loss",
+            "mean final distance (m)",
+            Point::mean_final,
+        ),
+        (
+            "sweep_min_separation",
+            "minimum separation against loss",
+            "min separation (m)",
+            Point::min_separation,
+        ),
+    ] {
+        let mut chart = Chart::new(title, "loss per message, each direction (%)", y);
+        for &c in &a.controller {
+            for &b in &a.burst {
+                let c = ControllerKind::from(c);
+                let pts: Vec<(f64, f64)> = points
+                    .iter()
+                    .filter(|p| p.controller == c && p.burst == b)
+                    .map(|p| (100.0 * p.level, f(p)))
+                    .collect();
+                chart.series.push(Series {
+                    label: Some(format!("{c}, {}", burst_name(b))),
+                    points: pts.clone(),
+                    color: palette(c, b),
+                    mark: Mark::Line,
+                });
+                chart.series.push(Series {
+                    label: None,
+                    points: pts,
+                    color: palette(c, b),
+                    mark: Mark::Dot(3),
+                });
+            }
+        }
+        chart.fit();
+        write_chart(&a.out.join(name), &chart)?;
+    }
+    print!("{md}");
+    println!(
+        "\nwritten: {}/SWEEP.md, sweep.csv, sweep_*.svg/png",
+        a.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
