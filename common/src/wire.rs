@@ -1,16 +1,21 @@
 //! The binary messages between world and agents (spec §5) and the one pair of
 //! functions that encodes and decodes them.
 //!
-//! Layout: bincode 2 with fixed-width little-endian integers, the version first.
-//! Decoding is strict: the version must match, the payload must be exactly one
-//! message with no trailing bytes, every number finite. Whatever fails is an
-//! error the receiver counts; it is never applied.
+//! Layout: bincode 2 with fixed-width little-endian integers, the version first,
+//! then a CRC-32 (IEEE, little-endian) of everything before it. Decoding is
+//! strict: the version must match, the checksum must hold (so any 1, 2 or 3
+//! flipped bits are always caught), the payload must be exactly one message with
+//! no trailing bytes, every number finite. Whatever fails is an error the
+//! receiver counts; it is never applied.
 
 use serde::{Deserialize, Serialize, de::DeserializeOwned};
 use thiserror::Error;
 
 /// Version of the wire format; a message of any other version is rejected.
-pub const WIRE_VERSION: u16 = 1;
+pub const WIRE_VERSION: u16 = 2;
+
+/// Bytes of the CRC-32 trailer.
+const CRC_BYTES: usize = 4;
 
 /// Largest payload either message can have, bytes (a longer one is rejected unread).
 pub const MAX_MESSAGE_BYTES: usize = 64;
@@ -53,6 +58,9 @@ pub enum DecodeError {
     /// Longer than any message can be.
     #[error("payload of {0} bytes is longer than any message ({MAX_MESSAGE_BYTES})")]
     TooLong(usize),
+    /// The checksum does not match: bits were flipped on the way.
+    #[error("checksum mismatch: the message was corrupted")]
+    Checksum,
     /// Too short to hold even the version.
     #[error("payload of {0} bytes is too short for a message")]
     TooShort(usize),
@@ -109,10 +117,13 @@ impl WireMessage for Cmd {
     }
 }
 
-/// Encodes a message.
+/// Encodes a message, checksum last.
 pub fn encode<M: WireMessage>(m: &M) -> Vec<u8> {
     // Plain structs of numbers: bincode cannot fail on them.
-    bincode::serde::encode_to_vec(m, config()).unwrap_or_default()
+    let mut b = bincode::serde::encode_to_vec(m, config()).unwrap_or_default();
+    let crc = crc32fast::hash(&b);
+    b.extend_from_slice(&crc.to_le_bytes());
+    b
 }
 
 /// Decodes exactly one message of the current version with finite numbers.
@@ -120,17 +131,21 @@ pub fn decode<M: WireMessage>(bytes: &[u8]) -> Result<M, DecodeError> {
     if bytes.len() > MAX_MESSAGE_BYTES {
         return Err(DecodeError::TooLong(bytes.len()));
     }
-    if bytes.len() < 2 {
+    if bytes.len() < 2 + CRC_BYTES {
         return Err(DecodeError::TooShort(bytes.len()));
     }
     let version = u16::from_le_bytes([bytes[0], bytes[1]]);
     if version != WIRE_VERSION {
         return Err(DecodeError::Version { got: version });
     }
-    let (m, used): (M, usize) = bincode::serde::decode_from_slice(bytes, config())
+    let (body, crc) = bytes.split_at(bytes.len() - CRC_BYTES);
+    if crc32fast::hash(body).to_le_bytes() != crc {
+        return Err(DecodeError::Checksum);
+    }
+    let (m, used): (M, usize) = bincode::serde::decode_from_slice(body, config())
         .map_err(|e| DecodeError::Malformed(e.to_string()))?;
-    if used != bytes.len() {
-        return Err(DecodeError::Trailing(bytes.len() - used));
+    if used != body.len() {
+        return Err(DecodeError::Trailing(body.len() - used));
     }
     if let Some(field) = m.first_non_finite() {
         return Err(DecodeError::NotFinite(field));
@@ -171,16 +186,31 @@ mod tests {
         assert!(encode(&s).len() <= MAX_MESSAGE_BYTES);
     }
 
+    /// `body` with a valid checksum, so the checks behind it are reached.
+    fn sealed(body: &[u8]) -> Vec<u8> {
+        let mut b = body.to_vec();
+        b.extend_from_slice(&crc32fast::hash(body).to_le_bytes());
+        b
+    }
+
     #[test]
     fn rejects_what_it_must() {
         let good = encode(&sense());
-        let mut trailing = good.clone();
+        let body = &good[..good.len() - CRC_BYTES];
+        let mut trailing = body.to_vec();
         trailing.push(0);
-        assert_eq!(decode::<Sense>(&trailing), Err(DecodeError::Trailing(1)));
+        assert_eq!(
+            decode::<Sense>(&sealed(&trailing)),
+            Err(DecodeError::Trailing(1))
+        );
         assert!(matches!(
-            decode::<Sense>(&good[..good.len() - 1]),
+            decode::<Sense>(&sealed(&body[..body.len() - 1])),
             Err(DecodeError::Malformed(_))
         ));
+        assert_eq!(
+            decode::<Sense>(&good[..good.len() - 1]),
+            Err(DecodeError::Checksum)
+        );
         let mut version = good.clone();
         version[0] = 9;
         assert_eq!(
@@ -210,10 +240,10 @@ mod tests {
         assert_eq!(decode::<Cmd>(&[0; 65]), Err(DecodeError::TooLong(65)));
         // A Sense is not a Cmd.
         assert!(decode::<Cmd>(&good).is_err());
-        let mut bad_option = good.clone();
+        let mut bad_option = body.to_vec();
         bad_option[30] = 7; // 2 + 4 + 8 + 8 + 8 bytes in: the Option tag
         assert!(
-            decode::<Sense>(&bad_option).is_err(),
+            decode::<Sense>(&sealed(&bad_option)).is_err(),
             "option tag must be 0 or 1"
         );
     }
@@ -227,13 +257,16 @@ mod tests {
         }
 
         #[test]
-        fn flipped_bits_are_rejected_or_decode_to_finite_values(idx in 0usize..46, bit in 0u8..8) {
+        fn one_two_or_three_flipped_bits_are_always_rejected(
+            flips in proptest::collection::btree_set(0usize..(50 * 8), 1..=3),
+        ) {
             let mut b = encode(&sense());
-            let i = idx % b.len();
-            b[i] ^= 1 << bit;
-            if let Ok(s) = decode::<Sense>(&b) {
-                prop_assert!(s.first_non_finite().is_none());
+            let bits = b.len() * 8;
+            let flips: std::collections::BTreeSet<usize> = flips.into_iter().map(|f| f % bits).collect();
+            for f in &flips {
+                b[f / 8] ^= 1 << (f % 8);
             }
+            prop_assert!(decode::<Sense>(&b).is_err(), "{flips:?} went unnoticed");
         }
     }
 }

@@ -384,3 +384,70 @@ fn scentswarm_up_runs_a_swarm_and_stops_it_on_interrupt() {
         });
     assert!(!leftover, "processes of run {run} are still running");
 }
+
+#[test]
+fn a_faulty_lockstep_run_over_processes_equals_the_in_process_simulation() {
+    // Loss both ways, bursts on some commands, delayed Senses and a partition
+    // (deploy/scenarios/lossy-multi.toml), plus duplicated and corrupted
+    // messages: the world injects them at its boundary with the same draws as
+    // the simulation, corrupted bytes are really sent, and the trajectory must
+    // come out bit for bit the same.
+    let dir = tempfile::tempdir().expect("tmp");
+    let example = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../deploy/scenarios/lossy-multi.toml"
+    );
+    let mut text = std::fs::read_to_string(example).expect("example");
+    text.push_str(
+        "\n[[faults]]\nkind = \"duplicate\"\nprobability = 0.2\n\n[[faults]]\nkind = \"corrupt\"\nprobability = 0.1\nbits = 3\n",
+    );
+    let file = dir.path().join("faulty.toml");
+    std::fs::write(&file, &text).expect("write");
+    let scenario =
+        scentswarm_common::scenario::file::load(&file).expect("the faulty scenario loads");
+    let out = dir.path().join("run");
+    let (run, port) = (run_name("faulty"), free_port());
+    let listen = format!("tcp/127.0.0.1:{port}");
+    let mut world = Proc::start(
+        &bin("world"),
+        &world_args(
+            &run,
+            &listen,
+            out.to_str().expect("utf-8"),
+            &[
+                "--scenario",
+                file.to_str().expect("utf-8"),
+                "--clock",
+                "lockstep",
+            ],
+        ),
+        Some(&dir.path().join("world.log")),
+    );
+    let _agents = start_agents(&run, &listen, 0..10, dir.path());
+    let st = world.wait_exit(Duration::from_secs(180));
+    assert!(
+        st.success(),
+        "world: {st}\n{}",
+        std::fs::read_to_string(dir.path().join("world.log")).unwrap_or_default()
+    );
+    let mut csv = TrajectoryCsv::new(Vec::new()).expect("header");
+    let mut sim = Simulation::new(&scenario);
+    sim.run(&mut csv, &mut |_, _| {}).expect("in memory");
+    let expected = csv.into_inner().expect("bytes");
+    let got = std::fs::read(out.join("trajectory.csv")).expect("trajectory.csv");
+    assert!(
+        got == expected,
+        "the faulty trajectory differs from scentswarm sim"
+    );
+    let c = sim.fault_counters().expect("faults");
+    assert!(
+        c.corrupted > 0 && c.duplicated > 0 && c.delayed > 0,
+        "{c:?}"
+    );
+    let events = events(&out);
+    let dropped = events
+        .iter()
+        .filter(|e| e["event"] == "message_dropped")
+        .count() as u64;
+    assert_eq!(dropped, c.sense_dropped + c.cmd_dropped);
+}

@@ -31,7 +31,7 @@ pub struct FaultCounters {
 }
 
 /// A message in flight: (sample it arrives at, sample it belongs to, payload).
-type InFlight<T> = Vec<(u64, u64, T)>;
+pub(crate) type InFlight<T> = Vec<(u64, u64, T)>;
 
 /// Every vehicle's links and failsafe state.
 #[derive(Debug, Clone)]
@@ -49,11 +49,11 @@ pub struct FaultyLinks {
 }
 
 /// Takes the messages due by `now`, in the order of the samples they belong to.
-fn due<T: Copy>(queue: &mut InFlight<T>, now: u64) -> Vec<(u64, T)> {
+pub(crate) fn due<T: Clone>(queue: &mut InFlight<T>, now: u64) -> Vec<(u64, T)> {
     let mut out: Vec<(u64, T)> = queue
         .iter()
         .filter(|(at, _, _)| *at <= now)
-        .map(|&(_, tick, m)| (tick, m))
+        .map(|(_, tick, m)| (*tick, m.clone()))
         .collect();
     queue.retain(|(at, _, _)| *at > now);
     out.sort_by_key(|(tick, _)| *tick);
@@ -152,8 +152,10 @@ impl FaultyLinks {
             let fate = self.injector.fate(Link::Sense, i, k);
             self.count(Link::Sense, fate, &mut |e| events.push(e), t, ids[i]);
             self.sense_lost[i] = true;
-            if let Fate::Deliver { delay, .. } = fate {
-                self.senses[i].push((k + u64::from(delay), k, *m));
+            if let Fate::Deliver { delay, copies } = fate {
+                for _ in 0..copies {
+                    self.senses[i].push((k + u64::from(delay), k, *m));
+                }
             }
             for (tick, m) in due(&mut self.senses[i], k) {
                 if tick == k {
@@ -167,8 +169,10 @@ impl FaultyLinks {
                 let u = law.command(&mut controllers[i], &m);
                 let fate = self.injector.fate(Link::Cmd, i, k);
                 self.count(Link::Cmd, fate, &mut |e| events.push(e), t, ids[i]);
-                if let Fate::Deliver { delay, .. } = fate {
-                    self.cmds[i].push((k + u64::from(delay), tick, u));
+                if let Fate::Deliver { delay, copies } = fate {
+                    for _ in 0..copies {
+                        self.cmds[i].push((k + u64::from(delay), tick, u));
+                    }
                 }
             }
             None
@@ -176,7 +180,7 @@ impl FaultyLinks {
         for e in events {
             on_event(e);
         }
-        for i in 0..ids.len() {
+        for (i, &id) in ids.iter().enumerate() {
             let mut newest = None;
             for (tick, u) in due(&mut self.cmds[i], k) {
                 if self.applied_last[i].is_some_and(|last| tick <= last) {
@@ -192,7 +196,7 @@ impl FaultyLinks {
                     self.missing[i] = 0;
                     if self.stale[i] {
                         self.stale[i] = false;
-                        on_event(Event::Resumed { t, id: ids[i] });
+                        on_event(Event::Resumed { t, id });
                     }
                     world.hold(i, u);
                 }
@@ -202,7 +206,7 @@ impl FaultyLinks {
                         self.stale[i] = true;
                         stopped_now = true;
                         world.hold(i, WheelSpeeds::STOP);
-                        on_event(Event::StaleStop { t, id: ids[i] });
+                        on_event(Event::StaleStop { t, id });
                     }
                 }
             }

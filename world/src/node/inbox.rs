@@ -53,6 +53,10 @@ pub struct Inbox {
     tick: u64,
     pending: Vec<Option<WheelSpeeds>>,
     fresh: Vec<bool>,
+    /// Under faults: answers each vehicle's agent owes this tick, and answers in hand.
+    expected: Vec<u32>,
+    got: Vec<u32>,
+    counting: bool,
     last_tick: Vec<Option<u64>>,
     alive: Vec<bool>,
     /// Per-vehicle counters, in scenario order.
@@ -73,6 +77,9 @@ impl Inbox {
             tick: 0,
             pending: vec![None; n],
             fresh: vec![false; n],
+            expected: vec![1; n],
+            got: vec![0; n],
+            counting: false,
             last_tick: vec![None; n],
             alive: vec![false; n],
             counters: vec![LinkCounters::default(); n],
@@ -89,6 +96,31 @@ impl Inbox {
     pub fn begin_tick(&mut self, k: u64) {
         self.tick = k;
         self.fresh.fill(false);
+        self.expected.fill(1);
+        self.got.fill(0);
+    }
+
+    /// The current tick.
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// How many answers vehicle `i`'s agent owes this tick: one per Sense newer
+    /// than any it took that reaches it now (faults drop and delay Senses).
+    pub fn set_expected(&mut self, i: usize, answers: u32) {
+        self.expected[i] = answers;
+    }
+
+    /// One answer of vehicle `i` arrived (a fault may hold or eat it).
+    pub fn mark_answered(&mut self, i: usize) {
+        self.got[i] += 1;
+    }
+
+    /// Under faults from now on: keeps commands for past ticks (faults delay them)
+    /// and waits for the answers owed instead of one fresh command each.
+    pub fn under_faults(&mut self) {
+        self.accept_late = true;
+        self.counting = true;
     }
 
     /// Marks a vehicle's agent alive or gone.
@@ -108,7 +140,14 @@ impl Inbox {
 
     /// Whether every live agent has answered the current tick.
     pub fn all_alive_answered(&self) -> bool {
-        self.alive.iter().zip(&self.fresh).all(|(a, f)| !*a || *f)
+        (0..self.alive.len()).all(|i| {
+            !self.alive[i]
+                || if self.counting {
+                    self.got[i] >= self.expected[i]
+                } else {
+                    self.fresh[i]
+                }
+        })
     }
 
     /// Takes each vehicle's command accepted since the last call.

@@ -5,6 +5,7 @@
 //!
 //! The physics is [`crate::World`]'s; this module is only the adapter to the network.
 
+pub mod boundary;
 pub mod inbox;
 pub mod router;
 pub mod state;
@@ -13,8 +14,10 @@ use crate::engine::{Event, LinkLoss, World};
 use crate::metrics::RunMetrics;
 use crate::record::{Recorder, RunRecorder};
 use anyhow::Context;
+use boundary::{NodeFaults, Outgoing};
 use inbox::{Inbox, Verdict};
 use scentswarm_common::WheelSpeeds;
+use scentswarm_common::faults::FaultSpec;
 use scentswarm_common::keys::{self, RunName};
 use scentswarm_common::scenario::{Scenario, VehicleId};
 use scentswarm_common::spawn::SpawnRecord;
@@ -89,6 +92,30 @@ struct Shared {
     state: Mutex<Option<Vec<u8>>>,
     liveliness: Mutex<Vec<(VehicleId, bool)>>,
     fault_requests: AtomicU64,
+    /// The faults in force (locked before `inbox` wherever both are held).
+    faults: Mutex<Option<NodeFaults>>,
+    /// A fault list put on `ctl/faults`, installed at the next sample.
+    fault_puts: Mutex<Option<Vec<FaultSpec>>>,
+    fault_profiles: AtomicU64,
+}
+
+/// The body of a put on `ctl/faults`: the whole list of faults, times in
+/// simulated seconds from the run's start.
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FaultProfile {
+    faults: Vec<FaultSpec>,
+}
+
+/// A put on `ctl/faults`, checked against the run's vehicles.
+fn parse_profile(bytes: &[u8], ids: &[u32]) -> Result<Vec<FaultSpec>, String> {
+    let p: FaultProfile =
+        serde_json::from_slice(bytes).map_err(|e| format!("not a fault list: {e}"))?;
+    for (n, f) in p.faults.iter().enumerate() {
+        f.validate(ids)
+            .map_err(|(field, m)| format!("faults[{n}].{field}: {m}"))?;
+    }
+    Ok(p.faults)
 }
 
 fn lock<T>(m: &Mutex<T>) -> anyhow::Result<std::sync::MutexGuard<'_, T>> {
@@ -118,7 +145,16 @@ pub async fn run(
         state: Mutex::new(None),
         liveliness: Mutex::new(Vec::new()),
         fault_requests: AtomicU64::new(0),
+        faults: Mutex::new(
+            (!s.faults.is_empty())
+                .then(|| NodeFaults::new(s.faults.clone(), &ids, s.sample_period_s, s.seed)),
+        ),
+        fault_puts: Mutex::new(None),
+        fault_profiles: AtomicU64::new(0),
     });
+    if !s.faults.is_empty() {
+        lock(&shared.inbox)?.under_faults();
+    }
     let mut recorder = RunRecorder::create(&o.out, s)
         .with_context(|| format!("cannot write the run directory {}", o.out.display()))?;
     let z = |what: String| move |e: zenoh::Error| anyhow::anyhow!("{what}: {e}");
@@ -171,44 +207,80 @@ pub async fn run(
         .map_err(z(format!("declare {state_key}")))?;
 
     let sh = Arc::clone(&shared);
+    let cmd_run = run.clone();
+    let period_s = s.sample_period_s;
     let _commands = session
         .declare_subscriber(keys::cmd_all(run))
         .callback(move |sample| {
             let payload = sample.payload().to_bytes();
-            if let Ok(mut inbox) = sh.inbox.lock() {
-                let verdict = inbox.offer(sample.key_expr().as_str(), &payload);
-                if verdict == Verdict::Fresh && inbox.all_alive_answered() {
-                    sh.notify.notify_one();
+            let key = sample.key_expr().as_str();
+            let (Ok(mut faults), Ok(mut inbox)) = (sh.faults.lock(), sh.inbox.lock()) else {
+                return;
+            };
+            let target = keys::id_of(key, &cmd_run, "cmd").and_then(|id| inbox.index(id.0));
+            match (faults.as_mut(), target) {
+                (Some(nf), Some(i)) => {
+                    let tick = inbox.tick();
+                    let arrival = nf.cmd(i, tick, tick as f64 * period_s, &payload);
+                    for p in &arrival.offer {
+                        inbox.offer(key, p);
+                    }
+                    if arrival.answered {
+                        inbox.mark_answered(i);
+                    }
+                    if inbox.all_alive_answered() {
+                        sh.notify.notify_one();
+                    }
+                }
+                _ => {
+                    let verdict = inbox.offer(key, &payload);
+                    if verdict == Verdict::Fresh && inbox.all_alive_answered() {
+                        sh.notify.notify_one();
+                    }
                 }
             }
         })
         .await
         .map_err(z("subscribe to commands".into()))?;
 
-    // ctl/faults: counted and refused until fault injection exists, so that who
-    // may put here (access control) can be seen in world/state.
+    // ctl/faults: a put sets the whole fault list (installed at the next
+    // sample); a bad one is refused, logged and counted. A get reads it.
     let sh = Arc::clone(&shared);
+    let fault_ids = ids.clone();
     let _fault_puts = session
         .declare_subscriber(keys::ctl_faults(run))
-        .callback(move |sample| {
-            sh.fault_requests.fetch_add(1, Ordering::Relaxed);
-            tracing::warn!(
-                "{}: refused a fault profile of {} bytes: this version has no fault injection",
-                sample.key_expr(),
-                sample.payload().len()
-            );
-        })
+        .callback(
+            move |sample| match parse_profile(&sample.payload().to_bytes(), &fault_ids) {
+                Ok(list) => {
+                    if let Ok(mut p) = sh.fault_puts.lock() {
+                        *p = Some(list);
+                    }
+                }
+                Err(why) => {
+                    sh.fault_requests.fetch_add(1, Ordering::Relaxed);
+                    tracing::warn!("{}: refused: {why}", sample.key_expr());
+                }
+            },
+        )
         .await
         .map_err(z("subscribe to ctl/faults".into()))?;
     let faults_key = keys::ctl_faults(run);
     let reply_key = faults_key.clone();
+    let sh = Arc::clone(&shared);
     let _fault_gets = session
         .declare_queryable(&faults_key)
         .callback(move |query| {
-            let _ = query
-                .reply(&reply_key, "{\"active\":[]}")
-                .encoding(Encoding::APPLICATION_JSON)
-                .wait();
+            let json = sh.faults.lock().ok().map(|f| {
+                let tick = sh.inbox.lock().map_or(0, |i| i.tick());
+                let list = f.as_ref().map(|nf| nf.list(tick)).unwrap_or_default();
+                serde_json::json!({ "tick": tick, "faults": list })
+            });
+            if let Some(json) = json {
+                let _ = query
+                    .reply(&reply_key, json.to_string())
+                    .encoding(Encoding::APPLICATION_JSON)
+                    .wait();
+            }
         })
         .await
         .map_err(z(format!("declare {faults_key}")))?;
@@ -268,6 +340,7 @@ pub async fn run(
     let samples = s.sample_count();
     let mut stale = vec![false; ids.len()];
     let mut missing = vec![0u32; ids.len()];
+    let mut sense_late = vec![false; ids.len()];
     let mut rtts: Vec<f64> = Vec::new();
     // The JSON state is rebuilt at most every STATE_REFRESH (and on every phase
     // change), not every tick: queries come a few times a second at most.
@@ -285,6 +358,7 @@ pub async fn run(
             return Ok(());
         }
         last_state = Some((Instant::now(), phase));
+        let faults_now = lock(&shared.faults)?.clone();
         let inbox = lock(&shared.inbox)?;
         let st = WorldStateJson {
             run: run.to_string(),
@@ -296,7 +370,11 @@ pub async fn run(
             phase,
             agents_alive: inbox.alive_count(),
             metrics: world.metrics().finish(&ids).summary,
-            faults: Vec::new(),
+            faults: faults_now
+                .as_ref()
+                .map(|nf| nf.list(world.tick()))
+                .unwrap_or_default(),
+            fault_counters: faults_now.as_ref().map(NodeFaults::counters),
             unknown_commands: inbox.unknown,
             fault_requests_rejected: shared.fault_requests.load(Ordering::Relaxed),
             timing: timing(rtts, started, world.tick()),
@@ -360,9 +438,34 @@ pub async fn run(
         let t = world.time_s();
         let tick_start = Instant::now();
         {
+            let pending = lock(&shared.fault_puts)?.take();
+            let mut faults = lock(&shared.faults)?;
             let mut inbox = lock(&shared.inbox)?;
+            if let Some(list) = pending {
+                let epoch = shared.fault_profiles.fetch_add(1, Ordering::Relaxed) + 1;
+                tracing::info!("ctl/faults: {} faults from t = {t} s", list.len());
+                match faults.as_mut() {
+                    Some(nf) => nf.replace(list, s.sample_period_s, epoch),
+                    None => {
+                        *faults = Some(NodeFaults::new(
+                            list,
+                            &ids,
+                            s.sample_period_s,
+                            s.seed ^ epoch,
+                        ));
+                    }
+                }
+                inbox.under_faults();
+            }
+            if let Some(nf) = faults.as_mut() {
+                nf.begin_tick(k, t);
+                for (i, &id) in ids.iter().enumerate() {
+                    for p in nf.due_cmds(i, k) {
+                        inbox.offer(&keys::cmd(run, VehicleId(id)), &p);
+                    }
+                }
+            }
             for (i, m) in world.measurements().iter().enumerate() {
-                inbox.counters[i].sense_sent += 1;
                 let msg = Sense {
                     version: WIRE_VERSION,
                     id: ids[i],
@@ -371,7 +474,21 @@ pub async fn run(
                     goal_bearing: m.goal_bearing,
                     contact: m.contact.map(|c| (c.range_m, c.bearing)),
                 };
-                drop_err(sense_pubs[i].put(wire::encode(&msg)).wait());
+                let encoded = wire::encode(&msg);
+                let out = match faults.as_mut() {
+                    Some(nf) => nf.sense(i, k, t, encoded),
+                    None => Outgoing {
+                        publish: vec![encoded],
+                        answers: 1,
+                        on_time: true,
+                    },
+                };
+                inbox.set_expected(i, out.answers);
+                sense_late[i] = !out.on_time;
+                for p in out.publish {
+                    inbox.counters[i].sense_sent += 1;
+                    drop_err(sense_pubs[i].put(p).wait());
+                }
             }
         }
         // Collect the answers.
@@ -409,10 +526,13 @@ pub async fn run(
             let a = (0..ids.len()).map(|i| inbox.is_alive(i)).collect();
             (c, a)
         };
-        let mut events = Vec::new();
+        let mut events = match lock(&shared.faults)?.as_mut() {
+            Some(nf) => nf.take_events(),
+            None => Vec::new(),
+        };
         for i in 0..ids.len() {
             let mut loss = LinkLoss {
-                sample: !alive[i],
+                sample: !alive[i] || sense_late[i],
                 command: false,
             };
             let mut stopped_now = false;

@@ -79,12 +79,13 @@ pub struct WorldStateJson {
     pub agents_alive: usize,
     /// Metrics so far.
     pub metrics: Summary,
-    /// Faults in force (none: fault injection is configured elsewhere).
-    pub faults: Vec<serde_json::Value>,
+    /// The faults (from the scenario or `ctl/faults`), each marked active or not.
+    pub faults: Vec<super::boundary::FaultJson>,
+    /// What the faults did so far (absent without faults).
+    pub fault_counters: Option<crate::links::FaultCounters>,
     /// Messages on cmd keys of no vehicle of this run.
     pub unknown_commands: u64,
-    /// Puts received on `ctl/faults`; each is rejected (and logged) until fault
-    /// injection exists.
+    /// Puts on `ctl/faults` refused (malformed or invalid; each is logged).
     pub fault_requests_rejected: u64,
     /// Round-trip times.
     pub timing: Timing,
