@@ -67,7 +67,7 @@ fn flip(b: &mut [u8], bits: u32, seed: u64, id: u32, link: Link, tick: u64) {
     if b.is_empty() {
         return;
     }
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ tick.rotate_left(17) ^ 0xC0_22_0F7);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ tick.rotate_left(17) ^ 0x0C02_20F7);
     rng.set_stream(u64::from(id) << 1 | u64::from(link == Link::Cmd));
     let mut done: Vec<usize> = Vec::new();
     while done.len() < bits as usize && done.len() < b.len() * 8 {
