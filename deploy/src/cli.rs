@@ -31,6 +31,8 @@ pub enum Command {
     Eval(EvalArgs),
     /// Write the fuzzy controller as a MATLAB/Octave .fis or fuzzylite .fll file.
     Export(ExportArgs),
+    /// Add, clear or list a running world's network faults (over ctl/faults).
+    Fault(crate::fault::FaultArgs),
     /// Sweep a fault's level over seeds, in process: a table and plots.
     Sweep(crate::sweep::SweepArgs),
     /// Write credentials and access-control rules for a secure run on routers and machines set up by hand.

@@ -7,6 +7,7 @@ pub mod bench_distributed;
 pub mod cli;
 pub mod eval;
 pub mod export;
+pub mod fault;
 pub mod procs;
 pub mod reproduce;
 pub mod router;
@@ -28,6 +29,7 @@ pub fn run(cli: cli::Cli) -> anyhow::Result<ExitCode> {
         cli::Command::Export(a) => export::run(&a),
         cli::Command::Secure(a) => secure::run(&a),
         cli::Command::Sweep(a) => sweep::run(&a),
+        cli::Command::Fault(a) => fault::run(&a),
         cli::Command::Bench(a) => bench::run(&a),
         cli::Command::Up(a) => up::run(&a),
         cli::Command::Router(a) => router::run(&a),

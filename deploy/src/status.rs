@@ -41,6 +41,18 @@ async fn get_all(session: &zenoh::Session, key: &str) -> anyhow::Result<Vec<serd
     Ok(out)
 }
 
+/// The world's state, or an error that names the run.
+pub async fn world_state(
+    session: &zenoh::Session,
+    run: &RunName,
+) -> anyhow::Result<serde_json::Value> {
+    get_all(session, &keys::world_state(run))
+        .await?
+        .into_iter()
+        .next()
+        .ok_or_else(|| anyhow::anyhow!("no world answers for run '{run}': is it running?"))
+}
+
 fn num(v: &serde_json::Value, digits: usize) -> String {
     v.as_f64().map_or("—".into(), |x| format!("{x:.digits$}"))
 }

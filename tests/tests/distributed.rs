@@ -451,3 +451,90 @@ fn a_faulty_lockstep_run_over_processes_equals_the_in_process_simulation() {
         .count() as u64;
     assert_eq!(dropped, c.sense_dropped + c.cmd_dropped);
 }
+
+#[test]
+fn scentswarm_fault_adds_lists_and_clears_faults_at_run_time() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("run");
+    let (run, port) = (run_name("fcli"), free_port());
+    let listen = format!("tcp/127.0.0.1:{port}");
+    let _world = Proc::start(
+        &bin("world"),
+        &world_args(
+            &run,
+            &listen,
+            out.to_str().expect("utf-8"),
+            &[
+                "--scenario",
+                "ring",
+                "--agents",
+                "3",
+                "--clock",
+                "realtime",
+                "--speed",
+                "20",
+                "--duration",
+                "3000",
+            ],
+        ),
+        Some(&dir.path().join("world.log")),
+    );
+    let _agents = start_agents(&run, &listen, 0..3, dir.path());
+    let client = Client::connect(port);
+    wait_for("three agents", Duration::from_secs(30), || {
+        client
+            .world_state(&run)
+            .filter(|s| s["agents_alive"] == 3 && s["tick"].as_u64() > Some(5))
+    });
+    let fault = |args: &[&str]| {
+        let mut a = vec!["fault"];
+        a.extend_from_slice(args);
+        a.extend(["--run", &run, "--connect", &listen]);
+        std::process::Command::new(bin("scentswarm"))
+            .args(&a)
+            .output()
+            .expect("runs")
+    };
+    let o = fault(&["list"]);
+    assert!(o.status.success() && String::from_utf8_lossy(&o.stdout).contains("no faults"));
+    let o = fault(&["add", "--kind", "loss", "--probability", "2"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--probability"));
+    let o = fault(&["add", "--kind", "partition", "--ids", "1"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let st = wait_for(
+        "vehicle 1 cut off and stopped",
+        Duration::from_secs(20),
+        || {
+            client
+                .world_state(&run)
+                .filter(|s| s["vehicles"][1]["stale"] == true)
+        },
+    );
+    assert_eq!(st["faults"][0]["kind"], "partition");
+    assert_eq!(st["faults"][0]["active"], true);
+    assert_eq!(
+        st["vehicles"][0]["stale"], false,
+        "only vehicle 1 is cut off"
+    );
+    assert!(st["fault_counters"]["sense_dropped"].as_u64() > Some(0));
+    let o = fault(&["list"]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("\"partition\""));
+    let o = fault(&["clear"]);
+    assert!(o.status.success());
+    wait_for("vehicle 1 back", Duration::from_secs(20), || {
+        client.world_state(&run).filter(|s| {
+            s["vehicles"][1]["stale"] == false && s["faults"].as_array().is_some_and(Vec::is_empty)
+        })
+    });
+    // A malformed put is refused and counted, never applied.
+    client.put(
+        &format!("swarm/{run}/ctl/faults"),
+        b"{\"faults\":[{\"kind\":\"meteor\"}]}".to_vec(),
+    );
+    wait_for("the refusal counted", Duration::from_secs(10), || {
+        client.world_state(&run).filter(|s| {
+            s["fault_requests_rejected"] == 1 && s["faults"].as_array().is_some_and(Vec::is_empty)
+        })
+    });
+}
