@@ -15,6 +15,7 @@ pub mod secure;
 pub mod sim;
 pub mod stats;
 pub mod status;
+pub mod supervise;
 pub mod sweep;
 pub mod up;
 

@@ -28,11 +28,15 @@ pub fn beside(name: &str) -> anyhow::Result<PathBuf> {
     )
 }
 
-/// Where a child's stdout and stderr go.
+/// Where a child's stdout and stderr go: appended to the log, so a restarted
+/// process keeps its earlier lines.
 fn log_to(path: Option<&Path>) -> anyhow::Result<(Stdio, Stdio)> {
     match path {
         Some(p) => {
-            let f = File::create(p)
+            let f = File::options()
+                .create(true)
+                .append(true)
+                .open(p)
                 .with_context(|| format!("cannot create the log {}", p.display()))?;
             let g = f
                 .try_clone()

@@ -7,6 +7,7 @@
 use crate::procs;
 use crate::secure::{self, SecureFiles};
 use crate::sim::{progress_bar, summary_text};
+use crate::supervise::{self, Chaos, RestartPolicy, Supervisor};
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use scentswarm_agent::session::{self, ClientOptions, LEAN_ZENOH_RUNTIME};
@@ -60,6 +61,28 @@ pub struct UpArgs {
     /// REST is off: it has no authentication.
     #[arg(long)]
     pub secure: bool,
+    /// When to restart an agent that exits.
+    #[arg(long, value_enum, default_value_t = RestartPolicy::OnFailure)]
+    pub restart: RestartPolicy,
+    /// A nemesis: `kill-agents` kills --count random agents with SIGKILL every --every.
+    #[arg(long, value_enum)]
+    pub chaos: Option<ChaosArg>,
+    /// Period of the nemesis (wall time), e.g. 30s.
+    #[arg(long, default_value = "30s", value_parser = supervise::parse_duration)]
+    pub every: Duration,
+    /// Agents the nemesis kills each time.
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    pub count: u32,
+    /// Seed of the nemesis's choices.
+    #[arg(long, default_value_t = 1)]
+    pub chaos_seed: u64,
+}
+
+/// Nemeses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ChaosArg {
+    /// Kill random agents with SIGKILL.
+    KillAgents,
 }
 
 /// Path as a flag value.
@@ -239,32 +262,40 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
         }
         let zr = std::env::var("ZENOH_RUNTIME").unwrap_or_else(|_| LEAN_ZENOH_RUNTIME.to_string());
         session::check_zenoh_runtime(&zr)?;
-        let mut agents = Vec::with_capacity(scenario.vehicles.len());
-        for v in &scenario.vehicles {
+        let agent_files: Vec<(scentswarm_common::scenario::VehicleId, Option<PathBuf>)> = scenario
+            .vehicles
+            .iter()
+            .map(|v| (v.id, secure.as_ref().map(|f| f.client_config(Identity::Agent(v.id)))))
+            .collect();
+        let (run_name, logs_dir, zr_env, endpoint_s) =
+            (a.run.to_string(), logs.clone(), zr.clone(), endpoint.clone());
+        let spawn: supervise::Spawner = Box::new(move |id| {
             let mut args = vec![
                 "--run".into(),
-                a.run.to_string(),
+                run_name.clone(),
                 "--id".into(),
-                v.id.to_string(),
+                id.to_string(),
                 "--connect".into(),
-                endpoint.clone(),
+                endpoint_s.clone(),
             ];
-            if let Some(f) = &secure {
-                args.extend([
-                    "--zenoh-config".into(),
-                    arg(&f.client_config(Identity::Agent(v.id)))?,
-                ]);
+            if let Some((_, Some(f))) = agent_files.iter().find(|(v, _)| *v == id) {
+                args.extend(["--zenoh-config".into(), arg(f)?]);
             }
-            let log = logs.join(format!("agent-{}.log", v.id));
-            match procs::spawn(&agent_bin, &args, &[("ZENOH_RUNTIME", &zr)], Some(&log)) {
-                Ok(c) => agents.push(c),
-                Err(e) => {
-                    procs::stop_all(&mut agents, Duration::from_secs(3));
-                    procs::stop(&mut world, Duration::from_secs(5));
-                    return Err(e);
-                }
+            let log = logs_dir.join(format!("agent-{id}.log"));
+            procs::spawn(&agent_bin, &args, &[("ZENOH_RUNTIME", &zr_env)], Some(&log))
+        });
+        let ids: Vec<_> = scenario.vehicles.iter().map(|v| v.id).collect();
+        let mut agents = match Supervisor::start(a.restart, &ids, spawn) {
+            Ok(s) => s,
+            Err(e) => {
+                procs::stop(&mut world, Duration::from_secs(5));
+                return Err(e);
             }
-        }
+        };
+        let mut chaos = a
+            .chaos
+            .map(|ChaosArg::KillAgents| Chaos::new(a.every, a.count as usize, a.chaos_seed));
+        let supervisor_log = logs.join("supervisor.log");
         let observer = session::open_client(&ClientOptions {
             connect: vec![endpoint.clone()],
             config_file: secure.as_ref().map(|f| f.client_config(Identity::Observer)),
@@ -275,7 +306,7 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
         eprintln!(
             "run '{}': {} agents, {} clock; live state: swarm/{}/**{}",
             a.run,
-            agents.len(),
+            agents.running(),
             match a.clock {
                 ClockArg::Lockstep => "lockstep".to_string(),
                 ClockArg::Realtime => format!("realtime ×{}", a.speed),
@@ -311,6 +342,22 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
                 }
                 () = tokio::time::sleep(Duration::from_millis(250)) => {}
             }
+            let mut said = agents.poll();
+            if let Some(c) = &mut chaos {
+                let victims = c.tick(&mut agents);
+                if !victims.is_empty() {
+                    let list: Vec<String> = victims.iter().map(ToString::to_string).collect();
+                    said.push(format!("chaos: killed agents {} with SIGKILL", list.join(", ")));
+                }
+            }
+            for line in said {
+                bar.println(&line);
+                let _ = std::fs::OpenOptions::new()
+                    .create(true)
+                    .append(true)
+                    .open(&supervisor_log)
+                    .and_then(|mut f| std::io::Write::write_all(&mut f, format!("{line}\n").as_bytes()));
+            }
             if let Ok(s) = &observer
                 && let Some(state) = query_state(s, &a.run).await
             {
@@ -322,7 +369,7 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
         if let Ok(s) = observer {
             let _ = s.close().await;
         }
-        procs::stop_all(&mut agents, Duration::from_secs(5));
+        agents.stop_all(Duration::from_secs(5));
         let metrics_path = out.join("metrics.json");
         let metrics: Option<RunMetrics> = std::fs::read_to_string(&metrics_path)
             .ok()

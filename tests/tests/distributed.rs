@@ -538,3 +538,85 @@ fn scentswarm_fault_adds_lists_and_clears_faults_at_run_time() {
         })
     });
 }
+
+#[test]
+fn killed_agents_are_restarted_and_their_vehicles_stop_then_resume() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("run");
+    let port = free_port().to_string();
+    let st = std::process::Command::new(bin("scentswarm"))
+        .args([
+            "up",
+            "--scenario",
+            "ring",
+            "--agents",
+            "3",
+            "--speed",
+            "4",
+            "--duration",
+            "40",
+        ])
+        .args([
+            "--port",
+            &port,
+            "--rest",
+            "none",
+            "--run",
+            &run_name("chaos"),
+        ])
+        .args([
+            "--chaos",
+            "kill-agents",
+            "--every",
+            "3s",
+            "--count",
+            "1",
+            "--restart",
+            "on-failure",
+        ])
+        .args(["--out", out.to_str().expect("utf-8")])
+        .env("ZENOH_RUNTIME", LEAN)
+        .output()
+        .expect("scentswarm up");
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let log = std::fs::read_to_string(out.join("logs/supervisor.log")).expect("supervisor.log");
+    assert!(
+        log.contains("killed agents") && log.contains("restarted"),
+        "{log}"
+    );
+    let ev = events(&out);
+    let at = |kind: &str, id: &serde_json::Value, after: f64| {
+        ev.iter()
+            .filter(|e| e["event"] == kind && &e["id"] == id)
+            .filter_map(|e| e["t"].as_f64())
+            .find(|t| *t >= after)
+    };
+    // Kills near the end may leave no time to come back: look at the first 30 s.
+    let lefts: Vec<&serde_json::Value> = ev
+        .iter()
+        .filter(|e| e["event"] == "agent_left" && e["t"].as_f64() <= Some(30.0))
+        .collect();
+    assert!(
+        !lefts.is_empty(),
+        "the nemesis killed nobody in the first 30 s"
+    );
+    for l in lefts {
+        let (id, t) = (&l["id"], l["t"].as_f64().expect("t"));
+        let stop = at("stale_stop", id, t).expect("the vehicle stops");
+        assert!(
+            stop - t <= 3.0,
+            "vehicle {id} stopped {} s after its agent died (cmd_timeout 3)",
+            stop - t
+        );
+        let back = at("agent_joined", id, t).expect("the agent comes back");
+        let resumed = at("resumed", id, stop).expect("the vehicle resumes");
+        assert!(
+            resumed >= back,
+            "vehicle {id} resumed before its agent returned"
+        );
+    }
+}
