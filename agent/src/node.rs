@@ -165,6 +165,7 @@ pub async fn run(
     } = declare_link(&session, &o).await?;
 
     let mut last_tick: Option<u64> = None;
+    let mut last_cmd: Option<Vec<u8>> = None;
     loop {
         let sample = tokio::select! {
             s = subscriber.recv_async() => match s {
@@ -191,15 +192,31 @@ pub async fn run(
                         tracing::debug!("rejected Sense for tick {}: {why}", sense.tick);
                         None
                     }
-                    Ok(_) if last_tick.is_some_and(|t| sense.tick <= t) => {
+                    Ok(_) if last_tick.is_some_and(|t| sense.tick < t) => {
                         st.counters.out_of_order += 1;
                         None
                     }
-                    Ok(m) => Some((sense, m)),
+                    Ok(_) if last_tick == Some(sense.tick) => {
+                        st.counters.replayed += 1;
+                        Some(None)
+                    }
+                    Ok(m) => Some(Some((sense, m))),
                 },
             }
         };
-        let Some((sense, m)) = checked else { continue };
+        let (sense, m) = match checked {
+            None => continue,
+            // Asked again for the tick last answered: the same answer again.
+            Some(None) => {
+                if let Some(b) = &last_cmd
+                    && let Err(e) = publisher.put(b.clone()).await
+                {
+                    tracing::warn!("publish {cmd_key}: {e}");
+                }
+                continue;
+            }
+            Some(Some(x)) => x,
+        };
         last_tick = Some(sense.tick);
         let u = law.command(&mut controller, &m);
         let cmd = Cmd {
@@ -209,7 +226,9 @@ pub async fn run(
             u1: u.left,
             u2: u.right,
         };
-        if let Err(e) = publisher.put(wire::encode(&cmd)).await {
+        let bytes = wire::encode(&cmd);
+        last_cmd = Some(bytes.clone());
+        if let Err(e) = publisher.put(bytes).await {
             tracing::warn!("publish {cmd_key}: {e}");
             continue;
         }

@@ -13,6 +13,9 @@ pub struct Counters {
     pub rejected: u64,
     /// A tick not newer than the last one answered (duplicates, reordering).
     pub out_of_order: u64,
+    /// Senses for the tick last answered (a restarted world asks again): the
+    /// same Cmd was sent again, the controller not run twice.
+    pub replayed: u64,
     /// Commands sent.
     pub answered: u64,
 }

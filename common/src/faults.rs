@@ -70,7 +70,7 @@ impl Direction {
 }
 
 /// The direction of one message.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Link {
     /// A Sense, world → agent.
@@ -329,7 +329,7 @@ pub struct Transition {
     pub starts: bool,
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct Active {
     spec: FaultSpec,
     start_tick: u64,
@@ -337,8 +337,8 @@ struct Active {
     targets: Vec<bool>,
 }
 
-/// Decides every message's fate for a run's faults.
-#[derive(Debug, Clone)]
+/// Decides every message's fate for a run's faults (serialisable, for checkpoints).
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct FaultInjector {
     faults: Vec<Active>,
     /// One generator per (vehicle, link).

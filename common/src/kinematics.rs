@@ -66,7 +66,7 @@ impl Pose {
 }
 
 /// Sine and cosine of a heading, computed once and shared by P and the bearings.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Heading {
     /// sin θ.
     pub sin: f64,

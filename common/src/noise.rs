@@ -76,7 +76,7 @@ impl Default for NoiseModel {
 pub const MIN_RANGE_M: f64 = 0.01;
 
 /// One vehicle's noise generator.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct NoiseStream {
     rng: Xoshiro256PlusPlus,
 }

@@ -620,3 +620,78 @@ fn killed_agents_are_restarted_and_their_vehicles_stop_then_resume() {
         );
     }
 }
+
+#[test]
+fn a_world_killed_with_sigkill_and_resumed_leaves_a_whole_trajectory() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("run");
+    let (run, port) = (run_name("resume"), free_port());
+    let listen = format!("tcp/127.0.0.1:{port}");
+    let out_s = out.to_str().expect("utf-8");
+    let mut world = Proc::start(
+        &bin("world"),
+        &world_args(
+            &run,
+            &listen,
+            out_s,
+            &[
+                "--scenario",
+                "multi",
+                "--duration",
+                "1200",
+                "--clock",
+                "lockstep",
+            ],
+        ),
+        Some(&dir.path().join("world.log")),
+    );
+    let _agents = start_agents(&run, &listen, 0..10, dir.path());
+    let client = Client::connect(port);
+    wait_for("a hundred samples", Duration::from_secs(60), || {
+        client
+            .world_state(&run)
+            .filter(|s| s["tick"].as_u64() > Some(100))
+    });
+    world.signal(Signal::SIGKILL);
+    let st = world.wait_exit(Duration::from_secs(10));
+    assert!(!st.success());
+    drop(client);
+    let mut resumed = Proc::start(
+        &bin("world"),
+        &["--resume", out_s, "--listen", &listen],
+        Some(&dir.path().join("world2.log")),
+    );
+    let st = resumed.wait_exit(Duration::from_secs(180));
+    assert!(
+        st.success(),
+        "resumed world: {st}\n{}",
+        std::fs::read_to_string(dir.path().join("world2.log")).unwrap_or_default()
+    );
+    // Every sample once, and the very trajectory of an uninterrupted run.
+    let mut s = builtin::multi();
+    s.apply(&scentswarm_common::scenario::Overrides {
+        duration_s: Some(1200.0),
+        ..Default::default()
+    })
+    .expect("overrides");
+    let mut csv = TrajectoryCsv::new(Vec::new()).expect("header");
+    let m = Simulation::new(&s)
+        .run(&mut csv, &mut |_, _| {})
+        .expect("in memory");
+    let got = std::fs::read(out.join("trajectory.csv")).expect("trajectory.csv");
+    assert!(
+        got == csv.into_inner().expect("bytes"),
+        "the resumed trajectory has gaps, repeats or differences"
+    );
+    let metrics: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).expect("metrics"))
+            .expect("json");
+    assert_eq!(metrics["summary"]["duration_s"], 1200.0);
+    assert_eq!(
+        metrics["summary"]["mean_final_distance_m"],
+        m.summary.mean_final_distance_m
+    );
+    let ev = events(&out);
+    assert_eq!(ev.iter().filter(|e| e["event"] == "run_resumed").count(), 1);
+    assert_eq!(ev.iter().filter(|e| e["event"] == "run_started").count(), 1);
+}

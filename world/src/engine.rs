@@ -14,7 +14,7 @@ use scentswarm_common::noise::NoiseStream;
 use scentswarm_common::scenario::{Scenario, VehicleId};
 use scentswarm_common::sensing::contact_with;
 use scentswarm_common::{Measurement, Point, Pose, VehicleParams, WheelSpeeds};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
 
 /// Interval at which body discs are checked along the arcs, seconds (spec §4).
@@ -107,6 +107,13 @@ pub enum Event {
         /// Index of the fault.
         fault: usize,
     },
+    /// A killed world went on from its checkpoint.
+    RunResumed {
+        /// Simulated time, s.
+        t: f64,
+        /// The sample it went on from.
+        tick: u64,
+    },
     /// The run was interrupted before its end.
     RunInterrupted {
         /// Simulated time, s.
@@ -121,8 +128,9 @@ pub enum Event {
     },
 }
 
-/// Ground truth and sensing for every vehicle of a run.
-#[derive(Debug, Clone)]
+/// Ground truth and sensing for every vehicle of a run (serialisable whole, for
+/// the world's checkpoints; the grid and the close pairs are rebuilt each sample).
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct World {
     params: VehicleParams,
     goal: Point,
@@ -135,7 +143,9 @@ pub struct World {
     held: Vec<WheelSpeeds>,
     noise: Vec<NoiseStream>,
     measurements: Vec<Measurement>,
+    #[serde(skip)]
     grid: SpatialGrid,
+    #[serde(skip)]
     close_pairs: Vec<(u32, u32)>,
     overlapping: HashSet<(u32, u32)>,
     metrics: MetricsAccumulator,
@@ -145,7 +155,7 @@ pub struct World {
 }
 
 /// Whether this sample's Sense or Cmd of a vehicle was lost on the link.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct LinkLoss {
     /// The Sense did not reach the vehicle.
     pub sample: bool,

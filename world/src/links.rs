@@ -9,10 +9,10 @@ use scentswarm_common::controller::{ControlLaw, VehicleController};
 use scentswarm_common::faults::{Fate, FaultInjector, Link};
 use scentswarm_common::scenario::Scenario;
 use scentswarm_common::{Measurement, WheelSpeeds};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// What the faults did, over the whole run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct FaultCounters {
     /// Senses that never arrived.
     pub sense_dropped: u64,
@@ -24,7 +24,8 @@ pub struct FaultCounters {
     pub delayed: u64,
     /// Messages that arrived twice (the copy is rejected).
     pub duplicated: u64,
-    /// Senses the agent ignored because it had taken a newer one.
+    /// Senses the agent did not run its controller on: older than, or the same
+    /// tick as, the last it took (the same tick is answered again with the same Cmd).
     pub stale_senses: u64,
     /// Cmds the world ignored because it had applied a newer one.
     pub stale_cmds: u64,
@@ -41,6 +42,7 @@ pub struct FaultyLinks {
     senses: Vec<InFlight<Measurement>>,
     cmds: Vec<InFlight<WheelSpeeds>>,
     agent_last: Vec<Option<u64>>,
+    agent_cmd: Vec<WheelSpeeds>,
     applied_last: Vec<Option<u64>>,
     missing: Vec<u32>,
     stale: Vec<bool>,
@@ -74,6 +76,7 @@ impl FaultyLinks {
             senses: vec![Vec::new(); n],
             cmds: vec![Vec::new(); n],
             agent_last: vec![None; n],
+            agent_cmd: vec![WheelSpeeds::STOP; n],
             applied_last: vec![None; n],
             missing: vec![0; n],
             stale: vec![false; n],
@@ -161,12 +164,20 @@ impl FaultyLinks {
                 if tick == k {
                     self.sense_lost[i] = false;
                 }
-                if self.agent_last[i].is_some_and(|last| tick <= last) {
+                if self.agent_last[i].is_some_and(|last| tick < last) {
                     self.counters.stale_senses += 1;
                     continue;
                 }
-                self.agent_last[i] = Some(tick);
-                let u = law.command(&mut controllers[i], &m);
+                let u = if self.agent_last[i] == Some(tick) {
+                    // The agent answers a repeated Sense with the same Cmd again.
+                    self.counters.stale_senses += 1;
+                    self.agent_cmd[i]
+                } else {
+                    self.agent_last[i] = Some(tick);
+                    let u = law.command(&mut controllers[i], &m);
+                    self.agent_cmd[i] = u;
+                    u
+                };
                 let fate = self.injector.fate(Link::Cmd, i, k);
                 self.count(Link::Cmd, fate, &mut |e| events.push(e), t, ids[i]);
                 if let Fate::Deliver { delay, copies } = fate {

@@ -4,6 +4,7 @@
 use clap::{Parser, ValueEnum};
 use scentswarm_agent::session::{ClientOptions, DEFAULT_ENDPOINT};
 use scentswarm_common::keys::RunName;
+use scentswarm_world::node::checkpoint::{CHECKPOINT_FILE, Checkpoint};
 use scentswarm_world::node::router::{self, Network};
 use scentswarm_world::node::{self, Clock, Outcome, WorldOptions};
 use scentswarm_world::scenario_args::{self, ScenarioArgs};
@@ -30,8 +31,12 @@ struct Args {
     #[arg(long, default_value = "demo")]
     run: RunName,
     /// Run directory to write.
-    #[arg(long)]
-    out: PathBuf,
+    #[arg(long, required_unless_present = "resume")]
+    out: Option<PathBuf>,
+    /// Go on with the killed run of this run directory from its checkpoint (the
+    /// scenario, run name and records come from there).
+    #[arg(long, conflicts_with = "out")]
+    resume: Option<PathBuf>,
     /// Clock.
     #[arg(long, value_enum, default_value_t = ClockArg::Lockstep)]
     clock: ClockArg,
@@ -64,7 +69,29 @@ struct Args {
 }
 
 fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let scenario = scenario_args::resolve(&args.scenario)?;
+    let (scenario, run_name, out, resume) = match &args.resume {
+        Some(dir) => {
+            let c = Checkpoint::read(dir)?;
+            let scenario = scentswarm_common::scenario::file::parse(
+                &dir.join(CHECKPOINT_FILE).display().to_string(),
+                &c.scenario_toml,
+                "resumed",
+            )?;
+            let run: RunName = c.run.parse()?;
+            eprintln!(
+                "world: resuming run '{run}' in {} at sample {}",
+                dir.display(),
+                c.next_tick
+            );
+            (scenario, run, dir.clone(), Some(c))
+        }
+        None => (
+            scenario_args::resolve(&args.scenario)?,
+            args.run.clone(),
+            args.out.clone().unwrap_or_default(),
+            None,
+        ),
+    };
     let clock = match args.clock {
         ClockArg::Lockstep => Clock::Lockstep {
             deadline: Duration::from_millis(args.deadline_ms),
@@ -110,11 +137,12 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
         let ws = router::open(&network).await?;
         let session = ws.session.clone();
         let opts = WorldOptions {
-            run: args.run.clone(),
+            run: run_name,
             scenario,
-            out: args.out.clone(),
+            out: out.clone(),
             clock,
             join_timeout: Duration::from_secs(args.join_timeout_s),
+            resume,
         };
         let outcome = node::run(opts, session, scentswarm_agent::session::shutdown_signal()).await;
         ws.close().await;
@@ -123,7 +151,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
             Outcome::Interrupted(_) => {
                 eprintln!(
                     "world: interrupted; the run directory {} covers the samples taken",
-                    args.out.display()
+                    out.display()
                 );
                 Ok(ExitCode::from(130))
             }

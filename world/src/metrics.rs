@@ -42,7 +42,7 @@ pub struct VehicleMetrics {
 }
 
 /// Smoothness sums over the samples before first arrival.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
 struct Approach {
     du_sum: f64,
     du_count: u64,
@@ -50,7 +50,7 @@ struct Approach {
     turn: f64,
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct VehicleAcc {
     initial: f64,
     current: f64,
@@ -71,7 +71,7 @@ struct VehicleAcc {
 }
 
 /// Accumulates metrics as the world steps.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MetricsAccumulator {
     goal: Point,
     vehicles: Vec<VehicleAcc>,

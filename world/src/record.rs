@@ -9,6 +9,7 @@ use crate::metrics::RunMetrics;
 use crate::plot::{self, PathSet};
 use scentswarm_common::Point;
 use scentswarm_common::scenario::{Scenario, file::to_toml};
+use serde::{Deserialize, Serialize};
 use std::fs::{self, File};
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -49,6 +50,16 @@ pub struct TrajectoryCsv<W: Write> {
 }
 
 impl<W: Write> TrajectoryCsv<W> {
+    /// Appends to a trajectory that already has its header.
+    pub fn continuing(out: W) -> Self {
+        Self { out }
+    }
+
+    /// Flushes what is buffered.
+    pub fn flush(&mut self) -> io::Result<()> {
+        self.out.flush()
+    }
+
     /// Writes the header and returns the writer.
     pub fn new(mut out: W) -> io::Result<Self> {
         writeln!(out, "{TRAJECTORY_HEADER}")?;
@@ -105,7 +116,7 @@ impl<W: Write> Recorder for TrajectoryCsv<W> {
 }
 
 /// The controlled-point paths of (a subset of) the vehicles, for plots.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct PathHistory {
     stride: usize,
     total: usize,
@@ -216,6 +227,42 @@ impl RunRecorder {
             csv,
             events,
             paths: PathHistory::new(MAX_PLOTTED_VEHICLES),
+        })
+    }
+
+    /// Flushes both records and returns their lengths in bytes (trajectory.csv,
+    /// events.jsonl): where a resumed run cuts them and goes on.
+    pub fn flush(&mut self) -> Result<(u64, u64), RecordError> {
+        let csv_path = self.dir.join("trajectory.csv");
+        let events_path = self.dir.join("events.jsonl");
+        self.csv.flush().map_err(io_at(&csv_path))?;
+        self.events.flush().map_err(io_at(&events_path))?;
+        let len = |p: &Path| fs::metadata(p).map(|m| m.len()).map_err(io_at(p));
+        Ok((len(&csv_path)?, len(&events_path)?))
+    }
+
+    /// Reopens the records of `dir` to go on after a checkpoint: cuts
+    /// trajectory.csv and events.jsonl back to the lengths it kept (what was
+    /// written after it is written again) and appends from there.
+    pub fn resume(
+        dir: &Path,
+        csv_len: u64,
+        events_len: u64,
+        paths: PathHistory,
+    ) -> Result<Self, RecordError> {
+        let open = |name: &str, len: u64| -> Result<File, RecordError> {
+            let p = dir.join(name);
+            let f = File::options().append(true).open(&p).map_err(io_at(&p))?;
+            f.set_len(len).map_err(io_at(&p))?;
+            Ok(f)
+        };
+        let csv = TrajectoryCsv::continuing(BufWriter::new(open("trajectory.csv", csv_len)?));
+        let events = BufWriter::new(open("events.jsonl", events_len)?);
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            csv,
+            events,
+            paths,
         })
     }
 

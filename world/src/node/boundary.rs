@@ -13,7 +13,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use scentswarm_common::faults::{DropReason, Fate, FaultInjector, FaultSpec, Link};
 use scentswarm_common::scenario::VehicleId;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// A fault in `world/state` and in the reply to a get on `ctl/faults`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -27,8 +27,9 @@ pub struct FaultJson {
     pub spec: FaultSpec,
 }
 
-/// The faults of a running world and the messages they hold back.
-#[derive(Debug, Clone)]
+/// The faults of a running world and the messages they hold back
+/// (serialisable, for checkpoints).
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct NodeFaults {
     specs: Vec<FaultSpec>,
     injector: FaultInjector,
@@ -37,6 +38,7 @@ pub struct NodeFaults {
     cmds: Vec<InFlight<Vec<u8>>>,
     agent_last: Vec<Option<u64>>,
     counters: FaultCounters,
+    #[serde(skip)]
     events: Vec<Event>,
     ids: Vec<u32>,
 }
@@ -46,7 +48,8 @@ pub struct NodeFaults {
 pub struct Outgoing {
     /// Payloads to publish now, in order (delayed ones included).
     pub publish: Vec<Vec<u8>>,
-    /// Senses newer than any its agent took that reach it now: its answers owed.
+    /// Senses not older than the last its agent took that reach it now: its
+    /// answers owed (a repeat of the last tick is answered with the same Cmd).
     pub answers: u32,
     /// This sample's own Sense reaches it now.
     pub on_time: bool,
@@ -193,11 +196,17 @@ impl NodeFaults {
         let (mut answers, mut on_time) = (0, false);
         for (sense_tick, b) in due(&mut self.senses[i], tick) {
             on_time |= sense_tick == tick;
-            if self.agent_last[i].is_none_or(|last| sense_tick > last) {
-                self.agent_last[i] = Some(sense_tick);
-                answers += 1;
-            } else {
-                self.counters.stale_senses += 1;
+            match self.agent_last[i] {
+                Some(last) if sense_tick < last => self.counters.stale_senses += 1,
+                Some(last) if sense_tick == last => {
+                    // Answered again with the agent's last Cmd.
+                    self.counters.stale_senses += 1;
+                    answers += 1;
+                }
+                _ => {
+                    self.agent_last[i] = Some(sense_tick);
+                    answers += 1;
+                }
             }
             out.push(b);
         }

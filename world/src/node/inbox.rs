@@ -6,11 +6,11 @@
 use scentswarm_common::WheelSpeeds;
 use scentswarm_common::keys::{self, RunName};
 use scentswarm_common::wire::{self, Cmd};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
 /// Counters of one vehicle's link.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct LinkCounters {
     /// Sense messages published to it.
     pub sense_sent: u64,
@@ -30,6 +30,15 @@ pub struct LinkCounters {
     pub cmd_lost: u64,
     /// Times the vehicle was stopped for want of commands.
     pub stale_stops: u64,
+}
+
+/// The part of an inbox a checkpoint keeps.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InboxSnapshot {
+    counters: Vec<LinkCounters>,
+    last_tick: Vec<Option<u64>>,
+    unknown: u64,
+    under_faults: bool,
 }
 
 /// What became of one offered message.
@@ -153,6 +162,29 @@ impl Inbox {
     /// Takes each vehicle's command accepted since the last call.
     pub fn take(&mut self) -> Vec<Option<WheelSpeeds>> {
         std::mem::replace(&mut self.pending, vec![None; self.fresh.len()])
+    }
+
+    /// What a checkpoint keeps: the counters, each vehicle's last accepted tick,
+    /// the unknown-key count and whether faults are in play.
+    pub fn snapshot(&self) -> InboxSnapshot {
+        InboxSnapshot {
+            counters: self.counters.clone(),
+            last_tick: self.last_tick.clone(),
+            unknown: self.unknown,
+            under_faults: self.counting,
+        }
+    }
+
+    /// Restores what [`Inbox::snapshot`] kept.
+    pub fn restore(&mut self, s: InboxSnapshot) {
+        if s.counters.len() == self.counters.len() {
+            self.counters = s.counters;
+            self.last_tick = s.last_tick;
+        }
+        self.unknown = s.unknown;
+        if s.under_faults {
+            self.under_faults();
+        }
     }
 
     /// Offers one message that arrived on `key`.

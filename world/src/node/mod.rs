@@ -6,6 +6,7 @@
 //! The physics is [`crate::World`]'s; this module is only the adapter to the network.
 
 pub mod boundary;
+pub mod checkpoint;
 pub mod inbox;
 pub mod router;
 pub mod state;
@@ -74,6 +75,8 @@ pub struct WorldOptions {
     pub clock: Clock,
     /// How long to wait for every agent to appear before the first sample.
     pub join_timeout: Duration,
+    /// Go on from this checkpoint of a killed run instead of starting afresh.
+    pub resume: Option<checkpoint::Checkpoint>,
 }
 
 /// How a run ended.
@@ -155,8 +158,12 @@ pub async fn run(
     if !s.faults.is_empty() {
         lock(&shared.inbox)?.under_faults();
     }
-    let mut recorder = RunRecorder::create(&o.out, s)
-        .with_context(|| format!("cannot write the run directory {}", o.out.display()))?;
+    let mut recorder = match &o.resume {
+        None => RunRecorder::create(&o.out, s),
+        Some(c) => RunRecorder::resume(&o.out, c.csv_len, c.events_len, c.paths.clone()),
+    }
+    .with_context(|| format!("cannot write the run directory {}", o.out.display()))?;
+    let scenario_toml = scentswarm_common::scenario::file::to_toml(s);
     let z = |what: String| move |e: zenoh::Error| anyhow::anyhow!("{what}: {e}");
 
     // Spawn records, for exact keys and wildcards alike (each reply on its own key).
@@ -342,6 +349,23 @@ pub async fn run(
     let mut missing = vec![0u32; ids.len()];
     let mut sense_late = vec![false; ids.len()];
     let mut rtts: Vec<f64> = Vec::new();
+    let mut first_tick = 0;
+    if let Some(c) = o.resume.clone() {
+        anyhow::ensure!(
+            c.world.ids().len() == ids.len() && c.stale.len() == ids.len(),
+            "the checkpoint does not match the scenario"
+        );
+        world = c.world;
+        stale = c.stale;
+        missing = c.missing;
+        rtts = c.rtts;
+        first_tick = c.next_tick;
+        lock(&shared.inbox)?.restore(c.inbox);
+        *lock(&shared.faults)? = c.faults;
+        shared
+            .fault_profiles
+            .store(c.fault_profiles, Ordering::Relaxed);
+    }
     // The JSON state is rebuilt at most every STATE_REFRESH (and on every phase
     // change), not every tick: queries come a few times a second at most.
     let mut last_state: Option<(Instant, &'static str)> = None;
@@ -421,17 +445,30 @@ pub async fn run(
         ids.len(),
         o.clock.name()
     );
-    recorder.event(&Event::RunStarted {
-        t: 0.0,
-        scenario: s.name.clone(),
-        seed: s.seed,
-        vehicles: ids.len(),
-    })?;
+    if o.resume.is_some() {
+        recorder.event(&Event::RunResumed {
+            t: world.time_s(),
+            tick: first_tick,
+        })?;
+    } else {
+        recorder.event(&Event::RunStarted {
+            t: 0.0,
+            scenario: s.name.clone(),
+            seed: s.seed,
+            vehicles: ids.len(),
+        })?;
+    }
 
-    let started = Instant::now();
     let period = Duration::from_secs_f64(s.sample_period_s);
+    // A resumed realtime run keeps its pace from the sample it resumes at.
+    let started = match o.clock {
+        Clock::Realtime { speed } => Instant::now()
+            .checked_sub(period.div_f64(speed) * u32::try_from(first_tick).unwrap_or(u32::MAX))
+            .unwrap_or_else(Instant::now),
+        Clock::Lockstep { .. } => Instant::now(),
+    };
     let mut interrupted = false;
-    for k in 0..=samples {
+    for k in first_tick..=samples {
         drain_liveliness(&shared, &world, &mut recorder)?;
         lock(&shared.inbox)?.begin_tick(k);
         world.sense();
@@ -585,6 +622,23 @@ pub async fn run(
             for e in &physics_events {
                 recorder.event(e)?;
             }
+            let lengths = recorder.flush()?;
+            let faults_now = lock(&shared.faults)?.clone();
+            checkpoint::Checkpoint::new(
+                run.to_string(),
+                scenario_toml.clone(),
+                k + 1,
+                world.clone(),
+                stale.clone(),
+                missing.clone(),
+                lock(&shared.inbox)?.snapshot(),
+                faults_now,
+                shared.fault_profiles.load(Ordering::Relaxed),
+                rtts.clone(),
+                recorder.paths.clone(),
+                lengths,
+            )
+            .write(&o.out)?;
         }
         publish_state(&world, "running", &stale, &rtts, started)?;
     }
