@@ -1,0 +1,248 @@
+//! Real network faults: the world in one network namespace, four agents in
+//! others, joined by veth links, with nftables dropping packets
+//! (`deploy/netns/swarm-netns.sh`).
+//!
+//! 1. Over TCP, realtime: 20% of packets dropped on every link, then two agents
+//!    cut off for 10 s (their links healed clean afterwards). The run completes, the cut vehicles stop and then
+//!    resume, and nothing collides.
+//! 2. A report of what a user sees, lockstep: over TCP loss becomes latency (the
+//!    tick round trip grows, few commands are lost); over UDP loss stays loss
+//!    (commands are lost, round trips stay short).
+//!
+//! Ignored by default because it needs root, iproute2 and nftables, and the
+//! release binaries; `.ci/run` installs them and runs this with `--ignored`,
+//! and it fails if they are missing. The namespaces are removed whatever happens.
+
+mod support;
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command};
+use std::time::{Duration, Instant};
+use support::*;
+
+fn script() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/netns/swarm-netns.sh")
+}
+
+fn release_bin() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/release")
+}
+
+/// Runs the script to completion.
+fn netns(state: &Path, args: &[&str]) {
+    let o = Command::new("bash")
+        .arg(script())
+        .args(args)
+        .env("SS_NETNS_STATE", state)
+        .env("SS_BIN", release_bin())
+        .output()
+        .expect("bash runs");
+    assert!(
+        o.status.success(),
+        "swarm-netns.sh {args:?}: {}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// The namespaces, removed on drop (even when the test fails).
+struct Namespaces {
+    state: PathBuf,
+    world: Option<Child>,
+}
+
+impl Namespaces {
+    fn up(state: &Path, n: u32) -> Self {
+        for b in ["world", "agent"] {
+            assert!(
+                release_bin().join(b).is_file(),
+                "target/release/{b} is missing: cargo build --release first"
+            );
+        }
+        netns(state, &["up", &n.to_string()]);
+        Self {
+            state: state.to_path_buf(),
+            world: None,
+        }
+    }
+
+    fn world(&mut self, transport: &str, out: &Path, args: &[&str]) {
+        let log = std::fs::File::create(self.state.join("world.log")).expect("log");
+        let child = Command::new("bash")
+            .arg(script())
+            .args(["world", transport, out.to_str().expect("utf-8")])
+            .args(args)
+            .env("SS_NETNS_STATE", &self.state)
+            .env("SS_BIN", release_bin())
+            .stdout(log.try_clone().expect("dup"))
+            .stderr(log)
+            .spawn()
+            .expect("world starts");
+        self.world = Some(child);
+    }
+
+    fn wait_world(&mut self, timeout: Duration) {
+        let until = Instant::now() + timeout;
+        let child = self.world.as_mut().expect("a world");
+        loop {
+            if let Some(st) = child.try_wait().expect("try_wait") {
+                let log = std::fs::read_to_string(self.state.join("world.log")).unwrap_or_default();
+                assert!(st.success(), "world: {st}\n{log}");
+                self.world = None;
+                return;
+            }
+            assert!(
+                Instant::now() < until,
+                "the world did not finish within {timeout:?}"
+            );
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+}
+
+impl Drop for Namespaces {
+    fn drop(&mut self) {
+        if let Some(c) = &mut self.world {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+        let _ = Command::new("bash")
+            .arg(script())
+            .arg("down")
+            .env("SS_NETNS_STATE", &self.state)
+            .status();
+    }
+}
+
+fn sleep_s(s: f64) {
+    std::thread::sleep(Duration::from_secs_f64(s));
+}
+
+#[test]
+#[ignore = "needs root, iproute2, nftables and release binaries (run by .ci/run)"]
+fn a_swarm_across_namespaces_survives_loss_and_a_cut() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let state = dir.path().join("netns");
+    let out = dir.path().join("run");
+    let run = run_name("ns");
+    {
+        let mut ns = Namespaces::up(&state, 4);
+        ns.world(
+            "tcp",
+            &out,
+            &[
+                "--scenario",
+                "ring",
+                "--agents",
+                "4",
+                "--run",
+                &run,
+                "--clock",
+                "realtime",
+                "--speed",
+                "1",
+                "--duration",
+                "45",
+            ],
+        );
+        sleep_s(1.5);
+        netns(&state, &["agents", "tcp", &run, "4"]);
+        sleep_s(4.0);
+        netns(&state, &["drop", "20"]);
+        sleep_s(5.0);
+        netns(&state, &["cut", "1", "2"]);
+        sleep_s(10.0);
+        // Healed links come back clean; the others keep their 20%.
+        netns(&state, &["heal", "1", "2"]);
+        ns.wait_world(Duration::from_secs(90));
+    }
+    let ev = events(&out);
+    let lines: Vec<String> = ev.iter().map(|e| e.to_string()).collect();
+    let all = lines.join("\n");
+    assert!(ev.iter().any(|e| e["event"] == "run_finished"), "{all}");
+    assert!(!ev.iter().any(|e| e["event"] == "collision"), "{all}");
+    for id in [1, 2] {
+        let t = |kind: &str, after: f64| {
+            ev.iter()
+                .filter(|e| e["event"] == kind && e["id"] == id)
+                .filter_map(|e| e["t"].as_f64())
+                .find(|t| *t >= after)
+        };
+        // The cut starts about 9.5 s into the run and lasts 10 s.
+        let stop =
+            t("stale_stop", 8.0).unwrap_or_else(|| panic!("vehicle {id} never stopped:\n{all}"));
+        assert!(stop <= 16.0, "vehicle {id} stopped at {stop} s:\n{all}");
+        let resumed =
+            t("resumed", stop).unwrap_or_else(|| panic!("vehicle {id} never resumed:\n{all}"));
+        assert!(
+            resumed >= 18.0,
+            "vehicle {id} resumed at {resumed} s, inside the cut:\n{all}"
+        );
+    }
+}
+
+#[test]
+#[ignore = "needs root, iproute2, nftables and release binaries (run by .ci/run)"]
+fn tcp_turns_loss_into_latency_and_udp_keeps_it_loss() {
+    let dir = tempfile::tempdir().expect("tmp");
+    println!(
+        "20% of packets dropped each way on every link; lockstep, 80 samples, deadline 500 ms, 4 agents"
+    );
+    println!("  transport | tick p50 (ms) | tick p99 (ms) | lost commands | stale stops");
+    let mut figures = Vec::new();
+    for transport in ["tcp", "udp"] {
+        let state = dir.path().join(format!("netns-{transport}"));
+        let out = dir.path().join(format!("run-{transport}"));
+        let run = run_name(transport);
+        {
+            let mut ns = Namespaces::up(&state, 4);
+            ns.world(
+                transport,
+                &out,
+                &[
+                    "--scenario",
+                    "ring",
+                    "--agents",
+                    "4",
+                    "--run",
+                    &run,
+                    "--clock",
+                    "lockstep",
+                    "--deadline-ms",
+                    "500",
+                    "--duration",
+                    "80",
+                ],
+            );
+            netns(&state, &["drop", "20"]);
+            sleep_s(1.0);
+            netns(&state, &["agents", transport, &run, "4"]);
+            ns.wait_world(Duration::from_secs(120));
+        }
+        let timing: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.join("timing.json")).expect("timing"),
+        )
+        .expect("json");
+        let metrics: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.join("metrics.json")).expect("metrics"),
+        )
+        .expect("json");
+        let s = &metrics["summary"];
+        println!(
+            "  {transport:>9} | {:>13.1} | {:>13.1} | {:>13} | {:>11}",
+            timing["p50_ms"].as_f64().unwrap_or(f64::NAN),
+            timing["p99_ms"].as_f64().unwrap_or(f64::NAN),
+            s["lost_commands"],
+            s["stale_stops"]
+        );
+        figures.push((
+            timing["p99_ms"].as_f64().unwrap_or(0.0),
+            s["lost_commands"].as_u64().unwrap_or(0),
+        ));
+    }
+    let (tcp, udp) = (figures[0], figures[1]);
+    assert!(
+        udp.1 > tcp.1,
+        "UDP should lose more commands than TCP: {udp:?} vs {tcp:?}"
+    );
+}
