@@ -218,18 +218,19 @@ fn live_state_liveliness_and_bad_messages() {
     }
 }
 
-#[test]
-fn the_swarm_survives_losing_its_router() {
+/// A router the swarm joins from outside: the program and its arguments.
+type RouterCommand = (std::path::PathBuf, Vec<String>);
+
+/// The world and three agents as clients of an outside router, which is
+/// killed with SIGKILL mid-run and started again: nobody is lost for good.
+fn survives_losing_its_router(router: impl Fn(u16) -> RouterCommand) {
     let dir = tempfile::tempdir().expect("tmp");
     let out = dir.path().join("run");
     let (run, port) = (run_name("router"), free_port());
     let endpoint = format!("tcp/127.0.0.1:{port}");
-    let router_args = ["router", "--listen", &endpoint];
-    let mut router = Proc::start(
-        &bin("scentswarm"),
-        &router_args,
-        Some(&dir.path().join("router1.log")),
-    );
+    let (program, args) = router(port);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let mut first = Proc::start(&program, &args, Some(&dir.path().join("router1.log")));
     wait_for("the router to listen", Duration::from_secs(10), || {
         std::net::TcpStream::connect(("127.0.0.1", port)).ok()
     });
@@ -265,14 +266,10 @@ fn the_swarm_survives_losing_its_router() {
     });
     drop(client);
 
-    router.signal(Signal::SIGKILL);
-    router.wait_exit(Duration::from_secs(5));
+    first.signal(Signal::SIGKILL);
+    first.wait_exit(Duration::from_secs(5));
     std::thread::sleep(Duration::from_secs(2));
-    let _router2 = Proc::start(
-        &bin("scentswarm"),
-        &router_args,
-        Some(&dir.path().join("router2.log")),
-    );
+    let _second = Proc::start(&program, &args, Some(&dir.path().join("router2.log")));
 
     let st = world.wait_exit(Duration::from_secs(90));
     assert!(
@@ -289,6 +286,52 @@ fn the_swarm_survives_losing_its_router() {
         last.iter().all(|r| r.ends_with(",0,0")),
         "every agent answers again at the end: {last:?}"
     );
+}
+
+#[test]
+fn the_swarm_survives_losing_its_router() {
+    survives_losing_its_router(|port| {
+        (
+            bin("scentswarm"),
+            vec![
+                "router".into(),
+                "--listen".into(),
+                format!("tcp/127.0.0.1:{port}"),
+            ],
+        )
+    });
+}
+
+#[test]
+#[ignore = "needs Zenoh's zenohd 1.10.2 (installed by .ci/run; ZENOHD=path)"]
+fn the_swarm_survives_losing_an_external_zenohd() {
+    let zenohd =
+        std::env::var_os("ZENOHD").map_or_else(|| std::path::PathBuf::from("zenohd"), Into::into);
+    let version = std::process::Command::new(&zenohd)
+        .arg("--version")
+        .output();
+    assert!(
+        version.as_ref().is_ok_and(|o| o.status.success()),
+        "cannot run {} (cargo install zenohd --version 1.10.2, or set ZENOHD)",
+        zenohd.display()
+    );
+    // The shipped configuration, listening on loopback only.
+    let shipped = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../deploy/router.json5"
+    ))
+    .expect("deploy/router.json5");
+    assert!(shipped.contains("tcp/0.0.0.0:7447"));
+    let dir = tempfile::tempdir().expect("tmp");
+    survives_losing_its_router(|port| {
+        let config = dir.path().join(format!("router-{port}.json5"));
+        let text = shipped.replace("tcp/0.0.0.0:7447", &format!("tcp/127.0.0.1:{port}"));
+        std::fs::write(&config, text).expect("write");
+        (
+            zenohd.clone(),
+            vec!["-c".into(), config.to_str().expect("utf-8").into()],
+        )
+    });
 }
 
 #[test]
