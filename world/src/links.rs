@@ -6,8 +6,8 @@
 
 use crate::engine::{Event, LinkLoss, World};
 use scentswarm_common::controller::{ControlLaw, VehicleController};
-use scentswarm_common::faults::{Fate, FaultInjector, Link};
-use scentswarm_common::scenario::Scenario;
+use scentswarm_common::faults::{DropReason, Fate, FaultInjector, Link, Transition};
+use scentswarm_common::scenario::{Scenario, VehicleId};
 use scentswarm_common::{Measurement, WheelSpeeds};
 use serde::{Deserialize, Serialize};
 
@@ -29,6 +29,43 @@ pub struct FaultCounters {
     pub stale_senses: u64,
     /// Cmds the world ignored because it had applied a newer one.
     pub stale_cmds: u64,
+}
+
+impl FaultCounters {
+    /// Counts one message's fate; a drop is also an event.
+    pub fn record(&mut self, link: Link, fate: Fate, t: f64, id: VehicleId) -> Option<Event> {
+        match fate {
+            Fate::Drop { reason, fault } => {
+                match link {
+                    Link::Sense => self.sense_dropped += 1,
+                    Link::Cmd => self.cmd_dropped += 1,
+                }
+                self.corrupted += u64::from(reason == DropReason::Corrupt);
+                Some(Event::MessageDropped {
+                    t,
+                    id,
+                    link,
+                    reason,
+                    fault,
+                })
+            }
+            Fate::Deliver { delay, copies } => {
+                self.delayed += u64::from(delay > 0);
+                self.duplicated += u64::from(copies > 1);
+                None
+            }
+        }
+    }
+}
+
+/// The event of a fault starting or ending at time `t`.
+pub fn transition_event(tr: Transition, t: f64) -> Event {
+    let (fault, kind) = (tr.fault, tr.kind);
+    if tr.starts {
+        Event::FaultStarted { t, fault, kind }
+    } else {
+        Event::FaultEnded { t, fault, kind }
+    }
 }
 
 /// A message in flight: (sample it arrives at, sample it belongs to, payload).
@@ -90,38 +127,6 @@ impl FaultyLinks {
         self.counters
     }
 
-    fn count(
-        &mut self,
-        link: Link,
-        fate: Fate,
-        on_event: &mut dyn FnMut(Event),
-        t: f64,
-        id: scentswarm_common::scenario::VehicleId,
-    ) {
-        match fate {
-            Fate::Drop { reason, fault } => {
-                match link {
-                    Link::Sense => self.counters.sense_dropped += 1,
-                    Link::Cmd => self.counters.cmd_dropped += 1,
-                }
-                if reason == scentswarm_common::faults::DropReason::Corrupt {
-                    self.counters.corrupted += 1;
-                }
-                on_event(Event::MessageDropped {
-                    t,
-                    id,
-                    link,
-                    reason,
-                    fault,
-                });
-            }
-            Fate::Deliver { delay, copies } => {
-                self.counters.delayed += u64::from(delay > 0);
-                self.counters.duplicated += u64::from(copies > 1);
-            }
-        }
-    }
-
     /// One sample: sense every vehicle, pass the Senses through the faults, run
     /// each agent's controller on what reaches it, pass the Cmds back, and hold
     /// the newest command that arrived (or apply the failsafe).
@@ -136,24 +141,12 @@ impl FaultyLinks {
         let t = world.time_s();
         let ids = world.ids().to_vec();
         for tr in self.injector.transitions(k) {
-            on_event(if tr.starts {
-                Event::FaultStarted {
-                    t,
-                    fault: tr.fault,
-                    kind: tr.kind,
-                }
-            } else {
-                Event::FaultEnded {
-                    t,
-                    fault: tr.fault,
-                    kind: tr.kind,
-                }
-            });
+            on_event(transition_event(tr, t));
         }
         let mut events = Vec::new();
         world.sense_and_control(|i, m| {
             let fate = self.injector.fate(Link::Sense, i, k);
-            self.count(Link::Sense, fate, &mut |e| events.push(e), t, ids[i]);
+            events.extend(self.counters.record(Link::Sense, fate, t, ids[i]));
             self.sense_lost[i] = true;
             if let Fate::Deliver { delay, copies } = fate {
                 for _ in 0..copies {
@@ -179,7 +172,7 @@ impl FaultyLinks {
                     u
                 };
                 let fate = self.injector.fate(Link::Cmd, i, k);
-                self.count(Link::Cmd, fate, &mut |e| events.push(e), t, ids[i]);
+                events.extend(self.counters.record(Link::Cmd, fate, t, ids[i]));
                 if let Fate::Deliver { delay, copies } = fate {
                     for _ in 0..copies {
                         self.cmds[i].push((k + u64::from(delay), tick, u));

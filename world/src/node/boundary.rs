@@ -8,7 +8,7 @@
 //! simulation's) and the receiver's decoder rejects them by their checksum.
 
 use crate::engine::Event;
-use crate::links::{FaultCounters, InFlight, due};
+use crate::links::{FaultCounters, InFlight, due, transition_event};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use scentswarm_common::faults::{DropReason, Fate, FaultInjector, FaultSpec, Link};
@@ -130,44 +130,14 @@ impl NodeFaults {
     }
 
     fn note(&mut self, link: Link, fate: Fate, t: f64, i: usize) {
-        match fate {
-            Fate::Drop { reason, fault } => {
-                match link {
-                    Link::Sense => self.counters.sense_dropped += 1,
-                    Link::Cmd => self.counters.cmd_dropped += 1,
-                }
-                self.counters.corrupted += u64::from(reason == DropReason::Corrupt);
-                self.events.push(Event::MessageDropped {
-                    t,
-                    id: VehicleId(self.ids[i]),
-                    link,
-                    reason,
-                    fault,
-                });
-            }
-            Fate::Deliver { delay, copies } => {
-                self.counters.delayed += u64::from(delay > 0);
-                self.counters.duplicated += u64::from(copies > 1);
-            }
-        }
+        let id = VehicleId(self.ids[i]);
+        self.events.extend(self.counters.record(link, fate, t, id));
     }
 
     /// Starts sample `tick` (at time `t`): faults that start or end now.
     pub fn begin_tick(&mut self, tick: u64, t: f64) {
         for tr in self.injector.transitions(tick) {
-            self.events.push(if tr.starts {
-                Event::FaultStarted {
-                    t,
-                    fault: tr.fault,
-                    kind: tr.kind,
-                }
-            } else {
-                Event::FaultEnded {
-                    t,
-                    fault: tr.fault,
-                    kind: tr.kind,
-                }
-            });
+            self.events.push(transition_event(tr, t));
         }
     }
 
