@@ -47,6 +47,34 @@ pub enum FaultKind {
     Partition,
 }
 
+/// Parses a lower-case name the way a scenario file spells it.
+fn parse_name<T: serde::de::DeserializeOwned>(
+    s: &str,
+    what: &str,
+    names: &str,
+) -> Result<T, String> {
+    serde_json::from_value(serde_json::Value::String(s.to_string()))
+        .map_err(|_| format!("no {what} '{s}' ({names})"))
+}
+
+impl std::str::FromStr for FaultKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        parse_name(
+            s,
+            "fault kind",
+            "loss, burst, delay, duplicate, corrupt, partition",
+        )
+    }
+}
+
+impl std::str::FromStr for Direction {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        parse_name(s, "direction", "sense, cmd, both")
+    }
+}
+
 /// Which messages a fault touches.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -581,6 +609,14 @@ mod tests {
         assert!((400..600).contains(&n), "{n}");
         let b = FaultInjector::new(&[f], &ids, 1.0, 3);
         assert_eq!(a.faults[0].targets, b.faults[0].targets);
+    }
+
+    #[test]
+    fn kinds_and_directions_parse_as_files_spell_them() {
+        assert_eq!("partition".parse::<FaultKind>(), Ok(FaultKind::Partition));
+        assert_eq!("cmd".parse::<Direction>(), Ok(Direction::Cmd));
+        let e = "meteor".parse::<FaultKind>().expect_err("no such kind");
+        assert!(e.contains("'meteor'") && e.contains("burst"), "{e}");
     }
 
     #[test]

@@ -5,7 +5,7 @@
 
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
-use scentswarm_agent::session::{self, ClientOptions, DEFAULT_ENDPOINT};
+use scentswarm_agent::session::DEFAULT_ENDPOINT;
 use scentswarm_common::faults::{Direction, FaultKind, FaultSpec};
 use scentswarm_common::keys::{self, RunName};
 use std::path::PathBuf;
@@ -44,11 +44,11 @@ pub enum FaultAction {
 #[derive(Debug, Args)]
 pub struct AddArgs {
     /// loss, burst, delay, duplicate, corrupt or partition.
-    #[arg(long, value_enum)]
-    pub kind: KindArg,
+    #[arg(long)]
+    pub kind: FaultKind,
     /// sense, cmd or both.
-    #[arg(long, value_enum, default_value_t = DirectionArg::Both)]
-    pub direction: DirectionArg,
+    #[arg(long, default_value = "both")]
+    pub direction: Direction,
     /// Only these vehicle ids.
     #[arg(long, value_delimiter = ',')]
     pub ids: Option<Vec<u32>>,
@@ -87,50 +87,11 @@ pub struct AddArgs {
     pub bits: Option<u32>,
 }
 
-/// Fault kinds as flags.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum KindArg {
-    /// Independent loss.
-    Loss,
-    /// Gilbert–Elliott loss.
-    Burst,
-    /// Delay with jitter.
-    Delay,
-    /// Duplicate messages.
-    Duplicate,
-    /// Flip bits.
-    Corrupt,
-    /// Cut vehicles off.
-    Partition,
-}
-
-/// Directions as flags.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum DirectionArg {
-    /// World → agent.
-    Sense,
-    /// Agent → world.
-    Cmd,
-    /// Both.
-    Both,
-}
-
 impl AddArgs {
     fn spec(&self, now_s: f64) -> FaultSpec {
         FaultSpec {
-            kind: match self.kind {
-                KindArg::Loss => FaultKind::Loss,
-                KindArg::Burst => FaultKind::Burst,
-                KindArg::Delay => FaultKind::Delay,
-                KindArg::Duplicate => FaultKind::Duplicate,
-                KindArg::Corrupt => FaultKind::Corrupt,
-                KindArg::Partition => FaultKind::Partition,
-            },
-            direction: match self.direction {
-                DirectionArg::Sense => Direction::Sense,
-                DirectionArg::Cmd => Direction::Cmd,
-                DirectionArg::Both => Direction::Both,
-            },
+            kind: self.kind,
+            direction: self.direction,
             ids: self.ids.clone(),
             fraction: self.fraction,
             start_s: now_s + self.start_s,
@@ -193,12 +154,7 @@ pub fn run(a: &FaultArgs) -> anyhow::Result<ExitCode> {
         .enable_all()
         .build()?;
     rt.block_on(async {
-        let session = session::open_client(&ClientOptions {
-            connect: vec![a.connect.clone()],
-            config_file: a.zenoh_config.clone(),
-            open_timeout: Some(Duration::from_secs(3)),
-        })
-        .await?;
+        let session = crate::status::open_session(&a.connect, a.zenoh_config.as_deref()).await?;
         let (tick, list) = current(&session, &a.run).await?;
         let put = |faults: Vec<FaultSpec>| {
             let body = serde_json::json!({ "faults": faults }).to_string();

@@ -41,6 +41,21 @@ async fn get_all(session: &zenoh::Session, key: &str) -> anyhow::Result<Vec<serd
     Ok(out)
 }
 
+/// The client session of a command that asks a running swarm something: at
+/// `connect`, with this Zenoh client configuration (credentials) if given,
+/// waiting 3 s at most for the router.
+pub async fn open_session(
+    connect: &str,
+    zenoh_config: Option<&std::path::Path>,
+) -> anyhow::Result<zenoh::Session> {
+    session::open_client(&ClientOptions {
+        connect: vec![connect.to_string()],
+        config_file: zenoh_config.map(std::path::Path::to_path_buf),
+        open_timeout: Some(Duration::from_secs(3)),
+    })
+    .await
+}
+
 /// The world's state, or an error that names the run.
 pub async fn world_state(
     session: &zenoh::Session,
@@ -64,12 +79,7 @@ pub fn run(a: &StatusArgs) -> anyhow::Result<ExitCode> {
         .enable_all()
         .build()?;
     rt.block_on(async {
-        let session = session::open_client(&ClientOptions {
-            connect: vec![a.connect.clone()],
-            config_file: a.zenoh_config.clone(),
-            open_timeout: Some(Duration::from_secs(3)),
-        })
-        .await?;
+        let session = open_session(&a.connect, a.zenoh_config.as_deref()).await?;
         let world = get_all(&session, &keys::world_state(&a.run)).await?;
         let mut agents = get_all(&session, &keys::agent_state_all(&a.run)).await?;
         let _ = session.close().await;
