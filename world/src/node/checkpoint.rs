@@ -22,9 +22,8 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 const CHECKPOINT_VERSION: u32 = 1;
 
 /// One checkpoint.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Deserialize)]
 pub struct Checkpoint {
-    version: u32,
     /// The run name.
     pub run: String,
     /// The resolved scenario, as in the run directory's scenario.toml.
@@ -57,52 +56,53 @@ fn config() -> impl bincode::config::Config {
     bincode::config::standard()
 }
 
-impl Checkpoint {
-    /// A checkpoint of these parts.
-    #[allow(clippy::too_many_arguments)]
-    pub fn new(
-        run: String,
-        scenario_toml: String,
-        next_tick: u64,
-        world: World,
-        stale: Vec<bool>,
-        missing: Vec<u32>,
-        inbox: InboxSnapshot,
-        faults: Option<NodeFaults>,
-        fault_profiles: u64,
-        rtts: Vec<f64>,
-        paths: PathHistory,
-        (csv_len, events_len): (u64, u64),
-    ) -> Self {
-        Self {
-            version: CHECKPOINT_VERSION,
-            run,
-            scenario_toml,
-            next_tick,
-            world,
-            stale,
-            missing,
-            inbox,
-            faults,
-            fault_profiles,
-            rtts,
-            paths,
-            csv_len,
-            events_len,
-        }
-    }
+/// A checkpoint to write, borrowing the running world's state (nothing is
+/// copied each sample). Its fields are [`Checkpoint`]'s, in the same order, so
+/// what it writes reads back as a `Checkpoint`.
+#[derive(Debug, Serialize)]
+pub struct CheckpointRef<'a> {
+    /// The run name.
+    pub run: &'a str,
+    /// The resolved scenario.
+    pub scenario_toml: &'a str,
+    /// The sample to take next.
+    pub next_tick: u64,
+    /// Ground truth, noise streams and metrics so far.
+    pub world: &'a World,
+    /// Vehicles stopped by the failsafe.
+    pub stale: &'a [bool],
+    /// Samples without a command, per vehicle.
+    pub missing: &'a [u32],
+    /// The command intake's counters and last ticks.
+    pub inbox: &'a InboxSnapshot,
+    /// The faults, their generators and the messages in flight.
+    pub faults: Option<&'a NodeFaults>,
+    /// Fault lists put so far.
+    pub fault_profiles: u64,
+    /// Lockstep round trips so far, ms.
+    pub rtts: &'a [f64],
+    /// Paths kept for the pictures.
+    pub paths: &'a PathHistory,
+    /// Length of trajectory.csv after the last sample, bytes.
+    pub csv_len: u64,
+    /// Length of events.jsonl after the last sample, bytes.
+    pub events_len: u64,
+}
 
+impl CheckpointRef<'_> {
     /// Writes it into `dir` atomically (temporary file, then rename).
     pub fn write(&self, dir: &Path) -> anyhow::Result<()> {
         let path = dir.join(CHECKPOINT_FILE);
         let tmp: PathBuf = dir.join(format!("{CHECKPOINT_FILE}.tmp"));
-        let bytes = bincode::serde::encode_to_vec(self, config())
+        let bytes = bincode::serde::encode_to_vec((CHECKPOINT_VERSION, self), config())
             .map_err(|e| anyhow::anyhow!("cannot encode the checkpoint: {e}"))?;
         std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
         std::fs::rename(&tmp, &path)
             .with_context(|| format!("cannot move the checkpoint into {}", path.display()))
     }
+}
 
+impl Checkpoint {
     /// Reads the checkpoint of run directory `dir`.
     pub fn read(dir: &Path) -> anyhow::Result<Self> {
         let path = dir.join(CHECKPOINT_FILE);
@@ -113,15 +113,14 @@ impl Checkpoint {
                 dir.display()
             )
         })?;
-        let (c, used): (Checkpoint, usize) = bincode::serde::decode_from_slice(&bytes, config())
-            .map_err(|e| {
+        let ((version, c), used): ((u32, Checkpoint), usize) =
+            bincode::serde::decode_from_slice(&bytes, config()).map_err(|e| {
                 anyhow::anyhow!("{}: not a checkpoint of this version: {e}", path.display())
             })?;
-        if c.version != CHECKPOINT_VERSION || used != bytes.len() {
+        if version != CHECKPOINT_VERSION || used != bytes.len() {
             bail!(
-                "{}: checkpoint version {} (this world reads {CHECKPOINT_VERSION})",
-                path.display(),
-                c.version
+                "{}: checkpoint version {version} (this world reads {CHECKPOINT_VERSION})",
+                path.display()
             );
         }
         Ok(c)

@@ -382,7 +382,10 @@ pub async fn run(
             return Ok(());
         }
         last_state = Some((Instant::now(), phase));
-        let faults_now = lock(&shared.faults)?.clone();
+        let (fault_list, fault_counters) = match lock(&shared.faults)?.as_ref() {
+            Some(nf) => (nf.list(world.tick()), Some(nf.counters())),
+            None => (Vec::new(), None),
+        };
         let inbox = lock(&shared.inbox)?;
         let st = WorldStateJson {
             run: run.to_string(),
@@ -394,11 +397,8 @@ pub async fn run(
             phase,
             agents_alive: inbox.alive_count(),
             metrics: world.metrics().finish(&ids).summary,
-            faults: faults_now
-                .as_ref()
-                .map(|nf| nf.list(world.tick()))
-                .unwrap_or_default(),
-            fault_counters: faults_now.as_ref().map(NodeFaults::counters),
+            faults: fault_list,
+            fault_counters,
             unknown_commands: inbox.unknown,
             fault_requests_rejected: shared.fault_requests.load(Ordering::Relaxed),
             timing: timing(rtts, started, world.tick()),
@@ -622,22 +622,24 @@ pub async fn run(
             for e in &physics_events {
                 recorder.event(e)?;
             }
-            let lengths = recorder.flush()?;
-            let faults_now = lock(&shared.faults)?.clone();
-            checkpoint::Checkpoint::new(
-                run.to_string(),
-                scenario_toml.clone(),
-                k + 1,
-                world.clone(),
-                stale.clone(),
-                missing.clone(),
-                lock(&shared.inbox)?.snapshot(),
-                faults_now,
-                shared.fault_profiles.load(Ordering::Relaxed),
-                rtts.clone(),
-                recorder.paths.clone(),
-                lengths,
-            )
+            let (csv_len, events_len) = recorder.flush()?;
+            let inbox = lock(&shared.inbox)?.snapshot();
+            let faults = lock(&shared.faults)?;
+            checkpoint::CheckpointRef {
+                run: run.as_str(),
+                scenario_toml: &scenario_toml,
+                next_tick: k + 1,
+                world: &world,
+                stale: &stale,
+                missing: &missing,
+                inbox: &inbox,
+                faults: faults.as_ref(),
+                fault_profiles: shared.fault_profiles.load(Ordering::Relaxed),
+                rtts: &rtts,
+                paths: &recorder.paths,
+                csv_len,
+                events_len,
+            }
             .write(&o.out)?;
         }
         publish_state(&world, "running", &stale, &rtts, started)?;
