@@ -428,11 +428,6 @@ impl FaultInjector {
         }
     }
 
-    /// No faults at all.
-    pub fn is_empty(&self) -> bool {
-        self.faults.is_empty()
-    }
-
     /// Faults that start or end at sample `tick`.
     pub fn transitions(&self, tick: u64) -> Vec<Transition> {
         let mut v = Vec::new();
@@ -520,15 +515,6 @@ impl FaultInjector {
             }
         }
         fate
-    }
-
-    /// The bit positions a corrupt fault flips in a message of `len` bytes
-    /// (drawn from vehicle `i`'s `link` generator).
-    pub fn corrupt_bits(&mut self, link: Link, i: usize, len: usize, bits: u32) -> Vec<usize> {
-        let rng = &mut self.rng[2 * i + link.index()];
-        (0..bits)
-            .map(|_| rng.random_range(0..(len * 8).max(1)))
-            .collect()
     }
 
     /// The fault with this index.

@@ -25,17 +25,25 @@ impl Estimate {
     }
 }
 
+/// Mean of `xs` (NaN when empty).
+pub fn mean(xs: &[f64]) -> f64 {
+    if xs.is_empty() {
+        return f64::NAN;
+    }
+    xs.iter().sum::<f64>() / xs.len() as f64
+}
+
 /// Mean and 95% CI of `xs`; the half-width is NaN for fewer than two values.
 pub fn estimate(xs: &[f64]) -> Estimate {
     let n = xs.len();
+    let mean = mean(xs);
     if n == 0 {
         return Estimate {
-            mean: f64::NAN,
+            mean,
             half_width: f64::NAN,
             n,
         };
     }
-    let mean = xs.iter().sum::<f64>() / n as f64;
     if n < 2 {
         return Estimate {
             mean,

@@ -39,7 +39,6 @@ struct Agent {
     started: Instant,
     backoff: Duration,
     restart_at: Option<Instant>,
-    restarts: u32,
 }
 
 /// Starts an agent process for a vehicle.
@@ -88,7 +87,6 @@ impl Supervisor {
                 started: Instant::now(),
                 backoff: FIRST_BACKOFF,
                 restart_at: None,
-                restarts: 0,
             });
         }
         Ok(Self {
@@ -101,11 +99,6 @@ impl Supervisor {
     /// Agents running now.
     pub fn running(&self) -> usize {
         self.agents.iter().filter(|a| a.child.is_some()).count()
-    }
-
-    /// Restarts so far.
-    pub fn restarts(&self) -> u32 {
-        self.agents.iter().map(|a| a.restarts).sum()
     }
 
     /// Reaps agents that exited and restarts them as the policy says; returns
@@ -147,7 +140,6 @@ impl Supervisor {
                     Ok(c) => {
                         a.child = Some(c);
                         a.started = now;
-                        a.restarts += 1;
                         said.push(format!("agent {} restarted", a.id));
                     }
                     Err(e) => {

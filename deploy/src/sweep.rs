@@ -6,6 +6,7 @@
 //! separation, final distance and time to 2 m: a table (`SWEEP.md`, `sweep.csv`)
 //! and plots.
 
+use crate::stats::mean;
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
 use rayon::prelude::*;
@@ -20,13 +21,6 @@ use scentswarm_world::scenario_args::{ControllerArg, load};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
-
-fn mean(xs: &[f64]) -> f64 {
-    if xs.is_empty() {
-        return f64::NAN;
-    }
-    xs.iter().sum::<f64>() / xs.len() as f64
-}
 
 /// Mean length of a bad burst, in messages, of the `--burst on` model (1/r).
 const BURST_MEAN_LENGTH: f64 = 4.0;
