@@ -7,12 +7,10 @@
 //! `swarm/{run}/agent/{id}/state`. A malformed, stale or foreign message is
 //! counted and dropped, never applied.
 //!
-//! [`node::run`] is the whole agent given an open Zenoh session; [`session`]
-//! builds the client configuration that the agent, the launcher and the world
-//! (when it joins an outside router) share.
+//! [`node::run`] is the whole agent given an open Zenoh session (opened with
+//! `scentswarm-net`, like every other process of the swarm).
 
 pub mod node;
-pub mod session;
 pub mod state;
 
 pub use scentswarm_common::controller::{ControlLaw, ControllerKind, VehicleController};

@@ -2,9 +2,10 @@
 
 use clap::Parser;
 use scentswarm_agent::node::{self, AgentOptions};
-use scentswarm_agent::session::{self, ClientOptions};
 use scentswarm_common::keys::RunName;
 use scentswarm_common::scenario::VehicleId;
+use scentswarm_net::session::{self, ClientOptions};
+use scentswarm_net::{runtime, shutdown_signal};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -35,13 +36,8 @@ struct Args {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    tracing_subscriber::fmt()
-        .with_env_filter(scentswarm_agent::session::log_filter(
-            "warn,scentswarm_agent=info",
-        ))
-        .with_writer(std::io::stderr)
-        .init();
-    if let Err(e) = session::check_zenoh_runtime_env() {
+    scentswarm_net::logging::init("warn,scentswarm_agent=info");
+    if let Err(e) = runtime::check_zenoh_runtime_env() {
         eprintln!("agent: {e:#}");
         return ExitCode::FAILURE;
     }
@@ -69,9 +65,9 @@ fn main() -> ExitCode {
             id: VehicleId(args.id),
         };
         let r = if args.echo {
-            node::echo(o, session.clone(), session::shutdown_signal()).await
+            node::echo(o, session.clone(), shutdown_signal()).await
         } else {
-            node::run(o, session.clone(), session::shutdown_signal()).await
+            node::run(o, session.clone(), shutdown_signal()).await
         };
         let _ = session.close().await;
         r

@@ -69,13 +69,21 @@ pub fn cmd_all(run: &RunName) -> String {
     format!("{ROOT}/{run}/cmd/*")
 }
 
-/// `swarm/{run}/world/state`: queryable on the world; JSON (t, tick, poses, metrics
-/// so far, faults, per-link counters), on query.
+/// `swarm/{run}/world/state`: queryable on the world; JSON
+/// [`crate::protocol::WorldState`] (t, tick, poses, metrics so far, faults,
+/// per-link counters), on query.
 pub fn world_state(run: &RunName) -> String {
     format!("{ROOT}/{run}/world/state")
 }
 
-/// `swarm/{run}/world/pose/{id}`: JSON pose and P, world → anyone, every sample.
+/// `swarm/{run}/world/frame`: JSON [`crate::protocol::Frame`], the whole swarm in
+/// one message, world → anyone, every sample while someone subscribes.
+pub fn world_frame(run: &RunName) -> String {
+    format!("{ROOT}/{run}/world/frame")
+}
+
+/// `swarm/{run}/world/pose/{id}`: JSON [`crate::protocol::PoseReport`], world →
+/// anyone, every sample while someone subscribes.
 pub fn world_pose(run: &RunName, id: VehicleId) -> String {
     format!("{ROOT}/{run}/world/pose/{id}")
 }
@@ -96,8 +104,9 @@ pub fn world_spawn_all(run: &RunName) -> String {
     format!("{ROOT}/{run}/world/spawn/*")
 }
 
-/// `swarm/{run}/agent/{id}/state`: queryable on agent `id`; JSON (controller, last
-/// Sense, last Cmd, EKF estimate and covariance, counters), on query.
+/// `swarm/{run}/agent/{id}/state`: queryable on agent `id`; JSON
+/// [`crate::protocol::AgentState`] (controller, last Sense, last Cmd, EKF estimate
+/// and covariance, counters), on query.
 pub fn agent_state(run: &RunName, id: VehicleId) -> String {
     format!("{ROOT}/{run}/agent/{id}/state")
 }
@@ -117,14 +126,11 @@ pub fn alive_all(run: &RunName) -> String {
     format!("{ROOT}/{run}/alive/*")
 }
 
-/// `swarm/{run}/ctl/faults`: JSON fault profile; anyone → world (put sets, get reads).
+/// `swarm/{run}/ctl/faults`: anyone → world; a put of JSON
+/// [`crate::protocol::FaultProfile`] sets the fault list, a get reads it as
+/// [`crate::protocol::FaultList`].
 pub fn ctl_faults(run: &RunName) -> String {
     format!("{ROOT}/{run}/ctl/faults")
-}
-
-/// `swarm/{run}/**`: everything of a run.
-pub fn everything(run: &RunName) -> String {
-    format!("{ROOT}/{run}/**")
 }
 
 /// The vehicle id at the end of a per-vehicle key (`…/sense/7`, `…/alive/7`), if

@@ -15,6 +15,9 @@
 //! - [`keys`]: every Zenoh key expression of the system (spec §5).
 //! - [`wire`]: the binary Sense and Cmd messages and their strict decoder.
 //! - [`spawn`]: what an agent is told about its vehicle when it starts.
+//! - [`protocol`]: the JSON messages (world and agent state, fault lists, the
+//!   frame), typed, and the newer-only rule on ticks.
+//! - [`faults`]: the network faults and each message's fate under them.
 
 pub mod access;
 pub mod angle;
@@ -25,6 +28,7 @@ pub mod kinematics;
 pub mod math;
 pub mod noise;
 pub mod params;
+pub mod protocol;
 pub mod scenario;
 pub mod sensing;
 pub mod spawn;

@@ -11,11 +11,11 @@
 
 use crate::procs;
 use anyhow::{Context, bail};
-use scentswarm_agent::session::LEAN_ZENOH_RUNTIME;
 use scentswarm_common::keys::{self, RunName};
 use scentswarm_common::scenario::VehicleId;
 use scentswarm_common::wire;
-use scentswarm_world::node::router::{self, Network};
+use scentswarm_net::router::{self, Network};
+use scentswarm_net::runtime::LEAN_ZENOH_RUNTIME;
 use scentswarm_world::node::state::percentile;
 use std::process::Child;
 use std::sync::Arc;
@@ -210,13 +210,12 @@ async fn flood(
     per_s: u32,
     stop: Arc<AtomicBool>,
 ) -> anyhow::Result<(u64, serde_json::Value)> {
-    let session =
-        scentswarm_agent::session::open_client(&scentswarm_agent::session::ClientOptions {
-            connect: vec![format!("tcp/127.0.0.1:{port}")],
-            config_file: None,
-            open_timeout: Some(Duration::from_secs(20)),
-        })
-        .await?;
+    let session = scentswarm_net::session::open_client(&scentswarm_net::session::ClientOptions {
+        connect: vec![format!("tcp/127.0.0.1:{port}")],
+        config_file: None,
+        open_timeout: Some(Duration::from_secs(20)),
+    })
+    .await?;
     let publisher = session
         .declare_publisher(keys::cmd(&run, VehicleId(0)))
         .await

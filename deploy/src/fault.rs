@@ -3,11 +3,13 @@
 //! world's list, starting `--start-s` seconds after the world's current time;
 //! `clear` empties the list; `list` prints it.
 
-use anyhow::{Context, bail};
+use anyhow::bail;
 use clap::{Args, Subcommand};
-use scentswarm_agent::session::DEFAULT_ENDPOINT;
-use scentswarm_common::faults::{Direction, FaultKind, FaultSpec};
+use scentswarm_common::faults::{Direction, FaultFields, FaultKind, FaultSpec};
 use scentswarm_common::keys::{self, RunName};
+use scentswarm_common::protocol::{FaultList, FaultProfile, WorldState};
+use scentswarm_net::query::{get_one, open_asking};
+use scentswarm_net::session::DEFAULT_ENDPOINT;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -88,8 +90,9 @@ pub struct AddArgs {
 }
 
 impl AddArgs {
-    fn spec(&self, now_s: f64) -> FaultSpec {
-        FaultSpec {
+    /// The fault, starting `start_s` after `now_s`; the error names the flag.
+    fn spec(&self, now_s: f64) -> anyhow::Result<FaultSpec> {
+        FaultSpec::try_from(FaultFields {
             kind: self.kind,
             direction: self.direction,
             ids: self.ids.clone(),
@@ -104,47 +107,19 @@ impl AddArgs {
             samples: self.samples,
             jitter_samples: self.jitter_samples,
             bits: self.bits,
-        }
+        })
+        .map_err(|e| anyhow::anyhow!("--{}: {}", e.field.replace('_', "-"), e.message))
     }
 }
 
-/// The world's answer to a get on `ctl/faults`: its tick and its faults.
-async fn current(
-    session: &zenoh::Session,
-    run: &RunName,
-) -> anyhow::Result<(u64, Vec<serde_json::Value>)> {
-    let key = keys::ctl_faults(run);
-    let replies = session
-        .get(&key)
-        .timeout(Duration::from_secs(3))
-        .await
-        .map_err(|e| anyhow::anyhow!("query {key}: {e}"))?;
-    let reply = replies
-        .recv_async()
-        .await
-        .map_err(|_| anyhow::anyhow!("no world answers on {key}: is run '{run}' running?"))?;
-    let sample = reply
-        .result()
-        .map_err(|e| anyhow::anyhow!("{key}: the world answered with an error: {e:?}"))?;
-    let v: serde_json::Value =
-        serde_json::from_slice(&sample.payload().to_bytes()).context("the world's fault list")?;
-    let tick = v["tick"].as_u64().unwrap_or(0);
-    let list = v["faults"].as_array().cloned().unwrap_or_default();
-    Ok((tick, list))
-}
+const ASK: Duration = Duration::from_secs(3);
 
-/// The faults as the world listed them, without its bookkeeping fields.
-fn specs(list: &[serde_json::Value]) -> anyhow::Result<Vec<FaultSpec>> {
-    list.iter()
-        .map(|f| {
-            let mut f = f.clone();
-            if let Some(o) = f.as_object_mut() {
-                o.remove("index");
-                o.remove("active");
-            }
-            serde_json::from_value(f).context("a fault the world listed")
-        })
-        .collect()
+/// The world's fault list, or an error that names the run.
+async fn current(session: &zenoh::Session, run: &RunName) -> anyhow::Result<FaultList> {
+    let key = keys::ctl_faults(run);
+    get_one(session, &key, ASK)
+        .await?
+        .ok_or_else(|| anyhow::anyhow!("no world answers on {key}: is run '{run}' running?"))
 }
 
 /// Runs `fault`.
@@ -154,58 +129,63 @@ pub fn run(a: &FaultArgs) -> anyhow::Result<ExitCode> {
         .enable_all()
         .build()?;
     rt.block_on(async {
-        let session = crate::status::open_session(&a.connect, a.zenoh_config.as_deref()).await?;
-        let (tick, list) = current(&session, &a.run).await?;
-        let put = |faults: Vec<FaultSpec>| {
-            let body = serde_json::json!({ "faults": faults }).to_string();
-            let key = keys::ctl_faults(&a.run);
-            let s = session.clone();
-            async move {
-                s.put(&key, body)
-                    .await
-                    .map_err(|e| anyhow::anyhow!("put {key}: {e}"))
+        let session = open_asking(&a.connect, a.zenoh_config.as_deref(), ASK).await?;
+        let result = act(&session, a).await;
+        let _ = session.close().await;
+        result
+    })
+}
+
+async fn act(session: &zenoh::Session, a: &FaultArgs) -> anyhow::Result<ExitCode> {
+    let list = current(session, &a.run).await?;
+    let key = keys::ctl_faults(&a.run);
+    let put = |faults: &[FaultSpec]| {
+        let body = serde_json::to_vec(&FaultProfile::of(faults));
+        let (s, key) = (session.clone(), key.clone());
+        async move {
+            s.put(&key, body?)
+                .await
+                .map_err(|e| anyhow::anyhow!("put {key}: {e}"))
+        }
+    };
+    match &a.action {
+        FaultAction::List => {
+            if list.faults.is_empty() {
+                println!("no faults (tick {})", list.tick);
             }
-        };
-        match &a.action {
-            FaultAction::List => {
-                if list.is_empty() {
-                    println!("no faults (tick {tick})");
-                }
-                for f in &list {
-                    println!("{f}");
-                }
-            }
-            FaultAction::Clear => {
-                put(Vec::new()).await?;
-                println!("cleared {} faults", list.len());
-            }
-            FaultAction::Add(add) => {
-                // The world's sample period is in its state; faults are in seconds.
-                let state = crate::status::world_state(&session, &a.run).await?;
-                let now = state["t"].as_f64().unwrap_or(0.0);
-                let fault = add.spec(now);
-                // Ids are checked by the world, which knows them; the rest here.
-                if let Err((field, m)) = fault.validate(fault.ids.as_deref().unwrap_or_default()) {
-                    bail!("--{}: {m}", field.replace('_', "-"));
-                }
-                let mut faults = specs(&list)?;
-                faults.push(fault);
-                let n = faults.len();
-                put(faults).await?;
-                // The world installs the list at its next sample: check it did.
-                for _ in 0..40 {
-                    tokio::time::sleep(Duration::from_millis(100)).await;
-                    let (_, now_list) = current(&session, &a.run).await?;
-                    if now_list.len() == n {
-                        println!("added fault {} from t = {now} s", n - 1);
-                        let _ = session.close().await;
-                        return Ok(ExitCode::SUCCESS);
-                    }
-                }
-                bail!("the world did not take the fault within 4 s (see its log: it names what it refused)");
+            for f in &list.faults {
+                println!("{}", serde_json::to_string(f)?);
             }
         }
-        let _ = session.close().await;
-        Ok(ExitCode::SUCCESS)
-    })
+        FaultAction::Clear => {
+            put(&[]).await?;
+            println!("cleared {} faults", list.faults.len());
+        }
+        FaultAction::Add(add) => {
+            // Faults are in simulated seconds: start from the world's time now.
+            let state: WorldState = get_one(session, &keys::world_state(&a.run), ASK)
+                .await?
+                .ok_or_else(|| {
+                    anyhow::anyhow!("no world answers for run '{}': is it running?", a.run)
+                })?;
+            // Ids are checked by the world, which knows them; the rest here.
+            let fault = add.spec(state.t)?;
+            let mut faults = list.specs()?;
+            faults.push(fault);
+            let n = faults.len();
+            put(&faults).await?;
+            // The world installs the list at its next sample: check it did.
+            for _ in 0..40 {
+                tokio::time::sleep(Duration::from_millis(100)).await;
+                if current(session, &a.run).await?.faults.len() == n {
+                    println!("added fault {} from t = {} s", n - 1, state.t);
+                    return Ok(ExitCode::SUCCESS);
+                }
+            }
+            bail!(
+                "the world did not take the fault within 4 s (see its log: it names what it refused)"
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
 }

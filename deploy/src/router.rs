@@ -3,8 +3,8 @@
 //! the `zenohd` on crates.io it can serve Zenoh's REST plugin.
 
 use clap::Args;
-use scentswarm_agent::session::DEFAULT_ENDPOINT;
-use scentswarm_world::node::router;
+use scentswarm_net::router;
+use scentswarm_net::session::DEFAULT_ENDPOINT;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -25,7 +25,7 @@ pub struct RouterArgs {
 
 /// Runs the router until SIGINT or SIGTERM.
 pub fn run(a: &RouterArgs) -> anyhow::Result<ExitCode> {
-    scentswarm_agent::session::check_zenoh_runtime_env()?;
+    scentswarm_net::runtime::check_zenoh_runtime_env()?;
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -38,7 +38,7 @@ pub fn run(a: &RouterArgs) -> anyhow::Result<ExitCode> {
             a.rest
                 .map_or(String::new(), |r| format!(", REST on http://{r}"))
         );
-        scentswarm_agent::session::shutdown_signal().await;
+        scentswarm_net::shutdown_signal().await;
         r.close().await;
         Ok(ExitCode::SUCCESS)
     })

@@ -2,8 +2,10 @@
 
 use anyhow::bail;
 use clap::Args;
-use scentswarm_agent::session::{self, ClientOptions, DEFAULT_ENDPOINT};
 use scentswarm_common::keys::{self, RunName};
+use scentswarm_common::protocol::{AgentState, WorldState};
+use scentswarm_net::query::{get_json, get_one, open_asking};
+use scentswarm_net::session::DEFAULT_ENDPOINT;
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -24,52 +26,77 @@ pub struct StatusArgs {
     pub zenoh_config: Option<std::path::PathBuf>,
 }
 
-async fn get_all(session: &zenoh::Session, key: &str) -> anyhow::Result<Vec<serde_json::Value>> {
-    let replies = session
-        .get(key)
-        .timeout(Duration::from_secs(2))
-        .await
-        .map_err(|e| anyhow::anyhow!("query {key}: {e}"))?;
-    let mut out = Vec::new();
-    while let Ok(r) = replies.recv_async().await {
-        if let Ok(s) = r.result()
-            && let Ok(v) = serde_json::from_slice(&s.payload().to_bytes())
-        {
-            out.push(v);
-        }
-    }
-    Ok(out)
-}
-
-/// The client session of a command that asks a running swarm something: at
-/// `connect`, with this Zenoh client configuration (credentials) if given,
-/// waiting 3 s at most for the router.
-pub async fn open_session(
-    connect: &str,
-    zenoh_config: Option<&std::path::Path>,
-) -> anyhow::Result<zenoh::Session> {
-    session::open_client(&ClientOptions {
-        connect: vec![connect.to_string()],
-        config_file: zenoh_config.map(std::path::Path::to_path_buf),
-        open_timeout: Some(Duration::from_secs(3)),
-    })
-    .await
-}
+/// How long a question to the swarm may take.
+pub const ASK: Duration = Duration::from_secs(3);
 
 /// The world's state, or an error that names the run.
-pub async fn world_state(
-    session: &zenoh::Session,
-    run: &RunName,
-) -> anyhow::Result<serde_json::Value> {
-    get_all(session, &keys::world_state(run))
+pub async fn world_state(session: &zenoh::Session, run: &RunName) -> anyhow::Result<WorldState> {
+    get_one(session, &keys::world_state(run), ASK)
         .await?
-        .into_iter()
-        .next()
-        .ok_or_else(|| anyhow::anyhow!("no world answers for run '{run}': is it running?"))
+        .ok_or_else(|| {
+            anyhow::anyhow!(
+                "no world answers on {} (is a run called '{run}' up?)",
+                keys::world_state(run)
+            )
+        })
 }
 
-fn num(v: &serde_json::Value, digits: usize) -> String {
-    v.as_f64().map_or("—".into(), |x| format!("{x:.digits$}"))
+fn num(v: Option<f64>, digits: usize) -> String {
+    v.map_or("—".into(), |x| format!("{x:.digits$}"))
+}
+
+fn print_table(w: &WorldState, agents: &[AgentState]) {
+    println!(
+        "run {} | scenario {} | {} clock | {} | t {:.0} s (tick {} of {}) | agents alive {}",
+        w.run,
+        w.scenario,
+        w.clock.name(),
+        w.phase.name(),
+        w.t,
+        w.tick,
+        w.last_tick,
+        w.agents_alive
+    );
+    let m = &w.metrics;
+    println!(
+        "mean distance {:.2} m | min separation {} m | collisions {} | lost commands {} | stale stops {}",
+        m.mean_final_distance_m,
+        num(m.min_separation_m, 2),
+        m.collisions,
+        m.lost_commands,
+        m.stale_stops
+    );
+    println!(
+        "{:>5} {:>10} {:>9} {:>9} {:>8} {:>8} {:>6} {:>6} {:>9} {:>9} {:>9}",
+        "id",
+        "controller",
+        "x_p",
+        "y_p",
+        "u1",
+        "u2",
+        "alive",
+        "stale",
+        "cmd ok",
+        "cmd lost",
+        "agent rej"
+    );
+    for v in &w.vehicles {
+        let agent = agents.iter().find(|x| x.id == v.pose.id);
+        println!(
+            "{:>5} {:>10} {:>9.2} {:>9.2} {:>8.3} {:>8.3} {:>6} {:>6} {:>9} {:>9} {:>9}",
+            v.pose.id,
+            agent.map_or("—", |x| x.controller.name()),
+            v.pose.x_p,
+            v.pose.y_p,
+            v.u1,
+            v.u2,
+            v.alive,
+            v.stale,
+            v.link.cmd_accepted,
+            v.link.cmd_lost,
+            agent.map_or("—".to_string(), |x| x.counters.rejected.to_string()),
+        );
+    }
 }
 
 /// Runs `status`.
@@ -79,61 +106,29 @@ pub fn run(a: &StatusArgs) -> anyhow::Result<ExitCode> {
         .enable_all()
         .build()?;
     rt.block_on(async {
-        let session = open_session(&a.connect, a.zenoh_config.as_deref()).await?;
-        let world = get_all(&session, &keys::world_state(&a.run)).await?;
-        let mut agents = get_all(&session, &keys::agent_state_all(&a.run)).await?;
+        let session = open_asking(&a.connect, a.zenoh_config.as_deref(), ASK).await?;
+        let world: Option<WorldState> = get_one(&session, &keys::world_state(&a.run), ASK).await?;
+        let mut agents: Vec<AgentState> = get_json(&session, &keys::agent_state_all(&a.run), ASK)
+            .await?
+            .into_iter()
+            .map(|(_, v)| v)
+            .collect();
         let _ = session.close().await;
-        agents.sort_by_key(|v| v["id"].as_u64());
-        let Some(w) = world.into_iter().next() else {
-            bail!("no world answers on {} (is a run called '{}' up?)", keys::world_state(&a.run), a.run);
+        agents.sort_by_key(|v| v.id);
+        let Some(w) = world else {
+            bail!(
+                "no world answers on {} (is a run called '{}' up?)",
+                keys::world_state(&a.run),
+                a.run
+            );
         };
         if a.json {
-            println!("{}", serde_json::to_string_pretty(&serde_json::json!({ "world": w, "agents": agents }))?);
-            return Ok(ExitCode::SUCCESS);
-        }
-        println!(
-            "run {} | scenario {} | {} clock | {} | t {} s (tick {} of {}) | agents alive {}",
-            w["run"].as_str().unwrap_or("?"),
-            w["scenario"].as_str().unwrap_or("?"),
-            w["clock"].as_str().unwrap_or("?"),
-            w["phase"].as_str().unwrap_or("?"),
-            num(&w["t"], 0),
-            w["tick"],
-            w["last_tick"],
-            w["agents_alive"]
-        );
-        let m = &w["metrics"];
-        println!(
-            "mean distance {} m | min separation {} m | collisions {} | lost commands {} | stale stops {}",
-            num(&m["mean_final_distance_m"], 2),
-            num(&m["min_separation_m"], 2),
-            m["collisions"],
-            m["lost_commands"],
-            m["stale_stops"]
-        );
-        println!(
-            "{:>5} {:>10} {:>9} {:>9} {:>8} {:>8} {:>6} {:>6} {:>9} {:>9} {:>9}",
-            "id", "controller", "x_p", "y_p", "u1", "u2", "alive", "stale", "cmd ok", "cmd lost", "agent rej"
-        );
-        for v in w["vehicles"].as_array().into_iter().flatten() {
-            let id = v["id"].as_u64();
-            let agent = agents.iter().find(|x| x["id"].as_u64() == id);
-            // serde_json's Display ignores widths: format through strings.
-            let t = |x: &serde_json::Value| x.to_string();
             println!(
-                "{:>5} {:>10} {:>9} {:>9} {:>8} {:>8} {:>6} {:>6} {:>9} {:>9} {:>9}",
-                t(&v["id"]),
-                agent.and_then(|x| x["controller"].as_str()).unwrap_or("—"),
-                num(&v["x_p"], 2),
-                num(&v["y_p"], 2),
-                num(&v["u1"], 3),
-                num(&v["u2"], 3),
-                t(&v["alive"]),
-                t(&v["stale"]),
-                t(&v["link"]["cmd_accepted"]),
-                t(&v["link"]["cmd_lost"]),
-                agent.map_or("—".to_string(), |x| x["counters"]["rejected"].to_string()),
+                "{}",
+                serde_json::to_string_pretty(&serde_json::json!({ "world": w, "agents": agents }))?
             );
+        } else {
+            print_table(&w, &agents);
         }
         Ok(ExitCode::SUCCESS)
     })

@@ -135,14 +135,17 @@ impl Point {
     }
 }
 
-fn fault(burst: BurstArg, level: f64) -> Vec<FaultSpec> {
+fn fault(burst: BurstArg, level: f64) -> anyhow::Result<Vec<FaultSpec>> {
     if level == 0.0 {
-        return Vec::new();
+        return Ok(Vec::new());
     }
-    vec![match burst {
+    let f = match burst {
         BurstArg::Off => FaultSpec::loss(level),
         BurstArg::On => FaultSpec::burst_with_mean(level, 1.0 / BURST_MEAN_LENGTH),
-    }]
+    };
+    Ok(vec![
+        f.map_err(|e| anyhow::anyhow!("loss level {level}: {e}"))?,
+    ])
 }
 
 fn scenario_for(
@@ -158,12 +161,7 @@ fn scenario_for(
         seed: Some(base.seed.wrapping_add(k)),
         ..Overrides::default()
     })?;
-    s.faults = fault(burst, level);
-    let ids: Vec<u32> = s.vehicles.iter().map(|v| v.id.0).collect();
-    for f in &s.faults {
-        f.validate(&ids)
-            .map_err(|(field, m)| anyhow::anyhow!("loss level {level}: {field}: {m}"))?;
-    }
+    s.faults = fault(burst, level)?;
     Ok(s)
 }
 

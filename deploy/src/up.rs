@@ -10,10 +10,13 @@ use crate::sim::{progress_bar, summary_text};
 use crate::supervise::{self, Chaos, RestartPolicy, Supervisor};
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
-use scentswarm_agent::session::{self, ClientOptions, LEAN_ZENOH_RUNTIME};
 use scentswarm_common::access::Identity;
 use scentswarm_common::keys::{self, RunName};
+use scentswarm_common::protocol::WorldState;
 use scentswarm_common::scenario::file::to_toml;
+use scentswarm_net::query::get_one;
+use scentswarm_net::runtime::{self, LEAN_ZENOH_RUNTIME};
+use scentswarm_net::session::{self, ClientOptions};
 use scentswarm_world::RunMetrics;
 use scentswarm_world::scenario_args::{self, ScenarioArgs};
 use std::path::{Path, PathBuf};
@@ -149,27 +152,16 @@ fn tail(path: &Path, lines: usize) -> String {
 }
 
 /// Progress read from the world's state.
-fn progress_line(state: &serde_json::Value) -> String {
-    let m = &state["metrics"];
-    let f = |v: &serde_json::Value| v.as_f64().map_or("—".to_string(), |x| format!("{x:.2}"));
+fn progress_line(state: &WorldState) -> String {
+    let m = &state.metrics;
     format!(
-        "t {:>6.0} s | mean distance {} m | min separation {} m | agents alive {}",
-        state["t"].as_f64().unwrap_or(0.0),
-        f(&m["mean_final_distance_m"]),
-        f(&m["min_separation_m"]),
-        state["agents_alive"].as_u64().unwrap_or(0)
+        "t {:>6.0} s | mean distance {:.2} m | min separation {} m | agents alive {}",
+        state.t,
+        m.mean_final_distance_m,
+        m.min_separation_m
+            .map_or("—".to_string(), |x| format!("{x:.2}")),
+        state.agents_alive
     )
-}
-
-async fn query_state(session: &zenoh::Session, run: &RunName) -> Option<serde_json::Value> {
-    let replies = session
-        .get(keys::world_state(run))
-        .timeout(Duration::from_millis(500))
-        .await
-        .ok()?;
-    let reply = replies.recv_async().await.ok()?;
-    let sample = reply.result().ok()?;
-    serde_json::from_slice(&sample.payload().to_bytes()).ok()
 }
 
 async fn wait_port(port: u16, world: &mut Child, log: &Path) -> anyhow::Result<()> {
@@ -261,7 +253,7 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
             return Err(e);
         }
         let zr = std::env::var("ZENOH_RUNTIME").unwrap_or_else(|_| LEAN_ZENOH_RUNTIME.to_string());
-        session::check_zenoh_runtime(&zr)?;
+        runtime::check_zenoh_runtime(&zr)?;
         let agent_files: Vec<(scentswarm_common::scenario::VehicleId, Option<PathBuf>)> = scenario
             .vehicles
             .iter()
@@ -326,7 +318,7 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
                 f.client_config(Identity::Operator).display()
             );
         }
-        let stop = session::shutdown_signal();
+        let stop = scentswarm_net::shutdown_signal();
         tokio::pin!(stop);
         let mut was_interrupted = false;
         let status = loop {
@@ -359,9 +351,9 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
                     .and_then(|mut f| std::io::Write::write_all(&mut f, format!("{line}\n").as_bytes()));
             }
             if let Ok(s) = &observer
-                && let Some(state) = query_state(s, &a.run).await
+                && let Ok(Some(state)) = get_one::<WorldState>(s, &keys::world_state(&a.run), Duration::from_millis(500)).await
             {
-                bar.set_position(state["tick"].as_u64().unwrap_or(0));
+                bar.set_position(state.tick);
                 bar.set_message(progress_line(&state));
             }
         };

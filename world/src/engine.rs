@@ -1,11 +1,17 @@
 //! The world's physics and sensing step.
 //!
 //! Each sample k: [`World::sense`] measures every vehicle at t = kT (nearest
-//! neighbour by a spatial grid, then the vehicle's own noise stream); the caller
-//! hands commands to [`World::hold`]; [`World::advance`] moves every vehicle along
-//! its exact arc for T under the held command (zero-order hold), checking close
-//! pairs for contact every 0.05 s on the way.
+//! neighbour by a spatial grid, ties to the lowest id, then the vehicle's own
+//! noise stream); [`World::apply`] takes what arrived for each vehicle and keeps
+//! the zero-order hold and its failsafe; [`World::advance`] moves every vehicle
+//! along its exact arc for T under the held command, checking close pairs for
+//! contact every 0.05 s on the way.
+//!
+//! The world knows nothing of controllers or the network: commands reach it
+//! through [`crate::stepper`]'s boundaries.
 
+use crate::events::Event;
+use crate::failsafe::{Arrival, Failsafe};
 use crate::grid::SpatialGrid;
 use crate::metrics::MetricsAccumulator;
 use scentswarm_common::kinematics::Heading;
@@ -19,114 +25,6 @@ use std::collections::HashSet;
 
 /// Interval at which body discs are checked along the arcs, seconds (spec §4).
 pub const CONTACT_CHECK_INTERVAL_S: f64 = 0.05;
-
-/// Something that happened during a run, as written to events.jsonl.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(tag = "event", rename_all = "snake_case")]
-pub enum Event {
-    /// The run began.
-    RunStarted {
-        /// Simulated time, s.
-        t: f64,
-        /// Scenario name.
-        scenario: String,
-        /// Scenario seed.
-        seed: u64,
-        /// Number of vehicles.
-        vehicles: usize,
-    },
-    /// Two body discs began to overlap.
-    Collision {
-        /// Simulated time, s (to the 0.05 s check).
-        t: f64,
-        /// One vehicle.
-        a: VehicleId,
-        /// The other vehicle.
-        b: VehicleId,
-        /// Midpoint of the two centres, m.
-        x: f64,
-        /// Midpoint of the two centres, m.
-        y: f64,
-    },
-    /// An agent's liveliness token appeared.
-    AgentJoined {
-        /// Simulated time, s.
-        t: f64,
-        /// The vehicle.
-        id: VehicleId,
-    },
-    /// An agent's liveliness token went away.
-    AgentLeft {
-        /// Simulated time, s.
-        t: f64,
-        /// The vehicle.
-        id: VehicleId,
-    },
-    /// The world stopped a vehicle after `cmd_timeout` samples without a command.
-    StaleStop {
-        /// Simulated time, s.
-        t: f64,
-        /// The vehicle.
-        id: VehicleId,
-    },
-    /// A stopped vehicle got a command again.
-    Resumed {
-        /// Simulated time, s.
-        t: f64,
-        /// The vehicle.
-        id: VehicleId,
-    },
-    /// A fault came into force.
-    FaultStarted {
-        /// Simulated time, s.
-        t: f64,
-        /// Its index in the scenario's faults.
-        fault: usize,
-        /// Its kind.
-        kind: scentswarm_common::faults::FaultKind,
-    },
-    /// A fault ended.
-    FaultEnded {
-        /// Simulated time, s.
-        t: f64,
-        /// Its index in the scenario's faults.
-        fault: usize,
-        /// Its kind.
-        kind: scentswarm_common::faults::FaultKind,
-    },
-    /// A fault kept a message from its receiver.
-    MessageDropped {
-        /// Simulated time, s.
-        t: f64,
-        /// The vehicle.
-        id: VehicleId,
-        /// Which message.
-        link: scentswarm_common::faults::Link,
-        /// Why.
-        reason: scentswarm_common::faults::DropReason,
-        /// Index of the fault.
-        fault: usize,
-    },
-    /// A killed world went on from its checkpoint.
-    RunResumed {
-        /// Simulated time, s.
-        t: f64,
-        /// The sample it went on from.
-        tick: u64,
-    },
-    /// The run was interrupted before its end.
-    RunInterrupted {
-        /// Simulated time, s.
-        t: f64,
-    },
-    /// The run ended.
-    RunFinished {
-        /// Simulated time, s.
-        t: f64,
-        /// Samples taken.
-        samples: u64,
-    },
-}
 
 /// Ground truth and sensing for every vehicle of a run (serialisable whole, for
 /// the world's checkpoints; the grid and the close pairs are rebuilt each sample).
@@ -143,6 +41,9 @@ pub struct World {
     held: Vec<WheelSpeeds>,
     noise: Vec<NoiseStream>,
     measurements: Vec<Measurement>,
+    /// Index of the neighbour each vehicle sensed this sample (ground truth).
+    neighbours: Vec<Option<u32>>,
+    failsafe: Failsafe,
     #[serde(skip)]
     grid: SpatialGrid,
     #[serde(skip)]
@@ -191,6 +92,8 @@ impl World {
                 .map(|v| NoiseStream::new(s.seed, v.id.0))
                 .collect(),
             measurements: Vec::with_capacity(n),
+            neighbours: Vec::with_capacity(n),
+            failsafe: Failsafe::new(n, s.cmd_timeout_samples),
             grid: SpatialGrid::default(),
             close_pairs: Vec::new(),
             overlapping: HashSet::new(),
@@ -235,13 +138,24 @@ impl World {
         &self.measurements
     }
 
+    /// Index of the vehicle each one sensed as its nearest neighbour this sample
+    /// (after [`World::sense`]; ground truth, before noise).
+    pub fn neighbours(&self) -> &[Option<u32>] {
+        &self.neighbours
+    }
+
+    /// Whether the failsafe has vehicle `i` stopped for want of commands.
+    pub fn is_stale(&self, i: usize) -> bool {
+        self.failsafe.is_stale(i)
+    }
+
     /// This sample's link losses, per vehicle.
     pub fn losses(&self) -> &[LinkLoss] {
         &self.lost
     }
 
     /// Marks this sample's Sense or Cmd of vehicle `index` as lost, and counts it.
-    pub fn mark_lost(&mut self, index: usize, loss: LinkLoss, stale_stop: bool) {
+    fn mark_lost(&mut self, index: usize, loss: LinkLoss, stale_stop: bool) {
         self.lost[index].sample |= loss.sample;
         self.lost[index].command |= loss.command;
         self.metrics
@@ -265,24 +179,13 @@ impl World {
     /// ring of the 5×5 block (everything within the range) only when the block
     /// held nothing closer than one cell.
     pub fn sense(&mut self) -> &[Measurement] {
-        self.sense_inner(|_, _| None)
+        self.sense_each(|_, _| {})
     }
 
     /// Senses like [`World::sense`], handing each vehicle's measurement to
-    /// `control` as soon as it is taken and holding the command it returns (if
-    /// any). The in-process simulation uses it to control each vehicle while its
-    /// data is still in cache; the result is the same as sensing, then holding.
-    pub fn sense_and_control(
-        &mut self,
-        control: impl FnMut(usize, &Measurement) -> Option<WheelSpeeds>,
-    ) -> &[Measurement] {
-        self.sense_inner(control)
-    }
-
-    fn sense_inner(
-        &mut self,
-        mut control: impl FnMut(usize, &Measurement) -> Option<WheelSpeeds>,
-    ) -> &[Measurement] {
+    /// `deliver` as soon as it is taken, so a boundary can pass it on (or a
+    /// controller use it) while its data is still in cache.
+    pub fn sense_each(&mut self, mut deliver: impl FnMut(usize, &Measurement)) -> &[Measurement] {
         let range2 = self.params.sensing_range_m * self.params.sensing_range_m;
         self.grid
             .build(&self.points, 0.5 * self.params.sensing_range_m);
@@ -299,9 +202,15 @@ impl World {
         self.measurements.clear();
         self.lost.fill(LinkLoss::default());
         let mut instant_min = f64::INFINITY;
+        self.neighbours.clear();
+        let ids = &self.ids;
+        // Nearer wins; at the same distance, the lower id (spec §2).
+        let better = |d2: f64, j: usize, best: &(f64, Point, usize)| {
+            d2 < best.0 || (d2 == best.0 && ids[j].0 < ids[best.2].0)
+        };
         for i in 0..self.points.len() {
             let pi = self.points[i];
-            let mut best = (f64::INFINITY, pi);
+            let mut best = (f64::INFINITY, pi, i);
             let (entries, sorted) = self.grid.sorted();
             for run in self.grid.near_runs(i) {
                 for k in run {
@@ -310,8 +219,8 @@ impl World {
                     if j == i {
                         continue;
                     }
-                    if d2 < best.0 {
-                        best = (d2, sorted[k]);
+                    if better(d2, j, &best) {
+                        best = (d2, sorted[k], j);
                     }
                     if d2 < p_limit2 && j > i {
                         let dc = self.poses[i].centre().distance(self.poses[j].centre());
@@ -323,22 +232,22 @@ impl World {
                 }
             }
             if best.0 > cell * cell {
-                self.grid.for_each_in_outer_ring(i, |_, pj| {
+                self.grid.for_each_in_outer_ring(i, |j, pj| {
                     let d2 = pi.distance_squared(pj);
-                    if d2 < best.0 {
-                        best = (d2, pj);
+                    if better(d2, j, &best) {
+                        best = (d2, pj, j);
                     }
                 });
             }
             let h = self.headings[i];
+            let in_range = best.0 <= range2;
             let truth = Measurement {
                 goal_bearing: h.bearing(pi, self.goal),
-                contact: (best.0 <= range2).then(|| contact_with(h, pi, best.1)),
+                contact: in_range.then(|| contact_with(h, pi, best.1)),
             };
+            self.neighbours.push(in_range.then_some(best.2 as u32));
             let m = self.noise[i].corrupt(&self.noise_model, &truth);
-            if let Some(u) = control(i, &m) {
-                self.held[i] = u;
-            }
+            deliver(i, &m);
             self.measurements.push(m);
         }
         self.metrics.observe_separation(instant_min);
@@ -346,7 +255,41 @@ impl World {
         &self.measurements
     }
 
-    /// Sets the command that vehicle `index` holds from now on.
+    /// Takes what arrived for each vehicle this sample (in scenario order): holds
+    /// each new command from now on; a vehicle without one keeps its last until
+    /// the failsafe stops it (spec §5). Losses are counted in the metrics.
+    pub fn apply(&mut self, arrivals: &[Arrival], on_event: &mut dyn FnMut(Event)) {
+        let t = self.time_s();
+        for (i, a) in arrivals.iter().enumerate() {
+            let id = self.ids[i];
+            let mut stopped_now = false;
+            match a.command {
+                Some(u) => {
+                    if self.failsafe.heard(i) {
+                        on_event(Event::Resumed { t, id });
+                    }
+                    self.held[i] = u;
+                }
+                None => {
+                    if self.failsafe.missed(i) {
+                        stopped_now = true;
+                        self.held[i] = WheelSpeeds::STOP;
+                        on_event(Event::StaleStop { t, id });
+                    }
+                }
+            }
+            let loss = LinkLoss {
+                sample: a.sense_lost,
+                command: a.command.is_none(),
+            };
+            if loss.sample || loss.command {
+                self.mark_lost(i, loss, stopped_now);
+            }
+        }
+    }
+
+    /// Holds `wheels` on vehicle `index` from now on (for tests of the physics).
+    #[cfg(test)]
     pub fn hold(&mut self, index: usize, wheels: WheelSpeeds) {
         self.held[index] = wheels;
     }

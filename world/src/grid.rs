@@ -115,21 +115,8 @@ impl SpatialGrid {
         })
     }
 
-    /// Calls `visit(j, P_j)` for every point j ≠ i in the 3×3 cells around point i
-    /// (as given to [`SpatialGrid::build`]): every point within `cell()` of it is
-    /// visited. Fixed order: cells row by row, points by index in a cell.
-    pub fn for_each_near(&self, i: usize, mut visit: impl FnMut(usize, Point)) {
-        for run in self.near_runs(i) {
-            for (&j, &q) in self.entries[run.clone()].iter().zip(&self.sorted[run]) {
-                if j as usize != i {
-                    visit(j as usize, q);
-                }
-            }
-        }
-    }
-
     /// Calls `visit(j, P_j)` for every point j ≠ i in the ring of cells at Chebyshev
-    /// distance 2 around point i; with [`SpatialGrid::for_each_near`] this visits
+    /// distance 2 around point i; with [`SpatialGrid::near_runs`] this visits
     /// every point within `2·cell()` of `p`.
     pub fn for_each_in_outer_ring(&self, i: usize, mut visit: impl FnMut(usize, Point)) {
         let (cx, cy) = self.coords_of[i];
@@ -178,6 +165,18 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
+    /// Every point j ≠ i in the 3×3 cells around point i, through `near_runs`.
+    fn for_each_near(grid: &SpatialGrid, i: usize, mut visit: impl FnMut(usize, Point)) {
+        let (entries, sorted) = grid.sorted();
+        for run in grid.near_runs(i) {
+            for k in run {
+                if entries[k] as usize != i {
+                    visit(entries[k] as usize, sorted[k]);
+                }
+            }
+        }
+    }
+
     proptest! {
         #[test]
         fn finds_every_point_within_one_cell(
@@ -192,7 +191,7 @@ mod tests {
             grid.build(&points, 10.0);
             for i in 0..points.len() {
                 let mut seen = vec![0u8; points.len()];
-                grid.for_each_near(i, |j, q| {
+                for_each_near(&grid, i, |j, q| {
                     assert_eq!(q, points[j]);
                     seen[j] += 1;
                 });

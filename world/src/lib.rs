@@ -3,20 +3,28 @@
 //! sampled along the exact arcs, and the run's records.
 //!
 //! [`engine::World`] knows nothing of controllers or the network: it senses,
-//! holds commands it is given and advances. [`sim::Simulation`] closes the loop
-//! in process with the controllers from `scentswarm-common`; the world process
-//! closes it over Zenoh with the same `World`.
+//! applies what arrives, keeps the hold and its failsafe, and advances.
+//! [`stepper::Stepper`] is the one sample loop, driven through a
+//! [`stepper::Boundary`]: in process ([`inprocess`], used by [`sim::Simulation`])
+//! or over Zenoh ([`node`], the world process).
 
 pub mod engine;
+pub mod error;
+pub mod events;
+pub mod failsafe;
+pub mod faulty;
 pub mod grid;
-pub mod links;
+pub mod inprocess;
+pub mod intake;
 pub mod metrics;
 pub mod node;
 pub mod plot;
 pub mod record;
 pub mod scenario_args;
 pub mod sim;
+pub mod stepper;
 
-pub use engine::{Event, World};
+pub use engine::World;
+pub use events::Event;
 pub use metrics::{RunMetrics, Summary};
 pub use sim::Simulation;

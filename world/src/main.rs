@@ -2,10 +2,10 @@
 //! distributed run; by default it is also the Zenoh router the agents connect to.
 
 use clap::{Parser, ValueEnum};
-use scentswarm_agent::session::{ClientOptions, DEFAULT_ENDPOINT};
 use scentswarm_common::keys::RunName;
+use scentswarm_net::router::{self, Network};
+use scentswarm_net::session::{ClientOptions, DEFAULT_ENDPOINT};
 use scentswarm_world::node::checkpoint::{CHECKPOINT_FILE, Checkpoint};
-use scentswarm_world::node::router::{self, Network};
 use scentswarm_world::node::{self, Clock, Outcome, WorldOptions};
 use scentswarm_world::scenario_args::{self, ScenarioArgs};
 use std::net::SocketAddr;
@@ -81,7 +81,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
             eprintln!(
                 "world: resuming run '{run}' in {} at sample {}",
                 dir.display(),
-                c.next_tick
+                c.stepper.next_tick()
             );
             (scenario, run, dir.clone(), Some(c))
         }
@@ -127,7 +127,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
             open_timeout: Some(Duration::from_secs(10)),
         })
     };
-    scentswarm_agent::session::check_zenoh_runtime_env()?;
+    scentswarm_net::runtime::check_zenoh_runtime_env()?;
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -144,7 +144,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
             join_timeout: Duration::from_secs(args.join_timeout_s),
             resume,
         };
-        let outcome = node::run(opts, session, scentswarm_agent::session::shutdown_signal()).await;
+        let outcome = node::run(opts, session, scentswarm_net::shutdown_signal()).await;
         ws.close().await;
         match outcome? {
             Outcome::Complete(_) => Ok(ExitCode::SUCCESS),
@@ -161,12 +161,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    tracing_subscriber::fmt()
-        .with_env_filter(scentswarm_agent::session::log_filter(
-            "warn,scentswarm_world=info",
-        ))
-        .with_writer(std::io::stderr)
-        .init();
+    scentswarm_net::logging::init("warn,scentswarm_world=info");
     match run(args) {
         Ok(code) => code,
         Err(e) => {

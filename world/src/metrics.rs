@@ -1,6 +1,7 @@
 //! Run metrics (spec §4): convergence, separation and collisions, smoothness,
 //! overshoot and link losses, accumulated sample by sample.
 
+pub use scentswarm_common::protocol::Summary;
 use scentswarm_common::{Point, Pose, WheelSpeeds};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
@@ -79,57 +80,6 @@ pub struct MetricsAccumulator {
     collided_pairs: BTreeSet<(u32, u32)>,
     collision_events: u64,
     last_t: f64,
-}
-
-/// Swarm-wide figures.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Summary {
-    /// Number of vehicles.
-    pub vehicles: usize,
-    /// Simulated time covered, s.
-    pub duration_s: f64,
-    /// Mean initial distance of P to the goal, m.
-    pub mean_initial_distance_m: f64,
-    /// Mean final distance of P to the goal, m.
-    pub mean_final_distance_m: f64,
-    /// Largest final distance, m.
-    pub max_final_distance_m: f64,
-    /// Vehicles that came within 2 m of the goal.
-    pub arrived: usize,
-    /// Mean time to within 2 m over those that arrived, s.
-    pub mean_time_to_2m_s: Option<f64>,
-    /// Time until every vehicle had been within 2 m, s (none if some never were).
-    pub max_time_to_2m_s: Option<f64>,
-    /// Least distance between two centres (checked every 0.05 s for close pairs), m.
-    pub min_separation_m: Option<f64>,
-    /// Pairs whose body discs overlapped at some time.
-    pub collisions: usize,
-    /// Times two discs began to overlap.
-    pub collision_events: u64,
-    /// Mean over vehicles and samples of ½(|Δu1| + |Δu2|), m/s.
-    pub mean_abs_du_m_s: f64,
-    /// Total |Δθ| per metre travelled by P, over the swarm, rad/m.
-    pub turn_per_metre_rad_m: f64,
-    /// Mean ½(|Δu1| + |Δu2|) over samples before each vehicle's first arrival, m/s.
-    pub approach_mean_abs_du_m_s: f64,
-    /// |Δθ| per metre of P's path before each vehicle's first arrival, rad/m.
-    pub approach_turn_per_metre_rad_m: f64,
-    /// Mean over vehicles of path length / initial distance.
-    pub path_ratio: f64,
-    /// Mean over vehicles of the overshoot, m.
-    pub mean_overshoot_m: f64,
-    /// Largest overshoot, m.
-    pub max_overshoot_m: f64,
-    /// Mean over arrived vehicles of the RMS distance after first arrival, m.
-    pub mean_rms_after_arrival_m: Option<f64>,
-    /// Samples lost on the way to vehicles.
-    pub lost_samples: u64,
-    /// Commands lost on the way to the world.
-    pub lost_commands: u64,
-    /// Vehicles stopped for want of commands.
-    pub stale_stops: u64,
-    /// No collision and mean final distance ≤ 25% of mean initial distance.
-    pub success: bool,
 }
 
 /// What metrics.json holds.
@@ -268,6 +218,12 @@ impl MetricsAccumulator {
             v.approach.path += ds;
             v.approach.turn += dth;
         }
+    }
+
+    /// Vehicle `i`'s commands lost and stops for want of them, so far.
+    pub fn command_losses(&self, i: usize) -> (u64, u64) {
+        let v = &self.vehicles[i];
+        (v.lost_commands, v.stale_stops)
     }
 
     /// Counts a lost sample, lost command or stale stop for vehicle `i`.

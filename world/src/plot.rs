@@ -3,7 +3,7 @@
 //! PNG text is rendered with the Ubuntu Light font that ships inside the
 //! `epaint_default_fonts` crate, so pictures look the same on every machine.
 
-use crate::record::RecordError;
+use crate::error::RecordError;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use scentswarm_common::Point;

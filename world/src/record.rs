@@ -4,7 +4,9 @@
 //! Rows and events are written as they happen, so a run that fails half way
 //! leaves everything up to that point on disk.
 
-use crate::engine::{Event, World};
+use crate::engine::World;
+use crate::error::{RecordError, io_at};
+use crate::events::Event;
 use crate::metrics::RunMetrics;
 use crate::plot::{self, PathSet};
 use scentswarm_common::Point;
@@ -13,7 +15,6 @@ use serde::{Deserialize, Serialize};
 use std::fs::{self, File};
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
-use thiserror::Error;
 
 /// Header of trajectory.csv.
 pub const TRAJECTORY_HEADER: &str =
@@ -28,6 +29,20 @@ pub trait Recorder {
     fn sample(&mut self, world: &World) -> io::Result<()>;
     /// Called for every event.
     fn event(&mut self, event: &Event) -> io::Result<()>;
+}
+
+/// Hands everything to two recorders, the first first.
+pub struct Both<'a>(pub &'a mut dyn Recorder, pub &'a mut dyn Recorder);
+
+impl Recorder for Both<'_> {
+    fn sample(&mut self, world: &World) -> io::Result<()> {
+        self.0.sample(world)?;
+        self.1.sample(world)
+    }
+    fn event(&mut self, event: &Event) -> io::Result<()> {
+        self.0.event(event)?;
+        self.1.event(event)
+    }
 }
 
 /// Records nothing (benchmarks, sweeps).
@@ -135,6 +150,63 @@ impl PathHistory {
         }
     }
 
+    /// The paths a run directory's records hold: trajectory.csv's rows and the
+    /// collisions of events.jsonl (a resumed run rebuilds its picture's paths
+    /// from there instead of carrying them in every checkpoint).
+    pub fn replay(dir: &Path, max_vehicles: usize) -> Result<Self, RecordError> {
+        let csv_path = dir.join("trajectory.csv");
+        let mut rows = csv::Reader::from_path(&csv_path).map_err(|e| csv_error(&csv_path, e))?;
+        let mut h = Self::new(max_vehicles);
+        // The first sample's rows name every vehicle, in scenario order.
+        let (mut ids, mut points): (Vec<u32>, Vec<(u32, Point)>) = (Vec::new(), Vec::new());
+        let mut first_t: Option<String> = None;
+        for row in rows.records() {
+            let row = row.map_err(|e| csv_error(&csv_path, e))?;
+            let field = |k: usize| row.get(k).unwrap_or_default();
+            let bad = || RecordError::Replay {
+                path: csv_path.clone(),
+                message: format!("not a trajectory row: {row:?}"),
+            };
+            let id: u32 = field(1).parse().map_err(|_| bad())?;
+            let p = Point::new(
+                field(5).parse().map_err(|_| bad())?,
+                field(6).parse().map_err(|_| bad())?,
+            );
+            if first_t.get_or_insert_with(|| field(0).to_string()) == field(0) {
+                ids.push(id);
+            }
+            points.push((id, p));
+        }
+        if !ids.is_empty() {
+            h.total = ids.len();
+            h.stride = h.total.div_ceil(h.stride).max(1);
+            h.paths = ids
+                .iter()
+                .step_by(h.stride)
+                .map(|&id| (id, Vec::new()))
+                .collect();
+            let slot: std::collections::HashMap<u32, usize> = h
+                .paths
+                .iter()
+                .enumerate()
+                .map(|(k, (id, _))| (*id, k))
+                .collect();
+            for (id, p) in points {
+                if let Some(&k) = slot.get(&id) {
+                    h.paths[k].1.push(p);
+                }
+            }
+        }
+        let events_path = dir.join("events.jsonl");
+        let text = fs::read_to_string(&events_path).map_err(io_at(&events_path))?;
+        for line in text.lines() {
+            if let Ok(Event::Collision { x, y, .. }) = serde_json::from_str(line) {
+                h.collisions.push(Point::new(x, y));
+            }
+        }
+        Ok(h)
+    }
+
     /// The paths as a plot input.
     pub fn as_path_set(&self, goal: Point) -> PathSet<'_> {
         PathSet {
@@ -172,43 +244,20 @@ impl Recorder for PathHistory {
     }
 }
 
-/// Why a run could not be recorded.
-#[derive(Debug, Error)]
-pub enum RecordError {
-    /// A file of the run directory could not be written.
-    #[error("{path}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The underlying error.
-        #[source]
-        source: io::Error,
-    },
-    /// A picture could not be drawn.
-    #[error("{path}: cannot draw: {message}")]
-    Plot {
-        /// The file.
-        path: PathBuf,
-        /// What went wrong.
-        message: String,
-    },
-}
-
-fn io_at(path: &Path) -> impl FnOnce(io::Error) -> RecordError + '_ {
-    move |source| RecordError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
-}
-
 /// Records a whole run into a directory.
 #[derive(Debug)]
 pub struct RunRecorder {
     dir: PathBuf,
     csv: TrajectoryCsv<BufWriter<File>>,
     events: BufWriter<File>,
-    /// Paths kept for the pictures.
-    pub paths: PathHistory,
+    paths: PathHistory,
+}
+
+fn csv_error(path: &Path, e: csv::Error) -> RecordError {
+    RecordError::Replay {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
 }
 
 impl RunRecorder {
@@ -243,13 +292,9 @@ impl RunRecorder {
 
     /// Reopens the records of `dir` to go on after a checkpoint: cuts
     /// trajectory.csv and events.jsonl back to the lengths it kept (what was
-    /// written after it is written again) and appends from there.
-    pub fn resume(
-        dir: &Path,
-        csv_len: u64,
-        events_len: u64,
-        paths: PathHistory,
-    ) -> Result<Self, RecordError> {
+    /// written after it is written again), reads the picture's paths back from
+    /// them, and appends from there.
+    pub fn resume(dir: &Path, csv_len: u64, events_len: u64) -> Result<Self, RecordError> {
         let open = |name: &str, len: u64| -> Result<File, RecordError> {
             let p = dir.join(name);
             let f = File::options().append(true).open(&p).map_err(io_at(&p))?;
@@ -262,7 +307,7 @@ impl RunRecorder {
             dir: dir.to_path_buf(),
             csv,
             events,
-            paths,
+            paths: PathHistory::replay(dir, MAX_PLOTTED_VEHICLES)?,
         })
     }
 

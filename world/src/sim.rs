@@ -1,104 +1,71 @@
-//! The in-process simulation: the [`World`] with every vehicle's controller run
-//! in the same process, sample by sample. A lockstep distributed run without
-//! faults produces the same trajectory bit for bit.
+//! The in-process simulation: the [`Stepper`] with every vehicle's controller
+//! run in this process ([`InProcess`], or [`Faulty`] when the scenario has
+//! faults). A lockstep distributed run produces the same trajectory bit for bit.
 
-use crate::engine::{Event, World};
-use crate::links::{FaultCounters, FaultyLinks};
+use crate::engine::World;
+use crate::inprocess::{Faulty, InProcess};
 use crate::metrics::RunMetrics;
 use crate::record::Recorder;
-use scentswarm_common::WheelSpeeds;
-use scentswarm_common::controller::{ControlLaw, VehicleController};
+use crate::stepper::Stepper;
+use scentswarm_common::controller::VehicleController;
+use scentswarm_common::protocol::FaultCounters;
 use scentswarm_common::scenario::Scenario;
 use std::io;
 
-/// A scenario run with in-process controllers.
-#[derive(Debug, Clone)]
-pub struct Simulation {
-    world: World,
-    law: ControlLaw,
-    controllers: Vec<VehicleController>,
-    samples: u64,
-    name: String,
-    seed: u64,
-    links: Option<FaultyLinks>,
-    /// Events of the control step, handed to the recorder with the sample's.
-    pending: Vec<Event>,
+#[derive(Debug)]
+enum Agents {
+    Clean(InProcess),
+    Faulty(Box<Faulty>),
 }
 
-/// The control law a scenario's vehicles share.
-pub fn control_law(s: &Scenario) -> ControlLaw {
-    ControlLaw::new(s.params, s.fuzzy_and, s.kalman, s.sample_period_s)
+/// A scenario run with in-process controllers.
+#[derive(Debug)]
+pub struct Simulation {
+    stepper: Stepper,
+    agents: Agents,
 }
 
 impl Simulation {
     /// A simulation at t = 0.
     pub fn new(s: &Scenario) -> Self {
-        let law = control_law(s);
-        let controllers = s
-            .vehicles
-            .iter()
-            .map(|v| law.spawn(v.controller, s.pose_relative_to_goal(&v.pose)))
-            .collect();
+        let agents = if s.faults.is_empty() {
+            Agents::Clean(InProcess::new(s))
+        } else {
+            Agents::Faulty(Box::new(Faulty::new(s)))
+        };
         Self {
-            world: World::new(s),
-            law,
-            controllers,
-            samples: s.sample_count(),
-            name: s.name.clone(),
-            seed: s.seed,
-            links: FaultyLinks::new(s),
-            pending: Vec::new(),
+            stepper: Stepper::new(s),
+            agents,
         }
     }
 
     /// The world.
     pub fn world(&self) -> &World {
-        &self.world
+        self.stepper.world()
     }
 
     /// Each vehicle's controller state.
     pub fn controllers(&self) -> &[VehicleController] {
-        &self.controllers
+        match &self.agents {
+            Agents::Clean(a) => a.controllers(),
+            Agents::Faulty(a) => a.controllers(),
+        }
     }
 
     /// What the scenario's faults did so far (`None` without faults).
     pub fn fault_counters(&self) -> Option<FaultCounters> {
-        self.links.as_ref().map(FaultyLinks::counters)
-    }
-
-    /// Senses, runs every controller and holds the commands (through the
-    /// faulty links when the scenario has faults).
-    fn control(&mut self, recorder: &mut dyn Recorder) -> io::Result<()> {
-        let (law, controllers) = (&self.law, &mut self.controllers);
-        match &mut self.links {
-            None => {
-                self.world.sense_and_control(|i, m| {
-                    let u: WheelSpeeds = law.command(&mut controllers[i], m);
-                    Some(u)
-                });
-            }
-            Some(links) => {
-                let pending = &mut self.pending;
-                links.control(&mut self.world, law, controllers, &mut |e| pending.push(e));
-                for e in pending.drain(..) {
-                    recorder.event(&e)?;
-                }
-            }
+        match &self.agents {
+            Agents::Clean(_) => None,
+            Agents::Faulty(a) => Some(a.counters()),
         }
-        Ok(())
     }
 
-    fn advance(&mut self, recorder: &mut dyn Recorder) -> io::Result<()> {
-        let mut events = Vec::new();
-        self.world.advance(&mut |e| events.push(e));
-        events.iter().try_for_each(|e| recorder.event(e))
-    }
-
-    /// One whole sample (sense, control, record, advance), whatever the scenario's length.
+    /// One whole sample (sense, control, record, advance).
     pub fn step(&mut self, recorder: &mut dyn Recorder) -> io::Result<()> {
-        self.control(recorder)?;
-        recorder.sample(&self.world)?;
-        self.advance(recorder)
+        match &mut self.agents {
+            Agents::Clean(a) => self.stepper.step(a, recorder),
+            Agents::Faulty(a) => self.stepper.step(a.as_mut(), recorder),
+        }
     }
 
     /// Runs every sample k = 0..=K (the last one is sensed and recorded, not applied),
@@ -108,25 +75,12 @@ impl Simulation {
         recorder: &mut dyn Recorder,
         progress: &mut dyn FnMut(u64, u64),
     ) -> io::Result<RunMetrics> {
-        recorder.event(&Event::RunStarted {
-            t: self.world.time_s(),
-            scenario: self.name.clone(),
-            seed: self.seed,
-            vehicles: self.world.ids().len(),
-        })?;
-        for k in 0..=self.samples {
-            self.control(recorder)?;
-            recorder.sample(&self.world)?;
-            if k < self.samples {
-                self.advance(recorder)?;
-            }
-            progress(k, self.samples);
+        self.stepper.start(recorder, false)?;
+        while !self.stepper.is_done() {
+            let k = self.stepper.next_tick();
+            self.step(recorder)?;
+            progress(k, self.stepper.last_tick());
         }
-        recorder.event(&Event::RunFinished {
-            t: self.world.time_s(),
-            samples: self.samples + 1,
-        })?;
-        let ids: Vec<u32> = self.world.ids().iter().map(|id| id.0).collect();
-        Ok(self.world.metrics().finish(&ids))
+        self.stepper.end(recorder, false)
     }
 }

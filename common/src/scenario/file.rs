@@ -281,7 +281,7 @@ pub struct ScenarioFile {
     pub vehicles: Vec<VehicleFile>,
     /// Network faults, in force from their start for their duration (spec §6).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub faults: Vec<Spanned<crate::faults::FaultSpec>>,
+    pub faults: Vec<Spanned<crate::faults::FaultFields>>,
 }
 
 /// Reads and validates a scenario file.
@@ -317,7 +317,7 @@ pub fn parse(file: &str, text: &str, default_name: &str) -> Result<Scenario, Sce
         default_controller: raw.controller,
         layout: None,
         vehicles: Vec::new(),
-        faults: raw.faults.iter().map(|f| f.get_ref().clone()).collect(),
+        faults: Vec::with_capacity(raw.faults.len()),
     };
     if let Some(l) = &raw.layout {
         let layout = l.get_ref().resolve().map_err(|(f, m)| at(l.span(), f, m))?;
@@ -399,9 +399,10 @@ pub fn parse(file: &str, text: &str, default_name: &str) -> Result<Scenario, Sce
     }
     let ids: Vec<u32> = s.vehicles.iter().map(|v| v.id.0).collect();
     for (n, f) in raw.faults.iter().enumerate() {
-        f.get_ref()
-            .validate(&ids)
-            .map_err(|(field, message)| at(f.span(), &format!("faults[{n}].{field}"), message))?;
+        let spec = crate::faults::FaultSpec::try_from(f.get_ref().clone())
+            .and_then(|spec| spec.check_ids(&ids).map(|()| spec))
+            .map_err(|e| at(f.span(), &format!("faults[{n}].{}", e.field), e.message))?;
+        s.faults.push(spec);
     }
     Ok(s)
 }
@@ -440,7 +441,7 @@ pub fn to_toml(s: &Scenario) -> String {
         faults: s
             .faults
             .iter()
-            .map(|f| Spanned::new(0..0, f.clone()))
+            .map(|f| Spanned::new(0..0, f.clone().into()))
             .collect(),
     };
     // Every field is a plain number, string or table: serialising cannot fail.

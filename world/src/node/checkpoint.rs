@@ -1,17 +1,21 @@
 //! The world's checkpoint: everything needed to go on after the world process is
-//! killed, written after every sample to `DIR/checkpoint.bin` (bincode; written
-//! to a temporary file and renamed over the old one, so a crash leaves either
-//! the old checkpoint or the new one, never half of one).
+//! killed, written after every sample to `DIR/checkpoint.bin` (bincode with
+//! fixed-width integers; written to a temporary file and renamed over the old
+//! one, so a crash leaves either the old checkpoint or the new one, never half
+//! of one).
+//!
+//! Its size does not grow with the run: the paths for the picture are read back
+//! from `trajectory.csv` on resume, and round-trip times are this process's
+//! own (a resumed world measures its own).
 //!
 //! `world --resume DIR` reads it, cuts trajectory.csv and events.jsonl back to
 //! the lengths it recorded (rows written after it are written again), and goes
 //! on from the next sample: the trajectory has every sample once, and the
-//! metrics, kept in the checkpoint, cover the whole run.
+//! metrics, kept in the world, cover the whole run.
 
-use super::boundary::NodeFaults;
-use super::inbox::InboxSnapshot;
-use crate::World;
-use crate::record::PathHistory;
+use crate::faulty::FaultyLinks;
+use crate::intake::IntakeRecord;
+use crate::stepper::Stepper;
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -19,84 +23,54 @@ use std::path::{Path, PathBuf};
 /// File name of the checkpoint in the run directory.
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 /// Format version; another version is refused.
-const CHECKPOINT_VERSION: u32 = 1;
+const CHECKPOINT_VERSION: u32 = 2;
 
-/// One checkpoint.
-#[derive(Debug, Clone, Deserialize)]
-pub struct Checkpoint {
+/// One checkpoint. Written with borrowed parts (`Checkpoint<&Stepper, _, &str>`:
+/// nothing is copied each sample), read back owned: one list of fields.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Checkpoint<S = Stepper, N = NodeRecord, T = String> {
     /// The run name.
-    pub run: String,
+    pub run: T,
     /// The resolved scenario, as in the run directory's scenario.toml.
-    pub scenario_toml: String,
-    /// The sample to take next.
-    pub next_tick: u64,
-    /// Ground truth, noise streams and metrics so far.
-    pub world: World,
-    /// Vehicles stopped by the failsafe.
-    pub stale: Vec<bool>,
-    /// Samples without a command, per vehicle.
-    pub missing: Vec<u32>,
-    /// The command intake's counters and last ticks.
-    pub inbox: InboxSnapshot,
-    /// The faults, their generators and the messages in flight.
-    pub faults: Option<NodeFaults>,
-    /// Fault lists put so far.
-    pub fault_profiles: u64,
-    /// Lockstep round trips so far, ms.
-    pub rtts: Vec<f64>,
-    /// Paths kept for the pictures.
-    pub paths: PathHistory,
+    pub scenario_toml: T,
+    /// The sample loop: ground truth, noise streams, failsafe, metrics so far.
+    pub stepper: S,
+    /// The network side.
+    pub node: N,
     /// Length of trajectory.csv after the last sample, bytes.
     pub csv_len: u64,
     /// Length of events.jsonl after the last sample, bytes.
     pub events_len: u64,
+}
+
+/// The network side of a checkpoint.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct NodeRecord<I = IntakeRecord, F = Option<FaultyLinks>> {
+    /// The command intake's counters and last ticks.
+    pub intake: I,
+    /// The faults, their generators and the messages in flight.
+    pub faults: F,
+    /// Fault lists put so far.
+    pub fault_profiles: u64,
 }
 
 fn config() -> impl bincode::config::Config {
-    bincode::config::standard()
+    bincode::config::standard().with_fixed_int_encoding()
 }
 
-/// A checkpoint to write, borrowing the running world's state (nothing is
-/// copied each sample). Its fields are [`Checkpoint`]'s, in the same order, so
-/// what it writes reads back as a `Checkpoint`.
-#[derive(Debug, Serialize)]
-pub struct CheckpointRef<'a> {
-    /// The run name.
-    pub run: &'a str,
-    /// The resolved scenario.
-    pub scenario_toml: &'a str,
-    /// The sample to take next.
-    pub next_tick: u64,
-    /// Ground truth, noise streams and metrics so far.
-    pub world: &'a World,
-    /// Vehicles stopped by the failsafe.
-    pub stale: &'a [bool],
-    /// Samples without a command, per vehicle.
-    pub missing: &'a [u32],
-    /// The command intake's counters and last ticks.
-    pub inbox: &'a InboxSnapshot,
-    /// The faults, their generators and the messages in flight.
-    pub faults: Option<&'a NodeFaults>,
-    /// Fault lists put so far.
-    pub fault_profiles: u64,
-    /// Lockstep round trips so far, ms.
-    pub rtts: &'a [f64],
-    /// Paths kept for the pictures.
-    pub paths: &'a PathHistory,
-    /// Length of trajectory.csv after the last sample, bytes.
-    pub csv_len: u64,
-    /// Length of events.jsonl after the last sample, bytes.
-    pub events_len: u64,
-}
+impl<S: Serialize, N: Serialize, T: Serialize> Checkpoint<S, N, T> {
+    /// Encodes it (with its version first).
+    pub fn encode(&self) -> anyhow::Result<Vec<u8>> {
+        bincode::serde::encode_to_vec((CHECKPOINT_VERSION, self), config())
+            .map_err(|e| anyhow::anyhow!("cannot encode the checkpoint: {e}"))
+    }
 
-impl CheckpointRef<'_> {
     /// Writes it into `dir` atomically (temporary file, then rename).
     pub fn write(&self, dir: &Path) -> anyhow::Result<()> {
         let path = dir.join(CHECKPOINT_FILE);
         let tmp: PathBuf = dir.join(format!("{CHECKPOINT_FILE}.tmp"));
-        let bytes = bincode::serde::encode_to_vec((CHECKPOINT_VERSION, self), config())
-            .map_err(|e| anyhow::anyhow!("cannot encode the checkpoint: {e}"))?;
-        std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
+        std::fs::write(&tmp, self.encode()?)
+            .with_context(|| format!("cannot write {}", tmp.display()))?;
         std::fs::rename(&tmp, &path)
             .with_context(|| format!("cannot move the checkpoint into {}", path.display()))
     }

@@ -1,99 +1,21 @@
-//! What the world publishes and answers as JSON: each vehicle's pose every
-//! sample on `swarm/{run}/world/pose/{id}`, and the whole state on
-//! `swarm/{run}/world/state`.
+//! The world's state on `swarm/{run}/world/state` ([`WorldState`]), rebuilt at
+//! most every [`STATE_REFRESH`] (and on every phase change) rather than every
+//! tick: queries come a few times a second at most. Lockstep round trips go
+//! into a histogram, so the state's percentiles cost the same on the millionth
+//! tick as on the first.
 
-use super::inbox::LinkCounters;
-use crate::metrics::Summary;
-use serde::Serialize;
+use super::live::pose_report;
+use super::shared::{Shared, lock};
+use crate::engine::World;
+use hdrhistogram::Histogram;
+use scentswarm_common::protocol::{ClockKind, Phase, Timing, VehicleReport, WorldState};
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
 
-/// One vehicle's pose, as published every sample.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct PoseJson {
-    /// Vehicle id.
-    pub id: u32,
-    /// Sample index.
-    pub tick: u64,
-    /// Simulated time, s.
-    pub t: f64,
-    /// Axle centre x, m.
-    pub x_c: f64,
-    /// Axle centre y, m.
-    pub y_c: f64,
-    /// Heading, rad.
-    pub theta: f64,
-    /// Controlled point x, m.
-    pub x_p: f64,
-    /// Controlled point y, m.
-    pub y_p: f64,
-}
+/// Longest age of the `world/state` answer while a run is going, wall time.
+pub const STATE_REFRESH: Duration = Duration::from_millis(100);
 
-/// One vehicle in the world's state.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct VehicleJson {
-    /// Pose.
-    #[serde(flatten)]
-    pub pose: PoseJson,
-    /// Command held, left wheel, m/s.
-    pub u1: f64,
-    /// Command held, right wheel, m/s.
-    pub u2: f64,
-    /// Its agent's liveliness token is present.
-    pub alive: bool,
-    /// Stopped for want of commands.
-    pub stale: bool,
-    /// Link counters.
-    pub link: LinkCounters,
-}
-
-/// Lockstep round-trip times so far (publishing the Senses to the last Cmd), ms.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
-pub struct Timing {
-    /// Ticks measured.
-    pub ticks: u64,
-    /// Median, ms.
-    pub p50_ms: f64,
-    /// 99th percentile, ms.
-    pub p99_ms: f64,
-    /// Ticks per second of wall time so far.
-    pub ticks_per_s: f64,
-}
-
-/// The world's state.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct WorldStateJson {
-    /// Run name.
-    pub run: String,
-    /// Scenario name.
-    pub scenario: String,
-    /// `lockstep` or `realtime`.
-    pub clock: String,
-    /// Current sample index.
-    pub tick: u64,
-    /// Last sample index of the run.
-    pub last_tick: u64,
-    /// Simulated time, s.
-    pub t: f64,
-    /// `waiting` for agents, `running` or `finished`.
-    pub phase: &'static str,
-    /// Live agents.
-    pub agents_alive: usize,
-    /// Metrics so far.
-    pub metrics: Summary,
-    /// The faults (from the scenario or `ctl/faults`), each marked active or not.
-    pub faults: Vec<super::boundary::FaultJson>,
-    /// What the faults did so far (absent without faults).
-    pub fault_counters: Option<crate::links::FaultCounters>,
-    /// Messages on cmd keys of no vehicle of this run.
-    pub unknown_commands: u64,
-    /// Puts on `ctl/faults` refused (malformed or invalid; each is logged).
-    pub fault_requests_rejected: u64,
-    /// Round-trip times.
-    pub timing: Timing,
-    /// Every vehicle.
-    pub vehicles: Vec<VehicleJson>,
-}
-
-/// p-th percentile (0–100) of a sample, by nearest rank.
+/// p-th percentile (0–100) of a sorted sample, by nearest rank.
 pub fn percentile(sorted: &[f64], p: f64) -> f64 {
     if sorted.is_empty() {
         return 0.0;
@@ -102,9 +24,144 @@ pub fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[rank.clamp(1, sorted.len()) - 1]
 }
 
+/// Round trips of this world process (a resumed world measures its own).
+#[derive(Debug)]
+pub(crate) struct RoundTrips {
+    /// Microseconds, 1 µs to 1 h, three significant digits.
+    micros: Histogram<u64>,
+    started: Instant,
+    ticks: u64,
+}
+
+impl RoundTrips {
+    pub(crate) fn new() -> Self {
+        Self {
+            // 1 µs .. 1 h at 3 significant digits: the bounds are valid constants.
+            micros: Histogram::new_with_bounds(1, 3_600_000_000, 3)
+                .unwrap_or_else(|_| unreachable!("valid histogram bounds")),
+            started: Instant::now(),
+            ticks: 0,
+        }
+    }
+
+    /// A lockstep tick took `d` from publishing its Senses to its last answer.
+    pub(crate) fn record(&mut self, d: Duration) {
+        let us = u64::try_from(d.as_micros()).unwrap_or(u64::MAX);
+        self.micros.saturating_record(us.max(1));
+    }
+
+    /// A sample was taken (lockstep or realtime).
+    pub(crate) fn count_tick(&mut self) {
+        self.ticks += 1;
+    }
+
+    /// The figures so far.
+    pub(crate) fn timing(&self) -> Timing {
+        let ms = |q: f64| {
+            if self.micros.is_empty() {
+                0.0
+            } else {
+                self.micros.value_at_quantile(q) as f64 / 1e3
+            }
+        };
+        let elapsed = self.started.elapsed().as_secs_f64();
+        Timing {
+            ticks: self.micros.len(),
+            p50_ms: ms(0.5),
+            p99_ms: ms(0.99),
+            ticks_per_s: if elapsed > 0.0 {
+                self.ticks as f64 / elapsed
+            } else {
+                0.0
+            },
+        }
+    }
+}
+
+/// Builds and stores the state answer.
+#[derive(Debug)]
+pub(crate) struct StateBoard {
+    pub(crate) run: String,
+    pub(crate) scenario: String,
+    pub(crate) clock: ClockKind,
+    pub(crate) last_tick: u64,
+    last: Option<(Instant, Phase)>,
+}
+
+impl StateBoard {
+    pub(crate) fn new(run: String, scenario: String, clock: ClockKind, last_tick: u64) -> Self {
+        Self {
+            run,
+            scenario,
+            clock,
+            last_tick,
+            last: None,
+        }
+    }
+
+    /// Rebuilds the answer, unless it is younger than [`STATE_REFRESH`] and of the same phase.
+    pub(crate) fn publish(
+        &mut self,
+        shared: &Shared,
+        world: &World,
+        phase: Phase,
+        timing: Timing,
+    ) -> anyhow::Result<()> {
+        if let Some((at, was)) = self.last
+            && was == phase
+            && at.elapsed() < STATE_REFRESH
+        {
+            return Ok(());
+        }
+        self.last = Some((Instant::now(), phase));
+        let json = serde_json::to_vec(&self.build(shared, world, phase, timing))?;
+        *lock(&shared.state) = Some(json);
+        Ok(())
+    }
+
+    fn build(&self, shared: &Shared, world: &World, phase: Phase, timing: Timing) -> WorldState {
+        let faults = lock(&shared.faults);
+        let intake = lock(&shared.intake);
+        let ids: Vec<u32> = world.ids().iter().map(|id| id.0).collect();
+        WorldState {
+            run: self.run.clone(),
+            scenario: self.scenario.clone(),
+            clock: self.clock,
+            tick: world.tick(),
+            last_tick: self.last_tick,
+            t: world.time_s(),
+            phase,
+            agents_alive: intake.alive_count(),
+            metrics: world.metrics().finish(&ids).summary,
+            faults: faults
+                .as_ref()
+                .map(|f| f.list(world.tick()))
+                .unwrap_or_default(),
+            fault_counters: faults.as_ref().map(|f| f.counters()),
+            unknown_commands: intake.record.unknown,
+            fault_requests_rejected: shared.fault_requests.load(Ordering::Relaxed),
+            timing,
+            vehicles: (0..ids.len())
+                .map(|i| {
+                    let mut link = intake.record.counters[i];
+                    (link.cmd_lost, link.stale_stops) = world.metrics().command_losses(i);
+                    VehicleReport {
+                        pose: pose_report(world, i),
+                        u1: world.held()[i].left,
+                        u2: world.held()[i].right,
+                        alive: intake.is_alive(i),
+                        stale: world.is_stale(i),
+                        link,
+                    }
+                })
+                .collect(),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
-    use super::percentile;
+    use super::*;
 
     #[test]
     fn nearest_rank() {
@@ -113,5 +170,17 @@ mod tests {
         assert_eq!(percentile(&xs, 99.0), 99.0);
         assert_eq!(percentile(&[3.0], 99.0), 3.0);
         assert_eq!(percentile(&[], 50.0), 0.0);
+    }
+
+    #[test]
+    fn round_trips_give_their_percentiles() {
+        let mut r = RoundTrips::new();
+        for ms in 1..=100u64 {
+            r.record(Duration::from_millis(ms));
+        }
+        let t = r.timing();
+        assert_eq!(t.ticks, 100);
+        assert!((t.p50_ms - 50.0).abs() < 0.1, "{}", t.p50_ms);
+        assert!((t.p99_ms - 99.0).abs() < 0.1, "{}", t.p99_ms);
     }
 }

@@ -13,12 +13,10 @@
 //! release binaries; `.ci/run` installs them and runs this with `--ignored`,
 //! and it fails if they are missing. The namespaces are removed whatever happens.
 
-mod support;
-
+use crate::support::*;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
-use support::*;
 
 fn script() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/netns/swarm-netns.sh")

@@ -2,11 +2,10 @@
 //! partitions stop vehicles within `cmd_timeout` and heal, duplicates and
 //! corrupted messages are counted and never applied.
 
-use scentswarm_common::faults::{Direction, FaultKind, FaultSpec};
+use scentswarm_common::faults::{Direction, Effect, FaultSpec, Probability, Target, Window};
 use scentswarm_common::scenario::{Scenario, builtin, file};
-use scentswarm_world::Simulation;
-use scentswarm_world::engine::Event;
 use scentswarm_world::record::{Recorder, TrajectoryCsv};
+use scentswarm_world::{Event, Simulation};
 
 /// Records the events beside a trajectory in memory.
 struct Both {
@@ -65,10 +64,12 @@ fn a_faulty_run_is_reproducible_bit_for_bit() {
 fn a_partition_of_five_vehicles_for_60_s_stops_them_and_heals() {
     let cut = [0u32, 2, 4, 6, 8];
     let s = with_faults(vec![FaultSpec {
-        ids: Some(cut.to_vec()),
-        start_s: 100.0,
-        duration_s: Some(60.0),
-        ..FaultSpec::new(FaultKind::Partition)
+        target: Target::Ids(cut.to_vec()),
+        window: Window {
+            start_s: 100.0,
+            duration_s: Some(60.0),
+        },
+        ..FaultSpec::new(Effect::Partition)
     }]);
     let (_, events, _) = run(&s);
     let t_of = |want: fn(&Event) -> Option<(f64, u32)>| -> Vec<(f64, u32)> {
@@ -116,10 +117,9 @@ fn a_partition_of_five_vehicles_for_60_s_stops_them_and_heals() {
 #[test]
 fn duplicates_are_counted_and_never_applied() {
     let (clean, _, _) = run(&builtin::multi());
-    let dup = FaultSpec {
-        probability: Some(0.5),
-        ..FaultSpec::new(FaultKind::Duplicate)
-    };
+    let dup = FaultSpec::new(Effect::Duplicate {
+        probability: Probability::new(0.5).expect("a probability"),
+    });
     let (got, _, sim) = run(&with_faults(vec![dup]));
     let c = sim.fault_counters().expect("faults");
     assert!(c.duplicated > 1000, "{c:?}");
@@ -129,9 +129,11 @@ fn duplicates_are_counted_and_never_applied() {
 #[test]
 fn corrupted_messages_are_counted_and_never_applied() {
     let corrupt = FaultSpec {
-        probability: Some(0.2),
         direction: Direction::Cmd,
-        ..FaultSpec::new(FaultKind::Corrupt)
+        ..FaultSpec::new(Effect::Corrupt {
+            probability: Probability::new(0.2).expect("a probability"),
+            bits: 1,
+        })
     };
     let (got, events, sim) = run(&with_faults(vec![corrupt]));
     let c = sim.fault_counters().expect("faults");

@@ -7,8 +7,7 @@
 //! against an open run does change vehicle 3's records, so the secure test could
 //! fail.
 
-mod support;
-
+use crate::support::*;
 use scentswarm_common::wire::{self, Cmd, Sense, WIRE_VERSION};
 use scentswarm_world::Simulation;
 use scentswarm_world::record::TrajectoryCsv;
@@ -16,7 +15,6 @@ use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
-use support::*;
 use zenoh::Wait;
 
 /// Samples of the run: long enough for the intruder to act in lockstep.

@@ -2,15 +2,13 @@
 //! vehicle, and a router of their own when the test needs one. Every test uses a
 //! fresh run name and port.
 
-mod support;
-
+use crate::support::*;
 use nix::sys::signal::Signal;
 use scentswarm_common::scenario::builtin;
 use scentswarm_common::wire::{self, Cmd, Sense, WIRE_VERSION};
 use scentswarm_world::Simulation;
 use scentswarm_world::record::TrajectoryCsv;
 use std::time::Duration;
-use support::*;
 
 fn world_args<'a>(run: &'a str, port: &'a str, out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
     let mut v = vec!["--run", run, "--out", out, "--listen", port];

@@ -45,7 +45,7 @@ pub fn run_name(tag: &str) -> String {
 }
 
 /// The lean Zenoh runtime the launcher gives agents.
-pub const LEAN: &str = scentswarm_agent::session::LEAN_ZENOH_RUNTIME;
+pub const LEAN: &str = scentswarm_net::runtime::LEAN_ZENOH_RUNTIME;
 
 /// A child process, killed when dropped.
 pub struct Proc {
@@ -148,12 +148,12 @@ impl Client {
             .enable_all()
             .build()
             .expect("runtime");
-        let opts = scentswarm_agent::session::ClientOptions {
+        let opts = scentswarm_net::session::ClientOptions {
             connect: vec![format!("tcp/127.0.0.1:{port}")],
             config_file: config.map(Path::to_path_buf),
             open_timeout: Some(timeout),
         };
-        let session = rt.block_on(scentswarm_agent::session::open_client(&opts))?;
+        let session = rt.block_on(scentswarm_net::session::open_client(&opts))?;
         Ok(Client { rt, session })
     }
 

@@ -2,8 +2,10 @@
 //! machine needs nothing else), optionally serving Zenoh's REST plugin; or a
 //! client of outside routers.
 
+use crate::session::{
+    ClientOptions, DEFAULT_ENDPOINT, client_config, insert, load_config, open_client,
+};
 use anyhow::{Context, bail};
-use scentswarm_agent::session::{ClientOptions, client_config, load_config, open_client};
 use std::net::{SocketAddr, TcpListener};
 use std::path::PathBuf;
 use zenoh::internal::plugins::PluginsManager;
@@ -26,12 +28,6 @@ pub enum Network {
     },
     /// Be a client of these routers.
     Client(ClientOptions),
-}
-
-fn insert(config: &mut zenoh::Config, key: &str, json5: &str) -> anyhow::Result<()> {
-    config
-        .insert_json5(key, json5)
-        .map_err(|e| anyhow::anyhow!("Zenoh configuration {key} = {json5}: {e}"))
 }
 
 /// Fails with one sentence if a TCP address is already taken.
@@ -198,7 +194,7 @@ pub async fn open(network: &Network) -> anyhow::Result<WorldSession> {
             let first = listen
                 .first()
                 .cloned()
-                .unwrap_or_else(|| scentswarm_agent::session::DEFAULT_ENDPOINT.to_string());
+                .unwrap_or_else(|| DEFAULT_ENDPOINT.to_string());
             let local = first
                 .replace("0.0.0.0", "127.0.0.1")
                 .replace("[::]", "[::1]");

@@ -17,11 +17,12 @@ use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use scentswarm_common::controller::ControlLaw;
 use scentswarm_common::keys::{self, RunName};
+use scentswarm_common::protocol::LinkCounters;
 use scentswarm_common::scenario::{VehicleId, builtin};
 use scentswarm_common::spawn::SpawnRecord;
 use scentswarm_common::wire::{self, Cmd, Sense, WIRE_VERSION};
 use scentswarm_common::{Measurement, NeighbourContact};
-use scentswarm_world::node::inbox::{Inbox, Verdict};
+use scentswarm_world::intake::{CommandIntake, Verdict};
 
 fn inputs() -> u64 {
     std::env::var("FUZZ_INPUTS")
@@ -228,7 +229,7 @@ fn world_command_intake() {
     let run: RunName = "fuzz".parse().expect("run");
     let ids: Vec<u32> = (0..10).collect();
     let v_max = 0.45;
-    let mut inbox = Inbox::new(run.clone(), &ids, v_max, true);
+    let mut inbox = CommandIntake::new(run.clone(), &ids, v_max, true);
     let mut verdicts = [0u64; 3];
     let n = inputs();
     for i in 0..n {
@@ -257,12 +258,14 @@ fn world_command_intake() {
             assert!(u.left.abs() <= v_max && u.right.abs() <= v_max, "{u:?}");
         }
     }
-    let sum = |f: fn(&scentswarm_world::node::inbox::LinkCounters) -> u64| -> u64 {
-        inbox.counters.iter().map(f).sum()
-    };
+    let sum = |f: fn(&LinkCounters) -> u64| -> u64 { inbox.record.counters.iter().map(f).sum() };
     let received = sum(|c| c.cmd_received);
     let outcomes = sum(|c| c.cmd_accepted + c.cmd_rejected + c.cmd_duplicate + c.cmd_late);
-    assert_eq!(received + inbox.unknown, n, "every offer is counted once");
+    assert_eq!(
+        received + inbox.record.unknown,
+        n,
+        "every offer is counted once"
+    );
     assert_eq!(outcomes, received, "every received command has one outcome");
     let (rejected, duplicate, late) = (
         sum(|c| c.cmd_rejected),
@@ -271,7 +274,7 @@ fn world_command_intake() {
     );
     println!(
         "world command intake: {n} offers, {} fresh, {} accepted late, {} dropped ({} unknown key, {} rejected, {} duplicate, {} late), no panic",
-        verdicts[0], verdicts[1], verdicts[2], inbox.unknown, rejected, duplicate, late
+        verdicts[0], verdicts[1], verdicts[2], inbox.record.unknown, rejected, duplicate, late
     );
     assert!(verdicts[0] > 0 && verdicts[2] > 0);
 }

@@ -1,43 +1,28 @@
-//! Commands arriving from agents: decoded strictly, checked against the key,
-//! the vehicle and the clock, counted, and kept until the world applies them.
+//! The world's command intake: every Cmd that reaches the world, from an agent
+//! process or an in-process agent behind faulty links, decoded strictly,
+//! checked against the key, the vehicle and the clock, counted, and kept until
+//! the world applies it (only if newer than the last applied: [`TickGate`]).
 //!
-//! It runs in Zenoh's receive callback, so it only decodes, checks and stores.
+//! The world process runs it in Zenoh's receive callback, so it only decodes,
+//! checks and stores.
 
 use scentswarm_common::WheelSpeeds;
 use scentswarm_common::keys::{self, RunName};
+use scentswarm_common::protocol::{Freshness, LinkCounters, TickGate};
 use scentswarm_common::wire::{self, Cmd};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
-/// Counters of one vehicle's link.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct LinkCounters {
-    /// Sense messages published to it.
-    pub sense_sent: u64,
-    /// Cmd messages that arrived (valid or not).
-    pub cmd_received: u64,
-    /// Cmd messages accepted.
-    pub cmd_accepted: u64,
-    /// Rejected by the decoder or for the wrong id or a tick from the future.
-    pub cmd_rejected: u64,
-    /// For a tick the world had already passed.
-    pub cmd_late: u64,
-    /// For a tick already answered.
-    pub cmd_duplicate: u64,
-    /// With a wheel speed beyond v_max (clamped, then accepted).
-    pub cmd_clamped: u64,
-    /// Samples with no accepted command by the deadline.
-    pub cmd_lost: u64,
-    /// Times the vehicle was stopped for want of commands.
-    pub stale_stops: u64,
-}
-
-/// The part of an inbox a checkpoint keeps.
+/// What an intake keeps across a restart of the world (its checkpoint).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct InboxSnapshot {
-    counters: Vec<LinkCounters>,
-    last_tick: Vec<Option<u64>>,
-    unknown: u64,
+pub struct IntakeRecord {
+    /// Per-vehicle counters, in scenario order.
+    pub counters: Vec<LinkCounters>,
+    /// The last tick applied per vehicle.
+    gates: Vec<TickGate>,
+    /// Messages on a cmd key of no vehicle of this run.
+    pub unknown: u64,
+    /// Whether faults are in play (see [`CommandIntake::under_faults`]).
     under_faults: bool,
 }
 
@@ -52,10 +37,11 @@ pub enum Verdict {
     Dropped(&'static str),
 }
 
-/// The world's inbox.
+/// The world's command intake.
 #[derive(Debug)]
-pub struct Inbox {
+pub struct CommandIntake {
     run: RunName,
+    ids: Vec<u32>,
     index_of: HashMap<u32, usize>,
     v_max: f64,
     accept_late: bool,
@@ -65,21 +51,18 @@ pub struct Inbox {
     /// Under faults: answers each vehicle's agent owes this tick, and answers in hand.
     expected: Vec<u32>,
     got: Vec<u32>,
-    counting: bool,
-    last_tick: Vec<Option<u64>>,
     alive: Vec<bool>,
-    /// Per-vehicle counters, in scenario order.
-    pub counters: Vec<LinkCounters>,
-    /// Messages on a cmd key of no vehicle of this run.
-    pub unknown: u64,
+    /// Counters and last ticks.
+    pub record: IntakeRecord,
 }
 
-impl Inbox {
-    /// An inbox for these vehicle ids; `accept_late` keeps commands for past ticks (realtime).
+impl CommandIntake {
+    /// An intake for these vehicle ids; `accept_late` keeps commands for past ticks (realtime).
     pub fn new(run: RunName, ids: &[u32], v_max: f64, accept_late: bool) -> Self {
         let n = ids.len();
         Self {
             run,
+            ids: ids.to_vec(),
             index_of: ids.iter().enumerate().map(|(i, id)| (*id, i)).collect(),
             v_max,
             accept_late,
@@ -88,11 +71,13 @@ impl Inbox {
             fresh: vec![false; n],
             expected: vec![1; n],
             got: vec![0; n],
-            counting: false,
-            last_tick: vec![None; n],
             alive: vec![false; n],
-            counters: vec![LinkCounters::default(); n],
-            unknown: 0,
+            record: IntakeRecord {
+                counters: vec![LinkCounters::default(); n],
+                gates: vec![TickGate::default(); n],
+                unknown: 0,
+                under_faults: false,
+            },
         }
     }
 
@@ -129,7 +114,12 @@ impl Inbox {
     /// and waits for the answers owed instead of one fresh command each.
     pub fn under_faults(&mut self) {
         self.accept_late = true;
-        self.counting = true;
+        self.record.under_faults = true;
+    }
+
+    /// Marks every vehicle's agent alive (in-process agents always are).
+    pub fn all_alive(&mut self) {
+        self.alive.fill(true);
     }
 
     /// Marks a vehicle's agent alive or gone.
@@ -151,7 +141,7 @@ impl Inbox {
     pub fn all_alive_answered(&self) -> bool {
         (0..self.alive.len()).all(|i| {
             !self.alive[i]
-                || if self.counting {
+                || if self.record.under_faults {
                     self.got[i] >= self.expected[i]
                 } else {
                     self.fresh[i]
@@ -164,40 +154,34 @@ impl Inbox {
         std::mem::replace(&mut self.pending, vec![None; self.fresh.len()])
     }
 
-    /// What a checkpoint keeps: the counters, each vehicle's last accepted tick,
-    /// the unknown-key count and whether faults are in play.
-    pub fn snapshot(&self) -> InboxSnapshot {
-        InboxSnapshot {
-            counters: self.counters.clone(),
-            last_tick: self.last_tick.clone(),
-            unknown: self.unknown,
-            under_faults: self.counting,
-        }
-    }
-
-    /// Restores what [`Inbox::snapshot`] kept.
-    pub fn restore(&mut self, s: InboxSnapshot) {
-        if s.counters.len() == self.counters.len() {
-            self.counters = s.counters;
-            self.last_tick = s.last_tick;
-        }
-        self.unknown = s.unknown;
-        if s.under_faults {
-            self.under_faults();
+    /// Restores what a checkpoint kept (ignored if it is for another swarm size).
+    pub fn restore(&mut self, r: IntakeRecord) {
+        if r.counters.len() == self.ids.len() && r.gates.len() == self.ids.len() {
+            let faults = r.under_faults;
+            self.record = r;
+            if faults {
+                self.under_faults();
+            }
         }
     }
 
     /// Offers one message that arrived on `key`.
     pub fn offer(&mut self, key: &str, payload: &[u8]) -> Verdict {
         let Some(id) = keys::id_of(key, &self.run, "cmd") else {
-            self.unknown += 1;
+            self.record.unknown += 1;
             return Verdict::Dropped("not a cmd key of this run");
         };
         let Some(i) = self.index(id.0) else {
-            self.unknown += 1;
+            self.record.unknown += 1;
             return Verdict::Dropped("no such vehicle");
         };
-        let c = &mut self.counters[i];
+        self.offer_for(i, payload)
+    }
+
+    /// Offers one message that arrived on vehicle `i`'s cmd key.
+    pub fn offer_for(&mut self, i: usize, payload: &[u8]) -> Verdict {
+        let id = self.ids[i];
+        let c = &mut self.record.counters[i];
         c.cmd_received += 1;
         let cmd = match wire::decode::<Cmd>(payload) {
             Ok(cmd) => cmd,
@@ -206,7 +190,7 @@ impl Inbox {
                 return Verdict::Dropped("malformed");
             }
         };
-        if cmd.id != id.0 {
+        if cmd.id != id {
             c.cmd_rejected += 1;
             return Verdict::Dropped("payload is for another vehicle");
         }
@@ -214,7 +198,7 @@ impl Inbox {
             c.cmd_rejected += 1;
             return Verdict::Dropped("tick from the future");
         }
-        if self.last_tick[i].is_some_and(|t| cmd.tick <= t) {
+        if self.record.gates[i].judge(cmd.tick) != Freshness::Newer {
             c.cmd_duplicate += 1;
             return Verdict::Dropped("tick already answered");
         }
@@ -230,7 +214,7 @@ impl Inbox {
             u = WheelSpeeds::new(u.left.clamp(-v, v), u.right.clamp(-v, v));
         }
         c.cmd_accepted += 1;
-        self.last_tick[i] = Some(cmd.tick);
+        self.record.gates[i].offer(cmd.tick);
         self.pending[i] = Some(u);
         if fresh {
             self.fresh[i] = true;
@@ -246,8 +230,8 @@ mod tests {
     use super::*;
     use scentswarm_common::wire::{Sense, WIRE_VERSION, encode};
 
-    fn inbox(late: bool) -> Inbox {
-        Inbox::new("r".parse().expect("valid"), &[4, 9], 0.45, late)
+    fn inbox(late: bool) -> CommandIntake {
+        CommandIntake::new("r".parse().expect("valid"), &[4, 9], 0.45, late)
     }
 
     fn cmd(id: u32, tick: u64, u1: f64) -> Vec<u8> {
@@ -305,10 +289,10 @@ mod tests {
             Some(WheelSpeeds::new(0.45, 0.1)),
             "clamped to v_max"
         );
-        assert_eq!(b.counters[1].cmd_clamped, 1);
-        assert_eq!(b.counters[1].cmd_rejected, 3);
-        assert_eq!(b.counters[0].cmd_duplicate, 1);
-        assert_eq!(b.unknown, 1);
+        assert_eq!(b.record.counters[1].cmd_clamped, 1);
+        assert_eq!(b.record.counters[1].cmd_rejected, 3);
+        assert_eq!(b.record.counters[0].cmd_duplicate, 1);
+        assert_eq!(b.record.unknown, 1);
         assert_eq!(b.take(), vec![None, None], "taken once");
     }
 

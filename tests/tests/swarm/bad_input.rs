@@ -1,10 +1,8 @@
 //! Bad files, flags and networks: each gives one clear sentence on stderr and a
 //! non-zero exit, never a panic or a backtrace.
 
-mod support;
-
+use crate::support::*;
 use std::process::Command;
-use support::*;
 
 /// Runs a binary and returns (exit code, stderr without colour codes).
 fn fails(program: &str, args: &[&str]) -> (i32, String) {

@@ -1,0 +1,19 @@
+//! The network side of scentswarm, in one place: how a process joins Zenoh
+//! (as a client, or as the embedded router the agents connect to), how it
+//! stops (SIGINT or SIGTERM), how it logs, and the check of `ZENOH_RUNTIME`
+//! (Zenoh panics at first use on a bad value, so it is checked at start).
+//!
+//! `scentswarm-common` stays free of I/O; the world, the agents and the
+//! command line all open their sessions through this crate, so none of them
+//! depends on another for it.
+
+pub mod logging;
+pub mod query;
+pub mod router;
+pub mod runtime;
+pub mod session;
+pub mod shutdown;
+
+pub use router::{EmbeddedRouter, Network, WorldSession};
+pub use session::{ClientOptions, DEFAULT_ENDPOINT, open_client};
+pub use shutdown::shutdown_signal;

@@ -1,0 +1,96 @@
+//! `ZENOH_RUNTIME`: Zenoh's runtime threads per process, checked against the
+//! schema zenoh-runtime parses (Zenoh panics at first use on a bad value).
+
+use anyhow::bail;
+use serde::Deserialize;
+
+/// The thread budget an agent runs with when launched by `scentswarm up`: one
+/// worker for everything (measured here: 3 threads instead of 7–9, no loss of speed).
+pub const LEAN_ZENOH_RUNTIME: &str = "(app:(worker_threads:1,max_blocking_threads:1),acc:(handover:app),tx:(handover:app),rx:(handover:app),net:(handover:app))";
+
+/// One Zenoh runtime's parameters, as zenoh-runtime reads them.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(dead_code)] // read only to validate
+struct RuntimeParam {
+    worker_threads: Option<usize>,
+    max_blocking_threads: Option<usize>,
+    handover: Option<RuntimeName>,
+}
+
+#[derive(Debug, Deserialize, PartialEq, Eq, PartialOrd, Ord)]
+#[serde(rename_all = "lowercase")]
+enum RuntimeName {
+    App,
+    Acc,
+    Tx,
+    Rx,
+    Net,
+}
+
+/// The runtimes zenoh-runtime knows, each optional.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RuntimePool {
+    app: Option<RuntimeParam>,
+    acc: Option<RuntimeParam>,
+    tx: Option<RuntimeParam>,
+    rx: Option<RuntimeParam>,
+    net: Option<RuntimeParam>,
+}
+
+/// Checks a `ZENOH_RUNTIME` value against the schema zenoh-runtime parses, so a
+/// bad value is one clear error at start instead of a panic at first use.
+pub fn check_zenoh_runtime(value: &str) -> anyhow::Result<()> {
+    // zenoh-runtime parses with RON's implicit_some extension: do the same.
+    let pool: RuntimePool = ron::Options::default()
+        .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
+        .from_str(value)
+        .map_err(|e| anyhow::anyhow!("ZENOH_RUNTIME is not valid: {e}"))?;
+    let named = [
+        ("app", &pool.app),
+        ("acc", &pool.acc),
+        ("tx", &pool.tx),
+        ("rx", &pool.rx),
+        ("net", &pool.net),
+    ];
+    for (name, p) in named {
+        if let Some(p) = p
+            && (p.worker_threads == Some(0) || p.max_blocking_threads == Some(0))
+        {
+            bail!("ZENOH_RUNTIME: {name} needs at least one thread");
+        }
+    }
+    Ok(())
+}
+
+/// Checks the `ZENOH_RUNTIME` of this process's environment, if set.
+pub fn check_zenoh_runtime_env() -> anyhow::Result<()> {
+    match std::env::var("ZENOH_RUNTIME") {
+        Ok(v) => check_zenoh_runtime(&v),
+        Err(std::env::VarError::NotPresent) => Ok(()),
+        Err(e) => bail!("ZENOH_RUNTIME: {e}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lean_runtime_is_valid_and_bad_ones_are_not() {
+        check_zenoh_runtime(LEAN_ZENOH_RUNTIME).expect("the launcher's value is valid");
+        check_zenoh_runtime("(rx:(handover:app),app:(worker_threads:2))")
+            .expect("the zenoh docs' form");
+        for bad in [
+            "(",
+            "(app:(worker_threads:0))",
+            "(app:(workers:1))",
+            "(foo:(worker_threads:1))",
+            "42",
+            "(rx:(handover:gpu))",
+        ] {
+            assert!(check_zenoh_runtime(bad).is_err(), "{bad}");
+        }
+    }
+}

@@ -1,0 +1,97 @@
+//! What an agent answers on `swarm/{run}/agent/{id}/state`.
+
+use crate::controller::ControllerKind;
+use crate::wire::{Cmd, Sense};
+use serde::{Deserialize, Serialize};
+
+/// Message counters of one agent.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct AgentCounters {
+    /// Sense messages received (valid or not).
+    pub received: u64,
+    /// Rejected by the strict decoder, for another id, or with impossible values.
+    pub rejected: u64,
+    /// A tick not newer than the last one answered (duplicates, reordering).
+    pub out_of_order: u64,
+    /// Senses for the tick last answered (a restarted world asks again): the
+    /// same Cmd was sent again, the controller not run twice.
+    pub replayed: u64,
+    /// Commands sent.
+    pub answered: u64,
+}
+
+/// The EKF's state, for Kalman agents.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EkfState {
+    /// x̂ = (x_c, y_c, θ) relative to the goal.
+    pub estimate: [f64; 3],
+    /// P, row by row.
+    pub covariance: [[f64; 3]; 3],
+}
+
+/// The whole JSON state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AgentState {
+    /// Run name.
+    pub run: String,
+    /// Vehicle id.
+    pub id: u32,
+    /// Controller.
+    pub controller: ControllerKind,
+    /// The last Sense applied.
+    pub last_sense: Option<SenseReport>,
+    /// The last Cmd sent.
+    pub last_cmd: Option<CmdReport>,
+    /// EKF estimate and covariance (Kalman agents only).
+    pub ekf: Option<EkfState>,
+    /// Counters.
+    pub counters: AgentCounters,
+}
+
+/// A Sense, as JSON.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SenseReport {
+    /// Sample index.
+    pub tick: u64,
+    /// Simulated time, s.
+    pub t: f64,
+    /// φ̃, rad.
+    pub goal_bearing: f64,
+    /// r̃, m (none: no neighbour in range).
+    pub range_m: Option<f64>,
+    /// α̃, rad.
+    pub neighbour_bearing: Option<f64>,
+}
+
+impl From<&Sense> for SenseReport {
+    fn from(s: &Sense) -> Self {
+        Self {
+            tick: s.tick,
+            t: s.t,
+            goal_bearing: s.goal_bearing,
+            range_m: s.contact.map(|c| c.0),
+            neighbour_bearing: s.contact.map(|c| c.1),
+        }
+    }
+}
+
+/// A Cmd, as JSON.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CmdReport {
+    /// The tick it answers.
+    pub tick: u64,
+    /// u1, m/s.
+    pub u1: f64,
+    /// u2, m/s.
+    pub u2: f64,
+}
+
+impl From<&Cmd> for CmdReport {
+    fn from(c: &Cmd) -> Self {
+        Self {
+            tick: c.tick,
+            u1: c.u1,
+            u2: c.u2,
+        }
+    }
+}

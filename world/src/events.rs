@@ -1,0 +1,116 @@
+//! The run's log, as written to `events.jsonl`: one JSON object a line, tagged
+//! by `event`. The world's own events (collisions, the failsafe's stops) and
+//! the boundary's (faults, agents joining and leaving, messages dropped) share
+//! this one enum because they share one file; neither side knows the other.
+
+use scentswarm_common::faults::{DropReason, FaultKind, Link};
+use scentswarm_common::scenario::VehicleId;
+use serde::{Deserialize, Serialize};
+
+/// Something that happened during a run, as written to events.jsonl.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum Event {
+    /// The run began.
+    RunStarted {
+        /// Simulated time, s.
+        t: f64,
+        /// Scenario name.
+        scenario: String,
+        /// Scenario seed.
+        seed: u64,
+        /// Number of vehicles.
+        vehicles: usize,
+    },
+    /// Two body discs began to overlap.
+    Collision {
+        /// Simulated time, s (to the 0.05 s check).
+        t: f64,
+        /// One vehicle.
+        a: VehicleId,
+        /// The other vehicle.
+        b: VehicleId,
+        /// Midpoint of the two centres, m.
+        x: f64,
+        /// Midpoint of the two centres, m.
+        y: f64,
+    },
+    /// An agent's liveliness token appeared.
+    AgentJoined {
+        /// Simulated time, s.
+        t: f64,
+        /// The vehicle.
+        id: VehicleId,
+    },
+    /// An agent's liveliness token went away.
+    AgentLeft {
+        /// Simulated time, s.
+        t: f64,
+        /// The vehicle.
+        id: VehicleId,
+    },
+    /// The world stopped a vehicle after `cmd_timeout` samples without a command.
+    StaleStop {
+        /// Simulated time, s.
+        t: f64,
+        /// The vehicle.
+        id: VehicleId,
+    },
+    /// A stopped vehicle got a command again.
+    Resumed {
+        /// Simulated time, s.
+        t: f64,
+        /// The vehicle.
+        id: VehicleId,
+    },
+    /// A fault came into force.
+    FaultStarted {
+        /// Simulated time, s.
+        t: f64,
+        /// Its index in the scenario's faults.
+        fault: usize,
+        /// Its kind.
+        kind: FaultKind,
+    },
+    /// A fault ended.
+    FaultEnded {
+        /// Simulated time, s.
+        t: f64,
+        /// Its index in the scenario's faults.
+        fault: usize,
+        /// Its kind.
+        kind: FaultKind,
+    },
+    /// A fault kept a message from its receiver.
+    MessageDropped {
+        /// Simulated time, s.
+        t: f64,
+        /// The vehicle.
+        id: VehicleId,
+        /// Which message.
+        link: Link,
+        /// Why.
+        reason: DropReason,
+        /// Index of the fault.
+        fault: usize,
+    },
+    /// A killed world went on from its checkpoint.
+    RunResumed {
+        /// Simulated time, s.
+        t: f64,
+        /// The sample it went on from.
+        tick: u64,
+    },
+    /// The run was interrupted before its end.
+    RunInterrupted {
+        /// Simulated time, s.
+        t: f64,
+    },
+    /// The run ended.
+    RunFinished {
+        /// Simulated time, s.
+        t: f64,
+        /// Samples taken.
+        samples: u64,
+    },
+}

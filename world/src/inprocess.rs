@@ -1,0 +1,170 @@
+//! The in-process boundaries: every vehicle's controller runs in this process.
+//!
+//! [`InProcess`] calls each controller directly on its measurement. [`Faulty`]
+//! goes the long way, as the world process does: each Sense is encoded and
+//! passes through the [`FaultyLinks`], reaches an in-process agent that answers
+//! through the protocol's [`Responder`] (newer-only, repeats answered with the
+//! same Cmd), and each Cmd passes back through the links into the same
+//! [`CommandIntake`] the world process uses.
+
+use crate::events::Event;
+use crate::failsafe::Arrival;
+use crate::faulty::FaultyLinks;
+use crate::intake::CommandIntake;
+use crate::stepper::Boundary;
+use scentswarm_common::controller::{ControlLaw, VehicleController};
+use scentswarm_common::keys::RunName;
+use scentswarm_common::protocol::{FaultCounters, LinkCounters, Received, Responder};
+use scentswarm_common::scenario::{Scenario, VehicleId};
+use scentswarm_common::wire::{self, Sense, WIRE_VERSION};
+use scentswarm_common::{Measurement, WheelSpeeds};
+
+/// The control law a scenario's vehicles share.
+pub fn control_law(s: &Scenario) -> ControlLaw {
+    ControlLaw::new(s.params, s.fuzzy_and, s.kalman, s.sample_period_s)
+}
+
+/// Every vehicle's controller, called directly: nothing is lost.
+#[derive(Debug, Clone)]
+pub struct InProcess {
+    law: ControlLaw,
+    controllers: Vec<VehicleController>,
+    commands: Vec<Option<WheelSpeeds>>,
+}
+
+impl InProcess {
+    /// The controllers of scenario `s`'s vehicles, at t = 0.
+    pub fn new(s: &Scenario) -> Self {
+        let law = control_law(s);
+        let controllers: Vec<VehicleController> = s
+            .vehicles
+            .iter()
+            .map(|v| law.spawn(v.controller, s.pose_relative_to_goal(&v.pose)))
+            .collect();
+        Self {
+            commands: vec![None; controllers.len()],
+            law,
+            controllers,
+        }
+    }
+
+    /// Each vehicle's controller state.
+    pub fn controllers(&self) -> &[VehicleController] {
+        &self.controllers
+    }
+}
+
+impl Boundary for InProcess {
+    fn begin(&mut self, _: u64, _: f64, _: &mut Vec<Event>) {}
+
+    fn deliver(&mut self, i: usize, _: u64, _: f64, m: &Measurement) {
+        self.commands[i] = Some(self.law.command(&mut self.controllers[i], m));
+    }
+
+    fn collect(&mut self, _: u64, _: f64, arrivals: &mut [Arrival], _: &mut Vec<Event>) {
+        for (a, c) in arrivals.iter_mut().zip(&mut self.commands) {
+            a.command = c.take();
+        }
+    }
+}
+
+/// The controllers behind the scenario's faulty links.
+#[derive(Debug)]
+pub struct Faulty {
+    agents: InProcess,
+    responders: Vec<Responder>,
+    ids: Vec<u32>,
+    links: FaultyLinks,
+    intake: CommandIntake,
+    sense_late: Vec<bool>,
+}
+
+impl Faulty {
+    /// Scenario `s`'s controllers behind its faults.
+    pub fn new(s: &Scenario) -> Self {
+        let ids: Vec<u32> = s.vehicles.iter().map(|v| v.id.0).collect();
+        let run: RunName = "sim"
+            .parse()
+            .unwrap_or_else(|_| unreachable!("a valid name"));
+        let mut intake = CommandIntake::new(run, &ids, s.params.v_max_m_s, true);
+        intake.under_faults();
+        intake.all_alive();
+        Self {
+            agents: InProcess::new(s),
+            responders: ids
+                .iter()
+                .map(|&id| Responder::new(VehicleId(id)))
+                .collect(),
+            links: FaultyLinks::new(s.faults.clone(), &ids, s.sample_period_s, s.seed),
+            intake,
+            sense_late: vec![false; ids.len()],
+            ids,
+        }
+    }
+
+    /// Each vehicle's controller state.
+    pub fn controllers(&self) -> &[VehicleController] {
+        self.agents.controllers()
+    }
+
+    /// What the faults did so far.
+    pub fn counters(&self) -> FaultCounters {
+        self.links.counters()
+    }
+
+    /// The world's counters of each vehicle's commands.
+    pub fn link_counters(&self) -> &[LinkCounters] {
+        &self.intake.record.counters
+    }
+}
+
+impl Boundary for Faulty {
+    fn begin(&mut self, k: u64, t: f64, _: &mut Vec<Event>) {
+        self.links.begin_tick(k, t);
+        self.intake.begin_tick(k);
+        for i in 0..self.ids.len() {
+            for p in self.links.due_cmds(i, k) {
+                self.intake.offer_for(i, &p);
+            }
+        }
+    }
+
+    fn deliver(&mut self, i: usize, k: u64, t: f64, m: &Measurement) {
+        let sense = wire::encode(&Sense {
+            version: WIRE_VERSION,
+            id: self.ids[i],
+            tick: k,
+            t,
+            goal_bearing: m.goal_bearing,
+            contact: m.contact.map(|c| (c.range_m, c.bearing)),
+        });
+        let out = self.links.sense(i, k, t, sense);
+        self.sense_late[i] = !out.on_time;
+        for p in out.publish {
+            let reply = match self.responders[i].receive(&p) {
+                Received::Fresh { sense, measurement } => {
+                    let a = &mut self.agents;
+                    let u = a.law.command(&mut a.controllers[i], &measurement);
+                    self.responders[i].answer(&sense, u).to_vec()
+                }
+                Received::Repeat(b) => b.to_vec(),
+                Received::Dropped => continue,
+            };
+            for q in self.links.cmd(i, k, t, &reply) {
+                self.intake.offer_for(i, &q);
+            }
+        }
+    }
+
+    fn collect(&mut self, _: u64, _: f64, arrivals: &mut [Arrival], events: &mut Vec<Event>) {
+        for ((a, c), late) in arrivals
+            .iter_mut()
+            .zip(self.intake.take())
+            .zip(&self.sense_late)
+        {
+            a.command = c;
+            a.sense_lost = *late;
+        }
+        events.extend(self.links.take_events());
+    }
+}

@@ -1,0 +1,221 @@
+//! The world's Zenoh declarations: the spawn and state queryables, the command
+//! subscriber, `ctl/faults` (put and get) and the agents' liveliness. Each
+//! callback only decodes, checks and stores; the sample loop does the rest.
+
+use super::shared::{Shared, lock};
+use scentswarm_common::keys::{self, RunName};
+use scentswarm_common::protocol::{FaultList, FaultProfile, SpawnRecord};
+use scentswarm_common::scenario::Scenario;
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use zenoh::Wait;
+use zenoh::bytes::Encoding;
+use zenoh::pubsub::Subscriber;
+use zenoh::query::{Query, Queryable};
+use zenoh::sample::{Sample, SampleKind};
+
+/// Everything the world declared; dropping it undeclares them.
+#[derive(Debug)]
+pub(crate) struct Declarations {
+    _spawn: Queryable<()>,
+    _state: Queryable<()>,
+    _commands: Subscriber<()>,
+    _fault_puts: Subscriber<()>,
+    _fault_gets: Queryable<()>,
+    _alive: Subscriber<()>,
+}
+
+fn failed(what: String) -> impl FnOnce(zenoh::Error) -> anyhow::Error {
+    move |e| anyhow::anyhow!("{what}: {e}")
+}
+
+/// Replies `json` on `key` (a queryable's own concrete key: ZENOH-NOTES).
+fn reply_json(query: &Query, key: &str, json: Vec<u8>) {
+    if let Err(e) = query
+        .reply(key, json)
+        .encoding(Encoding::APPLICATION_JSON)
+        .wait()
+    {
+        tracing::warn!("reply on {key}: {e}");
+    }
+}
+
+/// Declares everything of run `run` of scenario `s`.
+pub(crate) async fn declare(
+    session: &zenoh::Session,
+    run: &RunName,
+    s: &Scenario,
+    shared: &Arc<Shared>,
+) -> anyhow::Result<Declarations> {
+    Ok(Declarations {
+        _spawn: spawn_records(session, run, s).await?,
+        _state: state(session, run, shared).await?,
+        _commands: commands(session, run, s.sample_period_s, shared).await?,
+        _fault_puts: fault_puts(session, run, s, shared).await?,
+        _fault_gets: fault_gets(session, run, shared).await?,
+        _alive: liveliness(session, run, shared).await?,
+    })
+}
+
+/// Spawn records, for exact keys and wildcards alike (each reply on its own key).
+async fn spawn_records(
+    session: &zenoh::Session,
+    run: &RunName,
+    s: &Scenario,
+) -> anyhow::Result<Queryable<()>> {
+    let mut records: Vec<(String, Vec<u8>)> = Vec::with_capacity(s.vehicles.len());
+    for r in s.vehicles.iter().filter_map(|v| SpawnRecord::of(s, v.id)) {
+        records.push((keys::world_spawn(run, r.id), serde_json::to_vec(&r)?));
+    }
+    session
+        .declare_queryable(keys::world_spawn_all(run))
+        .callback(move |query| {
+            for (key, json) in &records {
+                if let Ok(ke) = zenoh::key_expr::KeyExpr::new(key.as_str())
+                    && query.key_expr().intersects(&ke)
+                {
+                    reply_json(&query, key, json.clone());
+                }
+            }
+        })
+        .await
+        .map_err(failed("declare the spawn queryable".into()))
+}
+
+async fn state(
+    session: &zenoh::Session,
+    run: &RunName,
+    shared: &Arc<Shared>,
+) -> anyhow::Result<Queryable<()>> {
+    let key = keys::world_state(run);
+    let (sh, reply_key) = (Arc::clone(shared), key.clone());
+    session
+        .declare_queryable(&key)
+        .callback(move |query| {
+            if let Some(json) = lock(&sh.state).clone() {
+                reply_json(&query, &reply_key, json);
+            }
+        })
+        .await
+        .map_err(failed(format!("declare {key}")))
+}
+
+/// A command: through the faults (if any) into the intake; wakes the clock
+/// when every live agent has answered.
+fn on_command(sh: &Shared, run: &RunName, period_s: f64, sample: &Sample) {
+    let payload = sample.payload().to_bytes();
+    let key = sample.key_expr().as_str();
+    let mut faults = lock(&sh.faults);
+    let mut intake = lock(&sh.intake);
+    let target = keys::id_of(key, run, "cmd").and_then(|id| intake.index(id.0));
+    match (faults.as_mut(), target) {
+        (Some(links), Some(i)) => {
+            let tick = intake.tick();
+            let t = tick as f64 * period_s;
+            for p in links.cmd(i, tick, t, &payload) {
+                intake.offer_for(i, &p);
+            }
+            intake.mark_answered(i);
+        }
+        _ => {
+            intake.offer(key, &payload);
+        }
+    }
+    if intake.all_alive_answered() {
+        sh.notify.notify_one();
+    }
+}
+
+async fn commands(
+    session: &zenoh::Session,
+    run: &RunName,
+    period_s: f64,
+    shared: &Arc<Shared>,
+) -> anyhow::Result<Subscriber<()>> {
+    let (sh, r) = (Arc::clone(shared), run.clone());
+    session
+        .declare_subscriber(keys::cmd_all(run))
+        .callback(move |sample| on_command(&sh, &r, period_s, &sample))
+        .await
+        .map_err(failed("subscribe to commands".into()))
+}
+
+/// `ctl/faults`: a put sets the whole fault list (installed at the next
+/// sample); a bad one is refused, logged and counted.
+async fn fault_puts(
+    session: &zenoh::Session,
+    run: &RunName,
+    s: &Scenario,
+    shared: &Arc<Shared>,
+) -> anyhow::Result<Subscriber<()>> {
+    let sh = Arc::clone(shared);
+    let ids: Vec<u32> = s.vehicles.iter().map(|v| v.id.0).collect();
+    session
+        .declare_subscriber(keys::ctl_faults(run))
+        .callback(
+            move |sample| match FaultProfile::decode(&sample.payload().to_bytes(), &ids) {
+                Ok(list) => *lock(&sh.fault_puts) = Some(list),
+                Err(why) => {
+                    sh.fault_requests.fetch_add(1, Ordering::Relaxed);
+                    tracing::warn!("{}: refused: {why}", sample.key_expr());
+                }
+            },
+        )
+        .await
+        .map_err(failed("subscribe to ctl/faults".into()))
+}
+
+/// A get on `ctl/faults` reads the list, each fault marked active or not.
+async fn fault_gets(
+    session: &zenoh::Session,
+    run: &RunName,
+    shared: &Arc<Shared>,
+) -> anyhow::Result<Queryable<()>> {
+    let key = keys::ctl_faults(run);
+    let (sh, reply_key) = (Arc::clone(shared), key.clone());
+    session
+        .declare_queryable(&key)
+        .callback(move |query| {
+            let list = {
+                let faults = lock(&sh.faults);
+                let tick = lock(&sh.intake).tick();
+                FaultList {
+                    tick,
+                    faults: faults.as_ref().map(|f| f.list(tick)).unwrap_or_default(),
+                }
+            };
+            match serde_json::to_vec(&list) {
+                Ok(json) => reply_json(&query, &reply_key, json),
+                Err(e) => tracing::warn!("{reply_key}: {e}"),
+            }
+        })
+        .await
+        .map_err(failed(format!("declare {key}")))
+}
+
+async fn liveliness(
+    session: &zenoh::Session,
+    run: &RunName,
+    shared: &Arc<Shared>,
+) -> anyhow::Result<Subscriber<()>> {
+    let (sh, r) = (Arc::clone(shared), run.clone());
+    session
+        .liveliness()
+        .declare_subscriber(keys::alive_all(run))
+        .history(true)
+        .callback(move |sample| {
+            let Some(id) = keys::id_of(sample.key_expr().as_str(), &r, "alive") else {
+                return;
+            };
+            let up = sample.kind() == SampleKind::Put;
+            let mut intake = lock(&sh.intake);
+            if let Some(i) = intake.index(id.0) {
+                intake.set_alive(i, up);
+                lock(&sh.liveliness).push((id, up));
+            }
+            drop(intake);
+            sh.notify.notify_one();
+        })
+        .await
+        .map_err(failed("watch liveliness".into()))
+}

@@ -1,0 +1,158 @@
+//! What the world publishes every sample for whoever watches: each vehicle's
+//! pose on `world/pose/{id}` and the whole swarm in one [`Frame`] on
+//! `world/frame`, each built and routed only while someone subscribes (with 500
+//! vehicles the poses alone are a third of the router's work per tick). It is
+//! a [`Recorder`], so it sees each sample exactly when the run's records do.
+
+use super::shared::{Shared, lock};
+use crate::engine::World;
+use crate::events::Event;
+use crate::record::Recorder;
+use scentswarm_common::keys::{self, RunName};
+use scentswarm_common::protocol::{Frame, FrameVehicle, PoseReport, VehicleStatus};
+use scentswarm_common::scenario::Scenario;
+use std::io;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use zenoh::Wait;
+use zenoh::bytes::Encoding;
+use zenoh::pubsub::Publisher;
+
+/// A publisher and whether anyone subscribes to it now.
+struct Watched {
+    publisher: Publisher<'static>,
+    watched: Arc<AtomicBool>,
+}
+
+impl Watched {
+    async fn declare(session: &zenoh::Session, key: String) -> anyhow::Result<Self> {
+        let publisher = session
+            .declare_publisher(key.clone())
+            .encoding(Encoding::APPLICATION_JSON)
+            .await
+            .map_err(|e| anyhow::anyhow!("declare {key}: {e}"))?;
+        let watched = Arc::new(AtomicBool::new(false));
+        let w = Arc::clone(&watched);
+        publisher
+            .matching_listener()
+            .callback(move |m| w.store(m.matching(), Ordering::Relaxed))
+            .background()
+            .await
+            .map_err(|e| anyhow::anyhow!("watch the subscribers of {key}: {e}"))?;
+        Ok(Self { publisher, watched })
+    }
+
+    fn is_watched(&self) -> bool {
+        self.watched.load(Ordering::Relaxed)
+    }
+
+    fn put(&self, json: Vec<u8>) {
+        if let Err(e) = self.publisher.put(json).wait() {
+            tracing::warn!("publish {}: {e}", self.publisher.key_expr());
+        }
+    }
+}
+
+/// The pose and frame publishers.
+pub(crate) struct LivePublisher {
+    shared: Arc<Shared>,
+    poses: Vec<Watched>,
+    frame: Watched,
+}
+
+impl std::fmt::Debug for LivePublisher {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("LivePublisher")
+    }
+}
+
+/// Vehicle `i`'s pose now.
+pub(crate) fn pose_report(world: &World, i: usize) -> PoseReport {
+    let (pose, p) = (world.poses()[i], world.points()[i]);
+    PoseReport {
+        id: world.ids()[i].0,
+        tick: world.tick(),
+        t: world.time_s(),
+        x_c: pose.x_c,
+        y_c: pose.y_c,
+        theta: pose.theta,
+        x_p: p.x,
+        y_p: p.y,
+    }
+}
+
+impl LivePublisher {
+    /// Declares the publishers of run `run`.
+    pub(crate) async fn new(
+        session: &zenoh::Session,
+        run: &RunName,
+        s: &Scenario,
+        shared: Arc<Shared>,
+    ) -> anyhow::Result<Self> {
+        let mut poses = Vec::with_capacity(s.vehicles.len());
+        for v in &s.vehicles {
+            poses.push(Watched::declare(session, keys::world_pose(run, v.id)).await?);
+        }
+        let frame = Watched::declare(session, keys::world_frame(run)).await?;
+        Ok(Self {
+            shared,
+            poses,
+            frame,
+        })
+    }
+
+    fn frame(&self, w: &World) -> Frame {
+        let faults = lock(&self.shared.faults);
+        let intake = lock(&self.shared.intake);
+        let ids = w.ids();
+        let vehicles = (0..ids.len())
+            .map(|i| {
+                let status = if !intake.is_alive(i) {
+                    VehicleStatus::Gone
+                } else if faults.as_ref().is_some_and(|f| f.cuts_off(i, w.tick())) {
+                    VehicleStatus::Cut
+                } else if w.is_stale(i) {
+                    VehicleStatus::Stale
+                } else {
+                    VehicleStatus::Running
+                };
+                let (pose, p, u) = (w.poses()[i], w.points()[i], w.held()[i]);
+                FrameVehicle {
+                    id: ids[i].0,
+                    x_c: pose.x_c,
+                    y_c: pose.y_c,
+                    theta: pose.theta,
+                    x_p: p.x,
+                    y_p: p.y,
+                    u: [u.left, u.right],
+                    neighbour: w.neighbours()[i].map(|j| ids[j as usize].0),
+                    status,
+                }
+            })
+            .collect();
+        Frame {
+            tick: w.tick(),
+            t: w.time_s(),
+            vehicles,
+        }
+    }
+}
+
+impl Recorder for LivePublisher {
+    fn sample(&mut self, w: &World) -> io::Result<()> {
+        for (i, p) in self.poses.iter().enumerate() {
+            if p.is_watched() {
+                p.put(serde_json::to_vec(&pose_report(w, i)).map_err(io::Error::other)?);
+            }
+        }
+        if self.frame.is_watched() {
+            self.frame
+                .put(serde_json::to_vec(&self.frame(w)).map_err(io::Error::other)?);
+        }
+        Ok(())
+    }
+
+    fn event(&mut self, _: &Event) -> io::Result<()> {
+        Ok(())
+    }
+}
