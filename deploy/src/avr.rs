@@ -10,8 +10,8 @@
 //! the AVR and the host agree bit for bit. Flash and RAM come from `avr-size` on
 //! the controller's object file.
 
-use crate::cli::{AndArg, EvalArgs, EvalController};
-use crate::eval::eval_csv;
+use crate::args::AndArg;
+use crate::eval::{EvalArgs, EvalController, eval_csv};
 use crate::export::{c_export, write_c};
 use anyhow::{Context, bail, ensure};
 use rand::{RngExt, SeedableRng};

@@ -5,8 +5,8 @@
 //! `random` scenario on one thread, for each swarm size: samples 6 to 5 + `--samples`
 //! of fresh runs, repeated until at least two million vehicle-samples are timed.
 
-use crate::cli::{BenchArgs, BenchTarget};
 use anyhow::Context;
+use clap::{Args, ValueEnum};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use scentswarm_common::controller::fuzzy::FuzzyInputs;
@@ -17,9 +17,64 @@ use scentswarm_common::scenario::{Overrides, builtin};
 use scentswarm_common::{Measurement, NeighbourContact, Pose, VehicleParams};
 use scentswarm_world::Simulation;
 use scentswarm_world::record::NullRecorder;
+use scentswarm_world::scenario_args::ControllerArg;
 use std::hint::black_box;
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
+
+/// What to benchmark.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum BenchTarget {
+    /// Nanoseconds per controller evaluation.
+    Controllers,
+    /// Vehicle-samples per second of the in-process simulation, against N.
+    Sim,
+    /// The world and agent processes over Zenoh against a bare Zenoh echo.
+    Distributed,
+    /// The world's lockstep tick under a flood of commands on one vehicle's key (--flood-rate).
+    Flood,
+    /// The fixed-point C controller on a simulated ATmega328P (needs gcc-avr, avr-libc, libsimavr-dev).
+    Avr,
+    /// Controllers and simulation (not distributed, not AVR).
+    All,
+}
+
+/// `scentswarm bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// What to measure.
+    #[arg(value_enum, default_value_t = BenchTarget::All)]
+    pub target: BenchTarget,
+    /// Swarm sizes for the simulation benchmark.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "10,100,1000,10000,100000"
+    )]
+    pub agents: Vec<u32>,
+    /// Samples timed per run (after 5 warm-up samples); runs repeat until 2 million vehicle-samples are timed.
+    #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u64).range(1..))]
+    pub samples: u64,
+    /// Controller of the simulated vehicles.
+    #[arg(long, value_enum, default_value_t = ControllerArg::Fuzzy)]
+    pub controller: ControllerArg,
+    /// Ticks per swarm size for `distributed` (after 10 warm-up ticks).
+    #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u32).range(10..=100_000))]
+    pub ticks: u32,
+    /// Messages per second of the `flood` benchmark.
+    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub flood_rate: u32,
+    /// Random inputs for `avr`, beside the 75 grid points and the 256 range bytes.
+    #[arg(long, default_value_t = 4000, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    pub avr_inputs: u64,
+    /// Seed of `avr`'s random inputs.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Directory that keeps `avr`'s artefacts (C files, firmware, inputs, outputs, report.json); a temporary one otherwise.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
 
 const INPUTS: usize = 4096;
 /// Samples run before timing starts (the first sample checks every pair within range).

@@ -5,13 +5,34 @@
 //! round-trip form. A bad row stops with an error naming its line; nothing after
 //! it is written.
 
-use crate::cli::{EvalArgs, EvalController};
+use crate::args::AndArg;
 use anyhow::{Context, bail};
+use clap::{Args, ValueEnum};
 use scentswarm_common::controller::fuzzy::FuzzyInputs;
 use scentswarm_common::controller::{ExactController, FuzzyController};
 use scentswarm_common::{NeighbourContact, VehicleParams, WheelSpeeds};
 use std::io::{self, BufWriter, Read, Write};
 use std::process::ExitCode;
+
+/// `scentswarm eval`.
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// Controller to evaluate.
+    #[arg(long, value_enum)]
+    pub controller: EvalController,
+    /// AND method of the fuzzy controller.
+    #[arg(long = "and", value_enum, default_value_t = AndArg::Prod)]
+    pub and: AndArg,
+}
+
+/// Controllers `eval` can run (the Kalman controller has state and needs a trajectory).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum EvalController {
+    /// Exact potential field.
+    Exact,
+    /// 75-rule Sugeno fuzzy.
+    Fuzzy,
+}
 
 /// The controller `eval` runs.
 enum Evaluator {

@@ -1,8 +1,9 @@
 //! `scentswarm export`: the fuzzy controller for MATLAB/Octave (.fis), fuzzylite
 //! (.fll) or an 8-bit microcontroller (fixed-point C).
 
-use crate::cli::{ExportArgs, ExportFormat};
+use crate::args::AndArg;
 use anyhow::{Context, bail};
+use clap::{Args, ValueEnum};
 use scentswarm_common::VehicleParams;
 use scentswarm_common::controller::fuzzy_c::{self, CExport};
 use scentswarm_common::controller::fuzzy_export::{to_fis, to_fll};
@@ -10,6 +11,31 @@ use scentswarm_common::controller::{AndMethod, ExactController, FuzzyController}
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+/// Export formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ExportFormat {
+    /// MATLAB/Octave Fuzzy Logic Toolbox file.
+    Fis,
+    /// fuzzylite language file.
+    Fll,
+    /// Fixed-point C99 for 8-bit microcontrollers: `scentswarm_fuzzy.h` and `.c` in the `--out` directory.
+    C,
+}
+
+/// `scentswarm export`.
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// File format.
+    #[arg(long, value_enum)]
+    pub format: ExportFormat,
+    /// Output file (stdout when absent); for `--format c`, the directory to write both files into (required).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// AND method of the exported system.
+    #[arg(long = "and", value_enum, default_value_t = AndArg::Prod)]
+    pub and: AndArg,
+}
 
 /// The fuzzy controller with the default parameters and the given AND.
 fn controller(and: AndMethod) -> (FuzzyController, VehicleParams) {

@@ -1,6 +1,7 @@
 //! The `scentswarm` command line: one module per command, each a function from
 //! its parsed arguments to a result. `main` only parses flags and prints errors.
 
+pub mod args;
 pub mod avr;
 pub mod bench;
 pub mod bench_distributed;
@@ -9,6 +10,7 @@ pub mod eval;
 pub mod export;
 pub mod fault;
 pub mod procs;
+pub mod report;
 pub mod reproduce;
 pub mod router;
 pub mod secure;
@@ -17,6 +19,7 @@ pub mod stats;
 pub mod status;
 pub mod supervise;
 pub mod sweep;
+pub mod ui;
 pub mod up;
 
 use std::process::ExitCode;

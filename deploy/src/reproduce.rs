@@ -6,10 +6,10 @@
 //! controllers under the paper's noise and a 1 s hold, seeds 1..=N. Comparisons
 //! between controllers pair runs of the same seed (same start, same noise draws).
 
-use crate::cli::ReproduceArgs;
-use crate::sim::progress_bar;
 use crate::stats::{Estimate, estimate};
+use crate::ui::progress_bar;
 use anyhow::Context;
+use clap::Args;
 use plotters::style::RGBColor;
 use rayon::prelude::*;
 use scentswarm_common::controller::ControllerKind;
@@ -23,7 +23,19 @@ use scentswarm_world::{RunMetrics, Simulation};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
+use std::path::PathBuf;
 use std::process::ExitCode;
+
+/// `scentswarm reproduce`.
+#[derive(Debug, Args)]
+pub struct ReproduceArgs {
+    /// Seeds per scenario and controller.
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u32).range(2..=100_000))]
+    pub seeds: u32,
+    /// Directory for REPORT.md and the figures.
+    #[arg(long)]
+    pub out: PathBuf,
+}
 
 /// The scenarios of the paper.
 const SCENARIOS: [&str; 2] = ["single", "multi"];

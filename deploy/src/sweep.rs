@@ -6,10 +6,10 @@
 //! separation, final distance and time to 2 m: a table (`SWEEP.md`, `sweep.csv`)
 //! and plots.
 
+use crate::report::{self, Row, csv, markdown, run_jobs};
 use crate::stats::mean;
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
-use rayon::prelude::*;
 use scentswarm_common::controller::ControllerKind;
 use scentswarm_common::faults::FaultSpec;
 use scentswarm_common::scenario::{Overrides, Scenario};
@@ -18,7 +18,7 @@ use scentswarm_world::metrics::Summary;
 use scentswarm_world::plot::{Chart, Mark, Series, write_chart};
 use scentswarm_world::record::NullRecorder;
 use scentswarm_world::scenario_args::{ControllerArg, load};
-use std::fmt::Write as _;
+use serde::Serialize;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -79,21 +79,18 @@ pub enum BurstArg {
     On,
 }
 
-/// One point of the sweep, over its seeds.
+/// One point of the sweep (a controller, loss model and loss level), over its seeds.
 #[derive(Debug, Clone)]
-struct Point {
+struct LossPoint {
     controller: ControllerKind,
     burst: BurstArg,
     level: f64,
     runs: Vec<Summary>,
 }
 
-impl Point {
+impl LossPoint {
     fn success_rate(&self) -> f64 {
         100.0 * self.runs.iter().filter(|s| s.success).count() as f64 / self.runs.len() as f64
-    }
-    fn collisions(&self) -> usize {
-        self.runs.iter().map(|s| s.collisions).sum()
     }
     fn min_separation(&self) -> f64 {
         self.runs
@@ -110,28 +107,80 @@ impl Point {
                 .collect::<Vec<_>>(),
         )
     }
-    fn max_final(&self) -> f64 {
-        self.runs
-            .iter()
-            .map(|s| s.max_final_distance_m)
-            .fold(0.0, f64::max)
-    }
-    fn time_to_2m(&self) -> Option<f64> {
+    fn row(&self) -> SweepRow {
         let t: Vec<f64> = self
             .runs
             .iter()
             .filter_map(|s| s.mean_time_to_2m_s)
             .collect();
-        (!t.is_empty()).then(|| mean(&t))
-    }
-    fn stale_stops(&self) -> f64 {
-        mean(
-            &self
+        SweepRow {
+            controller: self.controller.name(),
+            loss_model: burst_name(self.burst),
+            loss: self.level,
+            success_pct: self.success_rate(),
+            collisions: self.runs.iter().map(|s| s.collisions).sum(),
+            min_separation_m: self.min_separation(),
+            mean_final_distance_m: self.mean_final(),
+            max_final_distance_m: self
                 .runs
                 .iter()
-                .map(|s| s.stale_stops as f64)
-                .collect::<Vec<_>>(),
-        )
+                .map(|s| s.max_final_distance_m)
+                .fold(0.0, f64::max),
+            time_to_2m_s: (!t.is_empty()).then(|| mean(&t)),
+            stale_stops: mean(
+                &self
+                    .runs
+                    .iter()
+                    .map(|s| s.stale_stops as f64)
+                    .collect::<Vec<_>>(),
+            ),
+        }
+    }
+}
+
+/// One line of the sweep's table (`sweep.csv` and `SWEEP.md`).
+#[derive(Debug, Clone, Serialize)]
+struct SweepRow {
+    controller: &'static str,
+    loss_model: &'static str,
+    loss: f64,
+    success_pct: f64,
+    collisions: usize,
+    min_separation_m: f64,
+    mean_final_distance_m: f64,
+    max_final_distance_m: f64,
+    time_to_2m_s: Option<f64>,
+    stale_stops: f64,
+}
+
+impl Row for SweepRow {
+    const TITLES: &'static [&'static str] = &[
+        "controller",
+        "loss model",
+        "loss",
+        "success",
+        "collisions",
+        "min separation (m)",
+        "final distance mean / max (m)",
+        "time to 2 m (s)",
+        "stale stops per run",
+    ];
+    fn cells(&self) -> Vec<String> {
+        vec![
+            self.controller.to_string(),
+            self.loss_model.to_string(),
+            format!("{:.0}%", 100.0 * self.loss),
+            format!("{:.0}%", self.success_pct),
+            self.collisions.to_string(),
+            format!("{:.2}", self.min_separation_m),
+            format!(
+                "{:.2} / {:.2}",
+                self.mean_final_distance_m, self.max_final_distance_m
+            ),
+            self.time_to_2m_s
+                .map_or("—".to_string(), |t| format!("{t:.0}")),
+            format!("{:.1}", self.stale_stops),
+        ]
     }
 }
 
@@ -190,82 +239,49 @@ pub fn run(a: &SweepArgs) -> anyhow::Result<ExitCode> {
     for &c in &a.controller {
         for &b in &a.burst {
             for &l in &a.levels {
-                jobs.push((ControllerKind::from(c), b, l));
+                for k in 0..a.seeds {
+                    jobs.push((ControllerKind::from(c), b, l, k));
+                }
             }
         }
     }
-    let total = jobs.len() as u64 * a.seeds;
-    let bar = crate::sim::progress_bar(total, "runs");
-    let points: Vec<Point> = jobs
-        .par_iter()
-        .map(|&(controller, burst, level)| {
-            let runs = (0..a.seeds)
-                .map(|k| {
-                    let s = scenario_for(&base, controller, burst, level, k)?;
-                    let m = Simulation::new(&s)
-                        .run(&mut NullRecorder, &mut |_, _| {})
-                        .context("in-process run")?;
-                    bar.inc(1);
-                    Ok(m.summary)
-                })
-                .collect::<anyhow::Result<Vec<_>>>()?;
-            Ok(Point {
-                controller,
-                burst,
-                level,
-                runs,
-            })
+    let summaries = run_jobs(&jobs, "runs", |&(controller, burst, level, k)| {
+        let s = scenario_for(&base, controller, burst, level, k)?;
+        let m = Simulation::new(&s)
+            .run(&mut NullRecorder, &mut |_, _| {})
+            .context("in-process run")?;
+        Ok(m.summary)
+    })?;
+    let points: Vec<LossPoint> = jobs
+        .chunks(a.seeds as usize)
+        .zip(summaries.chunks(a.seeds as usize))
+        .map(|(j, runs)| LossPoint {
+            controller: j[0].0,
+            burst: j[0].1,
+            level: j[0].2,
+            runs: runs.to_vec(),
         })
-        .collect::<anyhow::Result<_>>()?;
-    bar.finish_and_clear();
+        .collect();
+    let rows: Vec<SweepRow> = points.iter().map(LossPoint::row).collect();
+    let md = format!(
+        "# Loss sweep: `{}`, {} seeds per point\n\nLoss on both directions of every vehicle; burst = Gilbert–Elliott with mean bad burst {BURST_MEAN_LENGTH} messages and the same long-run loss. Success as spec §4 defines it (no collision, mean final distance ≤ 25% of the mean initial distance). Min separation: least over the seeds. Final distance: mean over seeds of the mean, and the largest. Time to 2 m: mean over seeds of the mean over the vehicles that got there.\n\n{}",
+        base.name,
+        a.seeds,
+        markdown(&rows)
+    );
+    report::write(&a.out, "SWEEP.md", &md)?;
+    report::write(&a.out, "sweep.csv", &csv(&rows)?)?;
+    write_plots(a, &points)?;
+    print!("{md}");
+    println!(
+        "\nwritten: {}/SWEEP.md, sweep.csv, sweep_*.svg/png",
+        a.out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
 
-    let mut md = format!(
-        "# Loss sweep: `{}`, {} seeds per point\n\nLoss on both directions of every vehicle; burst = Gilbert–Elliott with mean bad burst {BURST_MEAN_LENGTH} messages and the same long-run loss. Success as spec §4 defines it (no collision, mean final distance ≤ 25% of the mean initial distance). Min separation: least over the seeds. Final distance: mean over seeds of the mean, and the largest. Time to 2 m: mean over seeds of the mean over the vehicles that got there.\n\n",
-        base.name, a.seeds
-    );
-    md.push_str("| controller | loss model | loss | success | collisions | min separation (m) | final distance mean / max (m) | time to 2 m (s) | stale stops per run |\n|---|---|---|---|---|---|---|---|---|\n");
-    let mut csv = String::from(
-        "controller,loss_model,loss,success_pct,collisions,min_separation_m,mean_final_distance_m,max_final_distance_m,time_to_2m_s,stale_stops\n",
-    );
-    for p in &points {
-        let t2 = p
-            .time_to_2m()
-            .map_or("—".to_string(), |t| format!("{t:.0}"));
-        let _ = writeln!(
-            md,
-            "| {} | {} | {:.0}% | {:.0}% | {} | {:.2} | {:.2} / {:.2} | {} | {:.1} |",
-            p.controller,
-            burst_name(p.burst),
-            100.0 * p.level,
-            p.success_rate(),
-            p.collisions(),
-            p.min_separation(),
-            p.mean_final(),
-            p.max_final(),
-            t2,
-            p.stale_stops()
-        );
-        let _ = writeln!(
-            csv,
-            "{},{},{},{},{},{},{},{},{},{}",
-            p.controller,
-            burst_name(p.burst),
-            p.level,
-            p.success_rate(),
-            p.collisions(),
-            p.min_separation(),
-            p.mean_final(),
-            p.max_final(),
-            p.time_to_2m().map_or(String::new(), |t| t.to_string()),
-            p.stale_stops()
-        );
-    }
-    let write = |name: &str, text: &str| {
-        let path = a.out.join(name);
-        std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))
-    };
-    write("SWEEP.md", &md)?;
-    write("sweep.csv", &csv)?;
+/// The sweep's charts: success, final distance and minimum separation against loss.
+fn write_plots(a: &LossArgs, points: &[LossPoint]) -> anyhow::Result<()> {
     let palette = |c: ControllerKind, b: BurstArg| {
         use plotters::style::RGBColor;
         match (c, b) {
@@ -282,19 +298,19 @@ pub fn run(a: &SweepArgs) -> anyhow::Result<ExitCode> {
             "sweep_success",
             "success rate against loss",
             "success (%)",
-            Point::success_rate as fn(&Point) -> f64,
+            LossPoint::success_rate as fn(&LossPoint) -> f64,
         ),
         (
             "sweep_final_distance",
             "mean final distance against loss",
             "mean final distance (m)",
-            Point::mean_final,
+            LossPoint::mean_final,
         ),
         (
             "sweep_min_separation",
             "minimum separation against loss",
             "min separation (m)",
-            Point::min_separation,
+            LossPoint::min_separation,
         ),
     ] {
         let mut chart = Chart::new(title, "loss per message, each direction (%)", y);
@@ -323,10 +339,5 @@ pub fn run(a: &SweepArgs) -> anyhow::Result<ExitCode> {
         chart.fit();
         write_chart(&a.out.join(name), &chart)?;
     }
-    print!("{md}");
-    println!(
-        "\nwritten: {}/SWEEP.md, sweep.csv, sweep_*.svg/png",
-        a.out.display()
-    );
-    Ok(ExitCode::SUCCESS)
+    Ok(())
 }

@@ -6,8 +6,8 @@
 
 use crate::procs;
 use crate::secure::{self, SecureFiles};
-use crate::sim::{progress_bar, summary_text};
 use crate::supervise::{self, Chaos, RestartPolicy, Supervisor};
+use crate::ui::{progress_bar, summary_text};
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use scentswarm_common::access::Identity;
