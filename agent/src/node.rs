@@ -1,14 +1,15 @@
-//! The agent's life: spawn record, liveliness token, state queryable, and the
-//! Sense → controller → Cmd loop.
+//! The agent's life: spawn record, state queryable, link (subscriber,
+//! publisher, liveliness token), and the Sense → controller → Cmd loop. What
+//! to do with each Sense is the protocol's [`Responder`]; this module is only
+//! the adapter to Zenoh.
 
-use crate::state::{AgentState, CmdJson, Counters, SenseJson, ekf_of};
+use crate::state::ekf_of;
 use scentswarm_common::keys::{self, RunName};
+use scentswarm_common::protocol::{AgentState, CmdReport, Received, Responder, SenseReport};
 use scentswarm_common::scenario::VehicleId;
 use scentswarm_common::spawn::SpawnRecord;
-use scentswarm_common::wire::{self, Cmd, Sense, WIRE_VERSION};
-use scentswarm_common::{Measurement, NeighbourContact, angle};
 use std::future::Future;
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Duration;
 use zenoh::Wait;
 use zenoh::bytes::Encoding;
@@ -20,11 +21,6 @@ pub struct AgentOptions {
     pub run: RunName,
     /// Its vehicle.
     pub id: VehicleId,
-}
-
-/// Why a spawn record could not be used.
-fn parse_spawn(bytes: &[u8], id: VehicleId) -> anyhow::Result<SpawnRecord> {
-    Ok(SpawnRecord::decode(bytes, id)?)
 }
 
 /// Asks the world for the spawn record until it answers with a valid one.
@@ -42,9 +38,9 @@ pub async fn fetch_spawn(
             .map_err(|e| anyhow::anyhow!("query {key}: {e}"))?;
         while let Ok(reply) = replies.recv_async().await {
             match reply.result() {
-                Ok(sample) => match parse_spawn(&sample.payload().to_bytes(), o.id) {
+                Ok(sample) => match SpawnRecord::decode(&sample.payload().to_bytes(), o.id) {
                     Ok(r) => return Ok(r),
-                    Err(e) => tracing::warn!("{key}: {e:#}"),
+                    Err(e) => tracing::warn!("{key}: {e}"),
                 },
                 Err(e) => tracing::warn!(
                     "{key}: the world refused: {:?}",
@@ -94,23 +90,31 @@ async fn declare_link(session: &zenoh::Session, o: &AgentOptions) -> anyhow::Res
     })
 }
 
-/// Checks a decoded Sense for this vehicle and turns it into a measurement.
-fn measurement_of(s: &Sense, id: VehicleId) -> Result<Measurement, &'static str> {
-    if s.id != id.0 {
-        return Err("for another vehicle");
-    }
-    let contact = match s.contact {
-        Some((r, a)) if r > 0.0 => Some(NeighbourContact {
-            range_m: r,
-            bearing: angle::wrap_two_pi(a),
-        }),
-        Some(_) => return Err("range not positive"),
-        None => None,
-    };
-    Ok(Measurement {
-        goal_bearing: angle::wrap_two_pi(s.goal_bearing),
-        contact,
-    })
+/// Serves the agent's state on `agent/{id}/state`.
+async fn serve_state(
+    session: &zenoh::Session,
+    o: &AgentOptions,
+    state: &Arc<Mutex<AgentState>>,
+) -> anyhow::Result<zenoh::query::Queryable<()>> {
+    let key = keys::agent_state(&o.run, o.id);
+    let (shared, reply_key) = (Arc::clone(state), key.clone());
+    session
+        .declare_queryable(&key)
+        .callback(move |query| {
+            let json = {
+                let st = shared.lock().unwrap_or_else(PoisonError::into_inner);
+                serde_json::to_vec(&*st).unwrap_or_default()
+            };
+            if let Err(e) = query
+                .reply(&reply_key, json)
+                .encoding(Encoding::APPLICATION_JSON)
+                .wait()
+            {
+                tracing::warn!("reply on {reply_key}: {e}");
+            }
+        })
+        .await
+        .map_err(|e| anyhow::anyhow!("declare {key}: {e}"))
 }
 
 /// Runs the agent until `shutdown` resolves.
@@ -126,7 +130,6 @@ pub async fn run(
     };
     tracing::info!("vehicle {} runs the {} controller", o.id, spawn.controller);
     let (law, mut controller) = spawn.controller();
-
     let state = Arc::new(Mutex::new(AgentState {
         run: o.run.to_string(),
         id: o.id.0,
@@ -134,111 +137,45 @@ pub async fn run(
         last_sense: None,
         last_cmd: None,
         ekf: ekf_of(&controller),
-        counters: Counters::default(),
+        counters: Default::default(),
     }));
-
-    let state_key = keys::agent_state(&o.run, o.id);
-    let shared = Arc::clone(&state);
-    let reply_key = state_key.clone();
-    let _queryable = session
-        .declare_queryable(&state_key)
-        .callback(move |query| {
-            let json = match shared.lock() {
-                Ok(s) => serde_json::to_vec(&*s).unwrap_or_default(),
-                Err(_) => b"{}".to_vec(),
-            };
-            if let Err(e) = query
-                .reply(&reply_key, json)
-                .encoding(Encoding::APPLICATION_JSON)
-                .wait()
-            {
-                tracing::warn!("reply on {reply_key}: {e}");
-            }
-        })
-        .await
-        .map_err(|e| anyhow::anyhow!("declare {state_key}: {e}"))?;
-    let Link {
-        cmd_key,
-        publisher,
-        subscriber,
-        _token,
-    } = declare_link(&session, &o).await?;
-
-    let mut last_tick: Option<u64> = None;
-    let mut last_cmd: Option<Vec<u8>> = None;
+    let _queryable = serve_state(&session, &o, &state).await?;
+    let link = declare_link(&session, &o).await?;
+    let mut responder = Responder::new(o.id);
     loop {
         let sample = tokio::select! {
-            s = subscriber.recv_async() => match s {
+            s = link.subscriber.recv_async() => match s {
                 Ok(s) => s,
                 Err(_) => break,
             },
             () = &mut shutdown => break,
         };
-        // Checks and counts under the state lock; never across the publish below.
-        let checked = {
-            let mut st = state
-                .lock()
-                .map_err(|_| anyhow::anyhow!("agent state poisoned"))?;
-            st.counters.received += 1;
-            match wire::decode::<Sense>(&sample.payload().to_bytes()) {
-                Err(e) => {
-                    st.counters.rejected += 1;
-                    tracing::debug!("rejected Sense: {e}");
-                    None
-                }
-                Ok(sense) => match measurement_of(&sense, o.id) {
-                    Err(why) => {
-                        st.counters.rejected += 1;
-                        tracing::debug!("rejected Sense for tick {}: {why}", sense.tick);
-                        None
-                    }
-                    Ok(_) if last_tick.is_some_and(|t| sense.tick < t) => {
-                        st.counters.out_of_order += 1;
-                        None
-                    }
-                    Ok(_) if last_tick == Some(sense.tick) => {
-                        st.counters.replayed += 1;
-                        Some(None)
-                    }
-                    Ok(m) => Some(Some((sense, m))),
-                },
+        let bytes = sample.payload().to_bytes();
+        let (reply, fresh) = match responder.receive(&bytes) {
+            Received::Fresh { sense, measurement } => {
+                let u = law.command(&mut controller, &measurement);
+                (responder.answer(&sense, u).to_vec(), Some(sense))
             }
-        };
-        let (sense, m) = match checked {
-            None => continue,
             // Asked again for the tick last answered: the same answer again.
-            Some(None) => {
-                if let Some(b) = &last_cmd
-                    && let Err(e) = publisher.put(b.clone()).await
-                {
-                    tracing::warn!("publish {cmd_key}: {e}");
-                }
+            Received::Repeat(b) => (b.to_vec(), None),
+            Received::Dropped => {
+                state
+                    .lock()
+                    .unwrap_or_else(PoisonError::into_inner)
+                    .counters = responder.counters();
                 continue;
             }
-            Some(Some(x)) => x,
         };
-        last_tick = Some(sense.tick);
-        let u = law.command(&mut controller, &m);
-        let cmd = Cmd {
-            version: WIRE_VERSION,
-            id: o.id.0,
-            tick: sense.tick,
-            u1: u.left,
-            u2: u.right,
-        };
-        let bytes = wire::encode(&cmd);
-        last_cmd = Some(bytes.clone());
-        if let Err(e) = publisher.put(bytes).await {
-            tracing::warn!("publish {cmd_key}: {e}");
-            continue;
+        if let Err(e) = link.publisher.put(reply).await {
+            tracing::warn!("publish {}: {e}", link.cmd_key);
         }
-        let mut st = state
-            .lock()
-            .map_err(|_| anyhow::anyhow!("agent state poisoned"))?;
-        st.counters.answered += 1;
-        st.last_sense = Some(SenseJson::from(&sense));
-        st.last_cmd = Some(CmdJson::from(&cmd));
-        st.ekf = ekf_of(&controller);
+        let mut st = state.lock().unwrap_or_else(PoisonError::into_inner);
+        st.counters = responder.counters();
+        if let Some(sense) = fresh {
+            st.last_sense = Some(SenseReport::from(&sense));
+            st.last_cmd = responder.last_cmd().map(CmdReport::from);
+            st.ekf = ekf_of(&controller);
+        }
     }
     tracing::info!("vehicle {} stops", o.id);
     Ok(())
@@ -253,18 +190,13 @@ pub async fn echo(
     shutdown: impl Future<Output = ()>,
 ) -> anyhow::Result<()> {
     tokio::pin!(shutdown);
-    let Link {
-        cmd_key,
-        publisher,
-        subscriber,
-        _token,
-    } = declare_link(&session, &o).await?;
+    let link = declare_link(&session, &o).await?;
     loop {
         tokio::select! {
-            s = subscriber.recv_async() => match s {
+            s = link.subscriber.recv_async() => match s {
                 Ok(sample) => {
-                    if let Err(e) = publisher.put(sample.payload().clone()).await {
-                        tracing::warn!("publish {cmd_key}: {e}");
+                    if let Err(e) = link.publisher.put(sample.payload().clone()).await {
+                        tracing::warn!("publish {}: {e}", link.cmd_key);
                     }
                 }
                 Err(_) => break,
@@ -273,39 +205,4 @@ pub async fn echo(
         }
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn foreign_or_impossible_senses_are_refused() {
-        let good = Sense {
-            version: WIRE_VERSION,
-            id: 4,
-            tick: 1,
-            t: 1.0,
-            goal_bearing: 7.0,
-            contact: Some((2.0, -1.0)),
-        };
-        let m = measurement_of(&good, VehicleId(4)).expect("valid");
-        assert!((0.0..std::f64::consts::TAU).contains(&m.goal_bearing));
-        assert!(measurement_of(&good, VehicleId(5)).is_err());
-        let zero = Sense {
-            contact: Some((0.0, 1.0)),
-            ..good
-        };
-        assert!(measurement_of(&zero, VehicleId(4)).is_err());
-    }
-
-    #[test]
-    fn spawn_records_are_checked() {
-        let s = scentswarm_common::scenario::builtin::multi();
-        let r = SpawnRecord::of(&s, VehicleId(2)).expect("exists");
-        let json = serde_json::to_vec(&r).expect("json");
-        assert!(parse_spawn(&json, VehicleId(2)).is_ok());
-        assert!(parse_spawn(&json, VehicleId(3)).is_err());
-        assert!(parse_spawn(b"{\"id\": 2}", VehicleId(2)).is_err());
-    }
 }

@@ -40,8 +40,12 @@ pub struct World {
     points: Vec<Point>,
     held: Vec<WheelSpeeds>,
     noise: Vec<NoiseStream>,
+    /// This sample's measurements (taken again at the next sample's sensing,
+    /// so a checkpoint, written between samples, leaves them out).
+    #[serde(skip)]
     measurements: Vec<Measurement>,
     /// Index of the neighbour each vehicle sensed this sample (ground truth).
+    #[serde(skip)]
     neighbours: Vec<Option<u32>>,
     failsafe: Failsafe,
     #[serde(skip)]

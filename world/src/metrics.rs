@@ -56,6 +56,7 @@ struct VehicleAcc {
     initial: f64,
     current: f64,
     toward_goal: (f64, f64),
+    #[serde(with = "fixed_size")]
     arrival: Option<f64>,
     path: f64,
     turn: f64,
@@ -76,6 +77,7 @@ struct VehicleAcc {
 pub struct MetricsAccumulator {
     goal: Point,
     vehicles: Vec<VehicleAcc>,
+    #[serde(with = "fixed_size")]
     min_separation: Option<f64>,
     collided_pairs: BTreeSet<(u32, u32)>,
     collision_events: u64,
@@ -89,6 +91,22 @@ pub struct RunMetrics {
     pub summary: Summary,
     /// Per-vehicle figures, in scenario order, with ids.
     pub vehicles: Vec<(u32, VehicleMetrics)>,
+}
+
+/// An `Option<f64>` as a presence flag and a value, whether present or not: the
+/// world's checkpoint then has the same size on the first sample as on the
+/// millionth (a vehicle's arrival must not make it grow).
+mod fixed_size {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+        (v.is_some(), v.unwrap_or(0.0)).serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+        let (present, x) = <(bool, f64)>::deserialize(d)?;
+        Ok(present.then_some(x))
+    }
 }
 
 /// a / b, or 0 when b is 0.

@@ -55,13 +55,14 @@ fn sensing_ties_go_to_the_lowest_id() {
     let (id, bearing) = sensed_by_the_middle(2, 1);
     assert_eq!(id, 1, "south has the lower id");
     assert!(
-        (bearing + FRAC_PI_2).abs() < 1e-12,
-        "south is 90° right: {bearing}"
+        (bearing - 3.0 * FRAC_PI_2).abs() < 1e-12,
+        "south is 90° right (270°): {bearing}"
     );
 }
 
-/// The encoded checkpoint of 100 vehicles of `random` after `samples` samples.
-fn checkpoint_bytes(samples: u64) -> usize {
+/// The encoded checkpoint of 100 vehicles of `random` after `samples` samples,
+/// and how many pairs of vehicles have collided by then.
+fn checkpoint_bytes(samples: u64) -> (usize, usize) {
     let mut s: Scenario = builtin::random(100).expect("random scenario");
     s.apply(&Overrides {
         duration_s: Some(20_000.0),
@@ -73,11 +74,12 @@ fn checkpoint_bytes(samples: u64) -> usize {
         stepper.step(&mut agents, &mut NullRecorder).expect("step");
     }
     assert_eq!(stepper.next_tick(), samples);
+    let pairs = stepper.metrics().summary.collisions;
     let ids: Vec<u32> = s.vehicles.iter().map(|v| v.id.0).collect();
     let run: RunName = "ckpt".parse().expect("run name");
     let intake = CommandIntake::new(run.clone(), &ids, s.params.v_max_m_s, false);
     let toml = scentswarm_common::scenario::file::to_toml(&s);
-    Checkpoint {
+    let bytes = Checkpoint {
         run: run.as_str(),
         scenario_toml: toml.as_str(),
         stepper: &stepper,
@@ -90,13 +92,22 @@ fn checkpoint_bytes(samples: u64) -> usize {
         events_len: 0,
     }
     .encode()
-    .expect("encode")
-    .len()
+    .expect("encode");
+    (bytes.len(), pairs)
 }
 
+/// Nothing in the checkpoint grows with the number of samples: not the paths
+/// (read back from trajectory.csv on resume), not the round trips (each world
+/// process measures its own), not a vehicle's arrival (a fixed-size field). The
+/// one thing that grows is the set of pairs that ever collided (8 bytes a pair,
+/// at most N(N−1)/2): the metrics count distinct colliding pairs.
 #[test]
 fn the_checkpoint_does_not_grow_with_the_run() {
-    let (short, long) = (checkpoint_bytes(100), checkpoint_bytes(10_000));
-    eprintln!("checkpoint of 100 vehicles: {short} B after 100 samples, {long} B after 10 000");
-    assert_eq!(short, long);
+    let ((short, pairs_short), (long, pairs_long)) =
+        (checkpoint_bytes(100), checkpoint_bytes(10_000));
+    eprintln!(
+        "checkpoint of 100 vehicles: {short} B after 100 samples ({pairs_short} colliding pairs), \
+         {long} B after 10 000 ({pairs_long} pairs)"
+    );
+    assert_eq!(long - 8 * pairs_long, short - 8 * pairs_short);
 }
