@@ -14,13 +14,14 @@ use scentswarm_common::access::Identity;
 use scentswarm_common::keys::{self, RunName};
 use scentswarm_common::protocol::WorldState;
 use scentswarm_common::scenario::file::to_toml;
+use scentswarm_common::scenario::{Scenario, VehicleId};
 use scentswarm_net::query::get_one;
 use scentswarm_net::runtime::{self, LEAN_ZENOH_RUNTIME};
 use scentswarm_net::session::{self, ClientOptions};
 use scentswarm_world::RunMetrics;
 use scentswarm_world::scenario_args::{self, ScenarioArgs};
 use std::path::{Path, PathBuf};
-use std::process::{Child, ExitCode};
+use std::process::{Child, ExitCode, ExitStatus};
 use std::time::{Duration, Instant};
 
 /// The clock of a distributed run.
@@ -189,8 +190,22 @@ async fn wait_port(port: u16, world: &mut Child, log: &Path) -> anyhow::Result<(
     }
 }
 
-/// Runs `up`.
-pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
+/// What `up` settles before anything starts.
+struct Plan {
+    scenario: Scenario,
+    out: PathBuf,
+    logs: PathBuf,
+    scenario_file: PathBuf,
+    endpoint: String,
+    secure: Option<SecureFiles>,
+    rest_on: bool,
+    world_bin: PathBuf,
+    agent_bin: PathBuf,
+}
+
+/// Checks the flags, writes the run directory's scenario (and credentials),
+/// and refuses a port in use, all before any process starts.
+fn prepare(a: &UpArgs) -> anyhow::Result<Plan> {
     let scenario = scenario_args::resolve(&a.scenario)?;
     anyhow::ensure!(
         a.speed.is_finite() && a.speed > 0.0,
@@ -215,20 +230,16 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
     let endpoint = format!("tcp/127.0.0.1:{}", a.port);
     let secure = if a.secure {
         let ids: Vec<_> = scenario.vehicles.iter().map(|v| v.id).collect();
-        let files = secure::write(
+        Some(secure::write(
             &out.join("secure"),
             &a.run,
             &ids,
             std::slice::from_ref(&endpoint),
             std::slice::from_ref(&endpoint),
-        )?;
-        Some(files)
+        )?)
     } else {
         None
     };
-    let rest_on = secure.is_none() && !a.rest.eq_ignore_ascii_case("none");
-    let world_bin = procs::beside("world")?;
-    let agent_bin = procs::beside("agent")?;
     // A port in use is one clear sentence, before anything starts.
     if std::net::TcpListener::bind(("127.0.0.1", a.port)).is_err() {
         bail!(
@@ -236,147 +247,206 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
             a.port
         );
     }
+    Ok(Plan {
+        rest_on: secure.is_none() && !a.rest.eq_ignore_ascii_case("none"),
+        world_bin: procs::beside("world")?,
+        agent_bin: procs::beside("agent")?,
+        scenario,
+        out,
+        logs,
+        scenario_file,
+        endpoint,
+        secure,
+    })
+}
+
+/// How to start (and restart) the agent of a vehicle.
+fn agent_spawner(a: &UpArgs, plan: &Plan) -> anyhow::Result<supervise::Spawner> {
+    let zr = std::env::var("ZENOH_RUNTIME").unwrap_or_else(|_| LEAN_ZENOH_RUNTIME.to_string());
+    runtime::check_zenoh_runtime(&zr)?;
+    let agent_files: Vec<(VehicleId, Option<PathBuf>)> = plan
+        .scenario
+        .vehicles
+        .iter()
+        .map(|v| {
+            let f = plan.secure.as_ref();
+            (v.id, f.map(|f| f.client_config(Identity::Agent(v.id))))
+        })
+        .collect();
+    let (run_name, logs_dir, endpoint) =
+        (a.run.to_string(), plan.logs.clone(), plan.endpoint.clone());
+    let agent_bin = plan.agent_bin.clone();
+    Ok(Box::new(move |id| {
+        let mut args = vec![
+            "--run".into(),
+            run_name.clone(),
+            "--id".into(),
+            id.to_string(),
+            "--connect".into(),
+            endpoint.clone(),
+        ];
+        if let Some((_, Some(f))) = agent_files.iter().find(|(v, _)| *v == id) {
+            args.extend(["--zenoh-config".into(), arg(f)?]);
+        }
+        let log = logs_dir.join(format!("agent-{id}.log"));
+        procs::spawn(&agent_bin, &args, &[("ZENOH_RUNTIME", &zr)], Some(&log))
+    }))
+}
+
+/// The lines `up` prints before the progress bar.
+fn header(a: &UpArgs, plan: &Plan, agents: usize) {
+    eprintln!(
+        "run '{}': {agents} agents, {} clock; live state: swarm/{}/**{}",
+        a.run,
+        match a.clock {
+            ClockArg::Lockstep => "lockstep".to_string(),
+            ClockArg::Realtime => format!("realtime ×{}", a.speed),
+        },
+        a.run,
+        if plan.rest_on {
+            format!(", REST on http://{}", a.rest)
+        } else {
+            String::new()
+        }
+    );
+    if let Some(f) = &plan.secure {
+        eprintln!(
+            "secure: users and access rules in {} (mode 0600); look with --zenoh-config {}, change faults with --zenoh-config {}",
+            f.dir.display(),
+            f.client_config(Identity::Observer).display(),
+            f.client_config(Identity::Operator).display()
+        );
+    }
+}
+
+/// Watches the run until the world exits or the shutdown signal comes: restarts
+/// agents, runs the nemesis, logs what the supervisor did, shows progress.
+/// Returns the world's exit status and whether the run was interrupted.
+async fn watch(
+    a: &UpArgs,
+    plan: &Plan,
+    world: &mut Child,
+    agents: &mut Supervisor,
+) -> anyhow::Result<(ExitStatus, bool)> {
+    let mut chaos = a
+        .chaos
+        .map(|ChaosArg::KillAgents| Chaos::new(a.every, a.count as usize, a.chaos_seed));
+    let supervisor_log = plan.logs.join("supervisor.log");
+    let observer = session::open_client(&ClientOptions {
+        connect: vec![plan.endpoint.clone()],
+        config_file: plan
+            .secure
+            .as_ref()
+            .map(|f| f.client_config(Identity::Observer)),
+        open_timeout: Some(Duration::from_secs(5)),
+    })
+    .await;
+    let bar = progress_bar(plan.scenario.sample_count() + 1, "samples");
+    let stop = scentswarm_net::shutdown_signal();
+    tokio::pin!(stop);
+    let ended = loop {
+        if let Some(st) = world.try_wait()? {
+            break (st, false);
+        }
+        tokio::select! {
+            () = &mut stop => {
+                bar.set_message("stopping");
+                let st = procs::stop(world, Duration::from_secs(15));
+                break (st.unwrap_or_default(), true);
+            }
+            () = tokio::time::sleep(Duration::from_millis(250)) => {}
+        }
+        let mut said = agents.poll();
+        if let Some(c) = &mut chaos {
+            let victims = c.tick(agents);
+            if !victims.is_empty() {
+                let list: Vec<String> = victims.iter().map(ToString::to_string).collect();
+                said.push(format!(
+                    "chaos: killed agents {} with SIGKILL",
+                    list.join(", ")
+                ));
+            }
+        }
+        for line in said {
+            bar.println(&line);
+            let _ = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(&supervisor_log)
+                .and_then(|mut f| {
+                    std::io::Write::write_all(&mut f, format!("{line}\n").as_bytes())
+                });
+        }
+        if let Ok(s) = &observer
+            && let Ok(Some(state)) =
+                get_one::<WorldState>(s, &keys::world_state(&a.run), Duration::from_millis(500))
+                    .await
+        {
+            bar.set_position(state.tick);
+            bar.set_message(progress_line(&state));
+        }
+    };
+    bar.finish_and_clear();
+    if let Ok(s) = observer {
+        let _ = s.close().await;
+    }
+    Ok(ended)
+}
+
+/// The summary and the exit code, from the world's records and exit status.
+fn conclude(plan: &Plan, status: ExitStatus, interrupted: bool) -> anyhow::Result<ExitCode> {
+    let metrics: Option<RunMetrics> = std::fs::read_to_string(plan.out.join("metrics.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
+    if let Some(m) = &metrics {
+        print!("{}", summary_text(m));
+    }
+    println!("run directory: {}", plan.out.display());
+    if interrupted || status.code() == Some(130) {
+        eprintln!("interrupted: the records cover the samples taken");
+        return Ok(ExitCode::from(130));
+    }
+    if !status.success() {
+        bail!(
+            "the world failed ({status}):\n{}",
+            tail(&plan.logs.join("world.log"), 10)
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs `up`.
+pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
+    let plan = prepare(a)?;
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
         .build()?;
     rt.block_on(async {
-        let world_log = logs.join("world.log");
+        let world_log = plan.logs.join("world.log");
         let mut world = procs::spawn(
-            &world_bin,
-            &world_args(a, &scenario_file, &out, secure.as_ref())?,
+            &plan.world_bin,
+            &world_args(a, &plan.scenario_file, &plan.out, plan.secure.as_ref())?,
             &[],
             Some(&world_log),
         )?;
-        if let Err(e) = wait_port(a.port, &mut world, &world_log).await {
-            procs::stop(&mut world, Duration::from_secs(5));
-            return Err(e);
-        }
-        let zr = std::env::var("ZENOH_RUNTIME").unwrap_or_else(|_| LEAN_ZENOH_RUNTIME.to_string());
-        runtime::check_zenoh_runtime(&zr)?;
-        let agent_files: Vec<(scentswarm_common::scenario::VehicleId, Option<PathBuf>)> = scenario
-            .vehicles
-            .iter()
-            .map(|v| (v.id, secure.as_ref().map(|f| f.client_config(Identity::Agent(v.id)))))
-            .collect();
-        let (run_name, logs_dir, zr_env, endpoint_s) =
-            (a.run.to_string(), logs.clone(), zr.clone(), endpoint.clone());
-        let spawn: supervise::Spawner = Box::new(move |id| {
-            let mut args = vec![
-                "--run".into(),
-                run_name.clone(),
-                "--id".into(),
-                id.to_string(),
-                "--connect".into(),
-                endpoint_s.clone(),
-            ];
-            if let Some((_, Some(f))) = agent_files.iter().find(|(v, _)| *v == id) {
-                args.extend(["--zenoh-config".into(), arg(f)?]);
-            }
-            let log = logs_dir.join(format!("agent-{id}.log"));
-            procs::spawn(&agent_bin, &args, &[("ZENOH_RUNTIME", &zr_env)], Some(&log))
-        });
-        let ids: Vec<_> = scenario.vehicles.iter().map(|v| v.id).collect();
-        let mut agents = match Supervisor::start(a.restart, &ids, spawn) {
+        let started = match wait_port(a.port, &mut world, &world_log).await {
+            Ok(()) => agent_spawner(a, &plan).and_then(|spawn| {
+                let ids: Vec<_> = plan.scenario.vehicles.iter().map(|v| v.id).collect();
+                Supervisor::start(a.restart, &ids, spawn)
+            }),
+            Err(e) => Err(e),
+        };
+        let mut agents = match started {
             Ok(s) => s,
             Err(e) => {
                 procs::stop(&mut world, Duration::from_secs(5));
                 return Err(e);
             }
         };
-        let mut chaos = a
-            .chaos
-            .map(|ChaosArg::KillAgents| Chaos::new(a.every, a.count as usize, a.chaos_seed));
-        let supervisor_log = logs.join("supervisor.log");
-        let observer = session::open_client(&ClientOptions {
-            connect: vec![endpoint.clone()],
-            config_file: secure.as_ref().map(|f| f.client_config(Identity::Observer)),
-            open_timeout: Some(Duration::from_secs(5)),
-        })
-        .await;
-        let bar = progress_bar(scenario.sample_count() + 1, "samples");
-        eprintln!(
-            "run '{}': {} agents, {} clock; live state: swarm/{}/**{}",
-            a.run,
-            agents.running(),
-            match a.clock {
-                ClockArg::Lockstep => "lockstep".to_string(),
-                ClockArg::Realtime => format!("realtime ×{}", a.speed),
-            },
-            a.run,
-            if rest_on {
-                format!(", REST on http://{}", a.rest)
-            } else {
-                String::new()
-            }
-        );
-        if let Some(f) = &secure {
-            eprintln!(
-                "secure: users and access rules in {} (mode 0600); look with --zenoh-config {}, change faults with --zenoh-config {}",
-                f.dir.display(),
-                f.client_config(Identity::Observer).display(),
-                f.client_config(Identity::Operator).display()
-            );
-        }
-        let stop = scentswarm_net::shutdown_signal();
-        tokio::pin!(stop);
-        let mut was_interrupted = false;
-        let status = loop {
-            if let Some(st) = world.try_wait()? {
-                break st;
-            }
-            tokio::select! {
-                () = &mut stop => {
-                    was_interrupted = true;
-                    bar.set_message("stopping");
-                    let st = procs::stop(&mut world, Duration::from_secs(15));
-                    break st.unwrap_or_default();
-                }
-                () = tokio::time::sleep(Duration::from_millis(250)) => {}
-            }
-            let mut said = agents.poll();
-            if let Some(c) = &mut chaos {
-                let victims = c.tick(&mut agents);
-                if !victims.is_empty() {
-                    let list: Vec<String> = victims.iter().map(ToString::to_string).collect();
-                    said.push(format!("chaos: killed agents {} with SIGKILL", list.join(", ")));
-                }
-            }
-            for line in said {
-                bar.println(&line);
-                let _ = std::fs::OpenOptions::new()
-                    .create(true)
-                    .append(true)
-                    .open(&supervisor_log)
-                    .and_then(|mut f| std::io::Write::write_all(&mut f, format!("{line}\n").as_bytes()));
-            }
-            if let Ok(s) = &observer
-                && let Ok(Some(state)) = get_one::<WorldState>(s, &keys::world_state(&a.run), Duration::from_millis(500)).await
-            {
-                bar.set_position(state.tick);
-                bar.set_message(progress_line(&state));
-            }
-        };
-        bar.finish_and_clear();
-        if let Ok(s) = observer {
-            let _ = s.close().await;
-        }
+        header(a, &plan, agents.running());
+        let (status, interrupted) = watch(a, &plan, &mut world, &mut agents).await?;
         agents.stop_all(Duration::from_secs(5));
-        let metrics_path = out.join("metrics.json");
-        let metrics: Option<RunMetrics> = std::fs::read_to_string(&metrics_path)
-            .ok()
-            .and_then(|t| serde_json::from_str(&t).ok());
-        if let Some(m) = &metrics {
-            print!("{}", summary_text(m));
-        }
-        println!("run directory: {}", out.display());
-        if was_interrupted || status.code() == Some(130) {
-            eprintln!("interrupted: the records cover the samples taken");
-            return Ok(ExitCode::from(130));
-        }
-        if !status.success() {
-            bail!("the world failed ({status}):\n{}", tail(&world_log, 10));
-        }
-        Ok(ExitCode::SUCCESS)
+        conclude(&plan, status, interrupted)
     })
 }

@@ -14,7 +14,7 @@ use std::io;
 
 #[derive(Debug)]
 enum Agents {
-    Clean(InProcess),
+    Clean(Box<InProcess>),
     Faulty(Box<Faulty>),
 }
 
@@ -29,7 +29,7 @@ impl Simulation {
     /// A simulation at t = 0.
     pub fn new(s: &Scenario) -> Self {
         let agents = if s.faults.is_empty() {
-            Agents::Clean(InProcess::new(s))
+            Agents::Clean(Box::new(InProcess::new(s)))
         } else {
             Agents::Faulty(Box::new(Faulty::new(s)))
         };
@@ -63,7 +63,7 @@ impl Simulation {
     /// One whole sample (sense, control, record, advance).
     pub fn step(&mut self, recorder: &mut dyn Recorder) -> io::Result<()> {
         match &mut self.agents {
-            Agents::Clean(a) => self.stepper.step(a, recorder),
+            Agents::Clean(a) => self.stepper.step(a.as_mut(), recorder),
             Agents::Faulty(a) => self.stepper.step(a.as_mut(), recorder),
         }
     }

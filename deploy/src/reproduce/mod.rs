@@ -1,0 +1,215 @@
+//! `scentswarm reproduce`: the paper's experiments over many seeds, with a
+//! report that gives every metric as a mean and 95% confidence interval per
+//! controller, a verdict on each of the paper's claims, and the figures.
+//!
+//! Runs: `single` (1000 s) and `multi` (780 s) for the exact, fuzzy and Kalman
+//! controllers under the paper's noise and a 1 s hold, seeds 1..=N. Comparisons
+//! between controllers pair runs of the same seed (same start, same noise draws).
+
+mod claims;
+mod figures;
+
+use crate::report;
+use crate::stats::{Estimate, estimate};
+use anyhow::Context;
+use clap::Args;
+use scentswarm_common::controller::ControllerKind;
+use scentswarm_common::noise::NoiseModel;
+use scentswarm_common::scenario::{Overrides, Scenario, builtin};
+use scentswarm_world::metrics::Summary;
+use scentswarm_world::record::{NullRecorder, PathHistory, Recorder};
+use scentswarm_world::{RunMetrics, Simulation};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// `scentswarm reproduce`.
+#[derive(Debug, Args)]
+pub struct ReproduceArgs {
+    /// Seeds per scenario and controller.
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u32).range(2..=100_000))]
+    pub seeds: u32,
+    /// Directory for REPORT.md and the figures.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The scenarios of the paper.
+const SCENARIOS: [&str; 2] = ["single", "multi"];
+/// Bias angles of the stability sweep, degrees.
+const BIASES_DEG: [f64; 30] = [
+    0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 75.0, 80.0, 82.0, 84.0, 85.0, 86.0, 87.0, 88.0,
+    89.0, 90.0, 91.0, 92.0, 93.0, 94.0, 95.0, 96.0, 98.0, 100.0, 105.0, 110.0, 115.0, 120.0,
+];
+/// Length of each bias-sweep run, seconds.
+const SWEEP_DURATION_S: f64 = 20_000.0;
+
+fn scenario(name: &str, controller: ControllerKind, seed: u64) -> anyhow::Result<Scenario> {
+    let mut s = match name {
+        "single" => builtin::single(),
+        _ => builtin::multi(),
+    };
+    s.apply(&Overrides {
+        controller: Some(controller),
+        seed: Some(seed),
+        ..Overrides::default()
+    })?;
+    Ok(s)
+}
+
+fn run_one(s: &Scenario, keep_paths: bool) -> anyhow::Result<(RunMetrics, Option<PathHistory>)> {
+    let mut sim = Simulation::new(s);
+    if keep_paths {
+        let mut paths = PathHistory::new(usize::MAX);
+        let m = sim.run(&mut paths, &mut |_, _| {})?;
+        Ok((m, Some(paths)))
+    } else {
+        let m = sim.run(&mut NullRecorder as &mut dyn Recorder, &mut |_, _| {})?;
+        Ok((m, None))
+    }
+}
+
+/// Results of one scenario and controller, by seed.
+type Runs = BTreeMap<u64, Summary>;
+
+/// Every run's summary, seed 1's paths, and the bias sweep.
+struct Results {
+    seeds: u32,
+    runs: BTreeMap<(&'static str, ControllerKind), Runs>,
+    paths: BTreeMap<(&'static str, ControllerKind), PathHistory>,
+    sweep: Vec<(f64, f64)>,
+}
+
+impl Results {
+    fn values(
+        &self,
+        scen: &str,
+        c: ControllerKind,
+        f: &dyn Fn(&Summary) -> Option<f64>,
+    ) -> Vec<f64> {
+        self.runs
+            .iter()
+            .filter(|((s, k), _)| *s == scen && *k == c)
+            .flat_map(|(_, r)| r.values().filter_map(f))
+            .collect()
+    }
+
+    /// Per-seed differences a − b of a metric, over seeds where both have it.
+    fn paired(
+        &self,
+        scen: &'static str,
+        a: ControllerKind,
+        b: ControllerKind,
+        f: &dyn Fn(&Summary) -> Option<f64>,
+    ) -> Estimate {
+        let (ra, rb) = (&self.runs[&(scen, a)], &self.runs[&(scen, b)]);
+        let diffs: Vec<f64> = ra
+            .iter()
+            .filter_map(|(seed, sa)| Some(f(sa)? - f(rb.get(seed)?)?))
+            .collect();
+        estimate(&diffs)
+    }
+}
+
+/// Runs `reproduce`.
+pub fn run(a: &ReproduceArgs) -> anyhow::Result<ExitCode> {
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("cannot create the report directory {}", a.out.display()))?;
+    let mut jobs = Vec::new();
+    for scen in SCENARIOS {
+        for c in ControllerKind::ALL {
+            for seed in 1..=u64::from(a.seeds) {
+                jobs.push(Job::Run(scen, c, seed));
+            }
+        }
+    }
+    jobs.extend(BIASES_DEG.iter().map(|&b| Job::Bias(b)));
+    let done = report::run_jobs(&jobs, "runs", |job| match *job {
+        Job::Run(scen, c, seed) => {
+            let (m, paths) = run_one(&scenario(scen, c, seed)?, seed == 1)?;
+            Ok(Done::Run(scen, c, seed, Box::new(m.summary), paths))
+        }
+        Job::Bias(b) => {
+            let (m, _) = run_one(&bias_scenario(b)?, false)?;
+            let s = m.summary;
+            Ok(Done::Bias(
+                b,
+                s.mean_final_distance_m / s.mean_initial_distance_m,
+            ))
+        }
+    })?;
+    let mut results = Results {
+        seeds: a.seeds,
+        runs: BTreeMap::new(),
+        paths: BTreeMap::new(),
+        sweep: Vec::new(),
+    };
+    for d in done {
+        match d {
+            Done::Run(scen, c, seed, summary, paths) => {
+                results
+                    .runs
+                    .entry((scen, c))
+                    .or_default()
+                    .insert(seed, *summary);
+                if let Some(p) = paths {
+                    results.paths.insert((scen, c), p);
+                }
+            }
+            Done::Bias(b, ratio) => results.sweep.push((b, ratio)),
+        }
+    }
+    let figures = figures::write_figures(&a.out, &results)?;
+    let (text, verdicts) = claims::report_text(&results, &figures);
+    report::write(&a.out, "REPORT.md", &text)?;
+    report::write(
+        &a.out,
+        "results.csv",
+        &report::csv(&claims::metric_rows(&results))?,
+    )?;
+    report::write(
+        &a.out,
+        "verdicts.json",
+        &(serde_json::to_string_pretty(&verdicts)? + "\n"),
+    )?;
+    for v in &verdicts {
+        println!("{}", v.line());
+    }
+    println!("report: {}", a.out.join("REPORT.md").display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// One run of the report.
+enum Job {
+    /// A scenario, a controller and a seed.
+    Run(&'static str, ControllerKind, u64),
+    /// The bias sweep at this bias, degrees.
+    Bias(f64),
+}
+
+/// What a job gave.
+enum Done {
+    Run(
+        &'static str,
+        ControllerKind,
+        u64,
+        Box<Summary>,
+        Option<PathHistory>,
+    ),
+    Bias(f64, f64),
+}
+
+/// The single-vehicle scenario with the exact controller, no noise and a constant goal-bearing bias.
+pub fn bias_scenario(bias_deg: f64) -> anyhow::Result<Scenario> {
+    let mut s = builtin::single();
+    s.apply(&Overrides {
+        controller: Some(ControllerKind::Exact),
+        noise: Some(NoiseModel {
+            goal_bias_deg: bias_deg,
+            ..NoiseModel::NONE
+        }),
+        duration_s: Some(SWEEP_DURATION_S),
+        ..Overrides::default()
+    })?;
+    Ok(s)
+}
