@@ -4,6 +4,7 @@
 
 use crate::support::*;
 use nix::sys::signal::Signal;
+use scentswarm_common::faults::FaultKind;
 use scentswarm_common::scenario::builtin;
 use scentswarm_common::wire::{self, Cmd, Sense, WIRE_VERSION};
 use scentswarm_world::Simulation;
@@ -115,7 +116,7 @@ fn live_state_liveliness_and_bad_messages() {
         || {
             client
                 .world_state(&run)
-                .filter(|s| s["agents_alive"] == 3 && s["tick"].as_u64() > Some(10))
+                .filter(|s| s.agents_alive == 3 && s.tick > 10)
         },
     );
 
@@ -166,7 +167,7 @@ fn live_state_liveliness_and_bad_messages() {
         || {
             client
                 .world_state(&run)
-                .filter(|s| s["vehicles"][1]["link"]["cmd_rejected"].as_u64() >= Some(4))
+                .filter(|s| s.vehicles[1].link.cmd_rejected >= 4)
         },
     );
     wait_for(
@@ -192,7 +193,7 @@ fn live_state_liveliness_and_bad_messages() {
         || {
             client
                 .world_state(&run)
-                .filter(|s| s["agents_alive"] == 2 && s["vehicles"][2]["stale"] == true)
+                .filter(|s| s.agents_alive == 2 && s.vehicles[2].stale)
         },
     );
 
@@ -260,7 +261,7 @@ fn survives_losing_its_router(router: impl Fn(u16) -> RouterCommand) {
     wait_for("the run to get going", Duration::from_secs(30), || {
         client
             .world_state(&run)
-            .filter(|s| s["agents_alive"] == 3 && s["tick"].as_u64() > Some(20))
+            .filter(|s| s.agents_alive == 3 && s.tick > 20)
     });
     drop(client);
 
@@ -402,7 +403,7 @@ fn scentswarm_up_runs_a_swarm_and_stops_it_on_interrupt() {
     wait_for("the realtime run to start", Duration::from_secs(30), || {
         client
             .world_state(&run)
-            .filter(|s| s["phase"] == "running" && s["tick"].as_u64() > Some(2))
+            .filter(|s| s.phase == Phase::Running && s.tick > 2)
     });
     drop(client);
     up.signal(Signal::SIGINT);
@@ -525,7 +526,7 @@ fn scentswarm_fault_adds_lists_and_clears_faults_at_run_time() {
     wait_for("three agents", Duration::from_secs(30), || {
         client
             .world_state(&run)
-            .filter(|s| s["agents_alive"] == 3 && s["tick"].as_u64() > Some(5))
+            .filter(|s| s.agents_alive == 3 && s.tick > 5)
     });
     let fault = |args: &[&str]| {
         let mut a = vec!["fault"];
@@ -546,27 +547,20 @@ fn scentswarm_fault_adds_lists_and_clears_faults_at_run_time() {
     let st = wait_for(
         "vehicle 1 cut off and stopped",
         Duration::from_secs(20),
-        || {
-            client
-                .world_state(&run)
-                .filter(|s| s["vehicles"][1]["stale"] == true)
-        },
+        || client.world_state(&run).filter(|s| s.vehicles[1].stale),
     );
-    assert_eq!(st["faults"][0]["kind"], "partition");
-    assert_eq!(st["faults"][0]["active"], true);
-    assert_eq!(
-        st["vehicles"][0]["stale"], false,
-        "only vehicle 1 is cut off"
-    );
-    assert!(st["fault_counters"]["sense_dropped"].as_u64() > Some(0));
+    assert_eq!(st.faults[0].fault.kind, FaultKind::Partition);
+    assert!(st.faults[0].active);
+    assert!(!st.vehicles[0].stale, "only vehicle 1 is cut off");
+    assert!(st.fault_counters.is_some_and(|c| c.sense_dropped > 0));
     let o = fault(&["list"]);
     assert!(String::from_utf8_lossy(&o.stdout).contains("\"partition\""));
     let o = fault(&["clear"]);
     assert!(o.status.success());
     wait_for("vehicle 1 back", Duration::from_secs(20), || {
-        client.world_state(&run).filter(|s| {
-            s["vehicles"][1]["stale"] == false && s["faults"].as_array().is_some_and(Vec::is_empty)
-        })
+        client
+            .world_state(&run)
+            .filter(|s| !s.vehicles[1].stale && s.faults.is_empty())
     });
     // A malformed put is refused and counted, never applied.
     client.put(
@@ -574,9 +568,9 @@ fn scentswarm_fault_adds_lists_and_clears_faults_at_run_time() {
         b"{\"faults\":[{\"kind\":\"meteor\"}]}".to_vec(),
     );
     wait_for("the refusal counted", Duration::from_secs(10), || {
-        client.world_state(&run).filter(|s| {
-            s["fault_requests_rejected"] == 1 && s["faults"].as_array().is_some_and(Vec::is_empty)
-        })
+        client
+            .world_state(&run)
+            .filter(|s| s.fault_requests_rejected == 1 && s.faults.is_empty())
     });
 }
 
@@ -689,9 +683,7 @@ fn a_world_killed_with_sigkill_and_resumed_leaves_a_whole_trajectory() {
     let _agents = start_agents(&run, &listen, 0..10, dir.path());
     let client = Client::connect(port);
     wait_for("a hundred samples", Duration::from_secs(60), || {
-        client
-            .world_state(&run)
-            .filter(|s| s["tick"].as_u64() > Some(100))
+        client.world_state(&run).filter(|s| s.tick > 100)
     });
     world.signal(Signal::SIGKILL);
     let st = world.wait_exit(Duration::from_secs(10));

@@ -10,6 +10,7 @@ mod checkpoint;
 mod distributed;
 mod faults;
 mod fuzz_decoders;
+mod layout;
 mod netns;
 mod paper;
 mod security;

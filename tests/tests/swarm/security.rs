@@ -186,11 +186,9 @@ fn start(secure: bool, before_agents: impl FnOnce(&Path, u16, &str)) -> SecureRu
 }
 
 /// The world's state as seen by `client`, once its tick reaches `tick`.
-fn state_at(client: &Client, run: &str, tick: u64) -> serde_json::Value {
+fn state_at(client: &Client, run: &str, tick: u64) -> WorldState {
     wait_for("the world's state", Duration::from_secs(60), || {
-        client
-            .world_state(run)
-            .filter(|s| s["tick"].as_u64() >= Some(tick))
+        client.world_state(run).filter(|s| s.tick >= tick)
     })
 }
 
@@ -241,18 +239,18 @@ fn strangers_cannot_connect_and_identities_are_confined() {
     observer.put(&format!("swarm/{}/cmd/3", r.run), b"junk".to_vec());
     let agents = observer.get(&format!("swarm/{}/agent/*/state", r.run));
     assert_eq!(agents.len(), 10, "the observer reads every agent's state");
-    let mid = state_at(&observer, &r.run, first["tick"].as_u64().unwrap_or(0) + 200);
+    let mid = state_at(&observer, &r.run, first.tick + 200);
     assert_eq!(
-        mid["fault_requests_rejected"], 0,
+        mid.fault_requests_rejected, 0,
         "an observer's put reached the world"
     );
     operator.put(&format!("swarm/{}/ctl/faults", r.run), b"{}".to_vec());
     wait_for("the operator's put", Duration::from_secs(10), || {
         observer
             .world_state(&r.run)
-            .filter(|s| s["fault_requests_rejected"] == 1)
+            .filter(|s| s.fault_requests_rejected == 1)
     });
-    let late = state_at(&observer, &r.run, mid["tick"].as_u64().unwrap_or(0) + 200);
+    let late = state_at(&observer, &r.run, mid.tick + 200);
     drop(subs);
 
     let st = r.world.wait_exit(Duration::from_secs(180));
@@ -269,13 +267,13 @@ fn strangers_cannot_connect_and_identities_are_confined() {
         0,
         "sense/3 leaked"
     );
-    let v3 = &late["vehicles"][3];
-    assert_eq!(v3["id"], 3);
-    let link = &v3["link"];
-    assert_eq!(link["cmd_received"], link["cmd_accepted"], "{link}");
-    assert_eq!(link["cmd_duplicate"], 0, "{link}");
-    assert_eq!(link["cmd_rejected"], 0, "{link}");
-    assert_eq!(late["unknown_commands"], 0);
+    let v3 = &late.vehicles[3];
+    assert_eq!(v3.pose.id, 3);
+    let link = &v3.link;
+    assert_eq!(link.cmd_received, link.cmd_accepted, "{link:?}");
+    assert_eq!(link.cmd_duplicate, 0, "{link:?}");
+    assert_eq!(link.cmd_rejected, 0, "{link:?}");
+    assert_eq!(late.unknown_commands, 0);
     let got = std::fs::read(r.out().join("trajectory.csv")).expect("trajectory.csv");
     assert!(
         got == expected_trajectory(),
@@ -297,12 +295,10 @@ fn without_access_control_the_same_intruder_does_reach_vehicle_3() {
         seen.stolen_senses.load(Ordering::Relaxed) > 0,
         "sense/3 is open"
     );
-    let link = &late["vehicles"][3]["link"];
-    let received = link["cmd_received"].as_u64().unwrap_or(0);
-    let accepted = link["cmd_accepted"].as_u64().unwrap_or(0);
+    let link = &late.vehicles[3].link;
     assert!(
-        received > accepted,
-        "the forged commands should have arrived: {link}"
+        link.cmd_received > link.cmd_accepted,
+        "the forged commands should have arrived: {link:?}"
     );
     let got = std::fs::read(r.out().join("trajectory.csv")).expect("trajectory.csv");
     assert!(

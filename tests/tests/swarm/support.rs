@@ -6,6 +6,7 @@
 
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
+pub use scentswarm_common::protocol::{Phase, WorldState};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
@@ -175,12 +176,13 @@ impl Client {
         })
     }
 
-    /// The world's state, if it answers.
-    pub fn world_state(&self, run: &str) -> Option<serde_json::Value> {
-        self.get(&format!("swarm/{run}/world/state"))
+    /// The world's state, if it answers, read through the protocol's type.
+    pub fn world_state(&self, run: &str) -> Option<WorldState> {
+        let (_, v, _) = self
+            .get(&format!("swarm/{run}/world/state"))
             .into_iter()
-            .next()
-            .map(|(_, v, _)| v)
+            .next()?;
+        Some(serde_json::from_value(v).expect("world/state is a WorldState"))
     }
 
     pub fn put(&self, key: &str, bytes: Vec<u8>) {
