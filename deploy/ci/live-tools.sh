@@ -93,6 +93,18 @@ p = json.loads(lines[0]); assert {'id','tick','x_p','y_p'} <= p.keys(), p
 print('  ', len(lines), 'poses')
 " "zenoh-cli subscribe to poses"
 
+timeout 3 "$zenoh_cli" --mode client --connect tcp/127.0.0.1:7447 subscribe --decoder text -k 'swarm/demo/world/frame' > "$work/cli-frames.txt" || true
+check "
+import json
+frames = [json.loads(l) for l in open('$work/cli-frames.txt') if l.startswith('{')]
+assert frames, 'no frame'
+f = frames[-1]
+assert len(f['vehicles']) == 10, f
+assert {v['status'] for v in f['vehicles']} <= {'running', 'stale', 'gone', 'cut'}, f
+assert all(v['neighbour'] is None or 0 <= v['neighbour'] < 10 for v in f['vehicles']), f
+print('  ', len(frames), 'frames of', len(f['vehicles']), 'vehicles')
+" "zenoh-cli subscribe to world/frame"
+
 echo "== scentswarm status"
 "$bin/scentswarm" status --run demo | head -4
 

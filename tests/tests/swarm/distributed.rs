@@ -132,6 +132,18 @@ fn live_state_liveliness_and_bad_messages() {
     let poses = client.get(&format!("swarm/{run}/world/spawn/*"));
     assert_eq!(poses.len(), 3, "one spawn record per vehicle");
 
+    // The whole swarm in one frame per sample, for whoever subscribes.
+    let frame = client.next_frame(&run).expect("a frame");
+    let ids: Vec<u32> = frame.vehicles.iter().map(|v| v.id).collect();
+    assert_eq!(ids, [0, 1, 2]);
+    assert!(
+        frame
+            .vehicles
+            .iter()
+            .all(|v| v.status == VehicleStatus::Running),
+        "{frame:?}"
+    );
+
     // Bad messages are counted, never applied, and crash nothing.
     let cmd1 = format!("swarm/{run}/cmd/1");
     let good = |id: u32, tick: u64| {
@@ -196,6 +208,9 @@ fn live_state_liveliness_and_bad_messages() {
                 .filter(|s| s.agents_alive == 2 && s.vehicles[2].stale)
         },
     );
+    let frame = client.next_frame(&run).expect("a frame");
+    assert_eq!(frame.vehicles[2].status, VehicleStatus::Gone, "{frame:?}");
+    assert_eq!(frame.vehicles[0].status, VehicleStatus::Running);
 
     world.signal(Signal::SIGTERM);
     let st = world.wait_exit(Duration::from_secs(20));
@@ -553,6 +568,9 @@ fn scentswarm_fault_adds_lists_and_clears_faults_at_run_time() {
     assert!(st.faults[0].active);
     assert!(!st.vehicles[0].stale, "only vehicle 1 is cut off");
     assert!(st.fault_counters.is_some_and(|c| c.sense_dropped > 0));
+    let frame = client.next_frame(&run).expect("a frame");
+    assert_eq!(frame.vehicles[1].status, VehicleStatus::Cut, "{frame:?}");
+    assert_eq!(frame.vehicles[0].status, VehicleStatus::Running);
     let o = fault(&["list"]);
     assert!(String::from_utf8_lossy(&o.stdout).contains("\"partition\""));
     let o = fault(&["clear"]);

@@ -6,7 +6,7 @@
 
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
-pub use scentswarm_common::protocol::{Phase, WorldState};
+pub use scentswarm_common::protocol::{Frame, Phase, VehicleStatus, WorldState};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
@@ -183,6 +183,23 @@ impl Client {
             .into_iter()
             .next()?;
         Some(serde_json::from_value(v).expect("world/state is a WorldState"))
+    }
+
+    /// The next frame the world publishes on `world/frame` (it publishes only
+    /// while someone subscribes), within 5 s.
+    pub fn next_frame(&self, run: &str) -> Option<Frame> {
+        self.rt.block_on(async {
+            let sub = self
+                .session
+                .declare_subscriber(format!("swarm/{run}/world/frame"))
+                .await
+                .ok()?;
+            let sample = tokio::time::timeout(Duration::from_secs(5), sub.recv_async())
+                .await
+                .ok()?
+                .ok()?;
+            Some(serde_json::from_slice(&sample.payload().to_bytes()).expect("a Frame"))
+        })
     }
 
     pub fn put(&self, key: &str, bytes: Vec<u8>) {
