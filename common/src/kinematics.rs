@@ -117,6 +117,18 @@ impl WheelSpeeds {
         self.left.abs().max(self.right.abs())
     }
 
+    /// Each wheel limited to ±`v_max`: what the world does with any command
+    /// (the exact and Kalman laws' scaling can overshoot v_max by a rounding
+    /// error). `None` if it was within the limit already.
+    pub fn clamped(&self, v_max: f64) -> Option<WheelSpeeds> {
+        (self.max_abs() > v_max).then(|| {
+            WheelSpeeds::new(
+                self.left.clamp(-v_max, v_max),
+                self.right.clamp(-v_max, v_max),
+            )
+        })
+    }
+
     /// Forward speed v = ½(u1 + u2) and turn rate ω = (u2 − u1)/R.
     pub fn unicycle(&self, wheel_base_m: f64) -> (f64, f64) {
         (

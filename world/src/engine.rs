@@ -260,8 +260,9 @@ impl World {
     }
 
     /// Takes what arrived for each vehicle this sample (in scenario order): holds
-    /// each new command from now on; a vehicle without one keeps its last until
-    /// the failsafe stops it (spec §5). Losses are counted in the metrics.
+    /// each new command, limited to ±v_max per wheel, from now on; a vehicle
+    /// without one keeps its last until the failsafe stops it (spec §5). Losses
+    /// are counted in the metrics.
     pub fn apply(&mut self, arrivals: &[Arrival], on_event: &mut dyn FnMut(Event)) {
         let t = self.time_s();
         for (i, a) in arrivals.iter().enumerate() {
@@ -272,7 +273,9 @@ impl World {
                     if self.failsafe.heard(i) {
                         on_event(Event::Resumed { t, id });
                     }
-                    self.held[i] = u;
+                    // Whoever sent it, no wheel turns faster than v_max (the
+                    // world process's intake has clamped and counted it already).
+                    self.held[i] = u.clamped(self.params.v_max_m_s).unwrap_or(u);
                 }
                 None => {
                     if self.failsafe.missed(i) {

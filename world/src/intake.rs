@@ -207,11 +207,10 @@ impl CommandIntake {
             c.cmd_late += 1;
             return Verdict::Dropped("late");
         }
-        let v = self.v_max;
         let mut u = WheelSpeeds::new(cmd.u1, cmd.u2);
-        if u.max_abs() > v {
+        if let Some(limited) = u.clamped(self.v_max) {
             c.cmd_clamped += 1;
-            u = WheelSpeeds::new(u.left.clamp(-v, v), u.right.clamp(-v, v));
+            u = limited;
         }
         c.cmd_accepted += 1;
         self.record.gates[i].offer(cmd.tick);

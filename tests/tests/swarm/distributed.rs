@@ -5,7 +5,7 @@
 use crate::support::*;
 use nix::sys::signal::Signal;
 use scentswarm_common::faults::FaultKind;
-use scentswarm_common::scenario::builtin;
+use scentswarm_common::scenario::{Overrides, builtin};
 use scentswarm_common::wire::{self, Cmd, Sense, WIRE_VERSION};
 use scentswarm_world::Simulation;
 use scentswarm_world::record::TrajectoryCsv;
@@ -34,8 +34,9 @@ fn start_agents(
     .collect()
 }
 
-#[test]
-fn a_lockstep_run_over_processes_equals_the_in_process_simulation() {
+/// A lockstep run of `multi` with `controller` over 11 processes, against
+/// `scentswarm sim` of the same scenario, byte for byte.
+fn lockstep_equals_sim(controller: &str) {
     let dir = tempfile::tempdir().expect("tmp");
     let out = dir.path().join("run");
     let (run, port) = (run_name("lock"), free_port());
@@ -47,7 +48,14 @@ fn a_lockstep_run_over_processes_equals_the_in_process_simulation() {
             &run,
             &listen,
             out_s,
-            &["--scenario", "multi", "--clock", "lockstep"],
+            &[
+                "--scenario",
+                "multi",
+                "--controller",
+                controller,
+                "--clock",
+                "lockstep",
+            ],
         ),
         Some(&dir.path().join("world.log")),
     );
@@ -59,15 +67,21 @@ fn a_lockstep_run_over_processes_equals_the_in_process_simulation() {
         std::fs::read_to_string(dir.path().join("world.log")).unwrap_or_default()
     );
 
+    let mut s = builtin::multi();
+    s.apply(&Overrides {
+        controller: Some(controller.parse().expect("a controller")),
+        ..Overrides::default()
+    })
+    .expect("controller");
     let mut csv = TrajectoryCsv::new(Vec::new()).expect("header");
-    Simulation::new(&builtin::multi())
+    Simulation::new(&s)
         .run(&mut csv, &mut |_, _| {})
         .expect("in memory");
     let expected = csv.into_inner().expect("bytes");
     let got = std::fs::read(out.join("trajectory.csv")).expect("trajectory.csv");
     assert!(
         got == expected,
-        "trajectory.csv differs from scentswarm sim"
+        "{controller}: trajectory.csv differs from scentswarm sim"
     );
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).expect("metrics"))
@@ -78,6 +92,20 @@ fn a_lockstep_run_over_processes_equals_the_in_process_simulation() {
         .filter(|e| e["event"] == "agent_joined")
         .count();
     assert_eq!(joined, 10);
+}
+
+#[test]
+fn a_lockstep_run_over_processes_equals_the_in_process_simulation() {
+    lockstep_equals_sim("fuzzy");
+}
+
+/// The exact and Kalman laws scale wheel speeds to v_max, which can overshoot
+/// it by a rounding error; the world limits every command to ±v_max, in
+/// process as over the network, so these runs agree too.
+#[test]
+fn lockstep_equals_sim_for_the_exact_and_kalman_controllers() {
+    lockstep_equals_sim("exact");
+    lockstep_equals_sim("kalman");
 }
 
 #[test]
