@@ -1,10 +1,10 @@
 //! The world as a Zenoh process (spec §5): the one [`Stepper`] driven through
-//! the [`boundary::ZenohBoundary`] by a [`Clock`]. Its rooms:
+//! the Zenoh boundary by a [`Clock`]. Its rooms, a file each:
 //!
-//! - [`declare`]: spawn records, `world/state`, commands, `ctl/faults` and liveliness;
-//! - [`boundary`]: Senses out, Cmds in, through the faults if any;
-//! - [`clock`]: lockstep and realtime waits;
-//! - [`live`]: poses and the frame, for whoever watches;
+//! - `declare`: spawn records, `world/state`, commands, `ctl/faults` and liveliness;
+//! - `boundary`: Senses out, Cmds in, through the faults if any;
+//! - `clock`: lockstep and realtime waits;
+//! - `live`: poses and the frame, for whoever watches;
 //! - [`state`]: the `world/state` answer and round-trip times;
 //! - [`checkpoint`]: what a killed world resumes from.
 
