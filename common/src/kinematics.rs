@@ -120,6 +120,7 @@ impl WheelSpeeds {
     /// Each wheel limited to ±`v_max`: what the world does with any command
     /// (the exact and Kalman laws' scaling can overshoot v_max by a rounding
     /// error). `None` if it was within the limit already.
+    #[inline]
     pub fn clamped(&self, v_max: f64) -> Option<WheelSpeeds> {
         (self.max_abs() > v_max).then(|| {
             WheelSpeeds::new(

@@ -23,6 +23,9 @@ use scentswarm_common::{Measurement, Point, Pose, VehicleParams, WheelSpeeds};
 use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
 
+/// The neighbour index of a vehicle that sensed none.
+const NO_NEIGHBOUR: u32 = u32::MAX;
+
 /// Interval at which body discs are checked along the arcs, seconds (spec §4).
 pub const CONTACT_CHECK_INTERVAL_S: f64 = 0.05;
 
@@ -44,9 +47,11 @@ pub struct World {
     /// so a checkpoint, written between samples, leaves them out).
     #[serde(skip)]
     measurements: Vec<Measurement>,
-    /// Index of the neighbour each vehicle sensed this sample (ground truth).
+    /// Index of the neighbour each vehicle sensed this sample (ground truth),
+    /// [`NO_NEIGHBOUR`] for none (4 bytes a vehicle: this is written for every
+    /// vehicle every sample).
     #[serde(skip)]
-    neighbours: Vec<Option<u32>>,
+    neighbours: Vec<u32>,
     failsafe: Failsafe,
     #[serde(skip)]
     grid: SpatialGrid,
@@ -57,6 +62,13 @@ pub struct World {
     lost: Vec<LinkLoss>,
     tick: u64,
     sensed: bool,
+}
+
+/// Whether point j, at squared distance `d2`, beats the best so far (squared
+/// distance, point, index): nearer wins; at the same distance, the lower id
+/// (spec §2), so any implementation senses the same neighbour.
+fn nearer(ids: &[VehicleId], d2: f64, j: usize, best: &(f64, Point, usize)) -> bool {
+    d2 < best.0 || (d2 == best.0 && ids[j].0 < ids[best.2].0)
 }
 
 /// Whether this sample's Sense or Cmd of a vehicle was lost on the link.
@@ -142,10 +154,11 @@ impl World {
         &self.measurements
     }
 
-    /// Index of the vehicle each one sensed as its nearest neighbour this sample
-    /// (after [`World::sense`]; ground truth, before noise).
-    pub fn neighbours(&self) -> &[Option<u32>] {
-        &self.neighbours
+    /// Index of the vehicle that vehicle `i` sensed as its nearest neighbour this
+    /// sample (after [`World::sense`]; ground truth, before noise), if any.
+    pub fn neighbour(&self, i: usize) -> Option<usize> {
+        let j = self.neighbours[i];
+        (j != NO_NEIGHBOUR).then_some(j as usize)
     }
 
     /// Whether the failsafe has vehicle `i` stopped for want of commands.
@@ -187,9 +200,34 @@ impl World {
     }
 
     /// Senses like [`World::sense`], handing each vehicle's measurement to
-    /// `deliver` as soon as it is taken, so a boundary can pass it on (or a
-    /// controller use it) while its data is still in cache.
+    /// `deliver` as soon as it is taken, so a boundary can pass it on while its
+    /// data is still in cache.
     pub fn sense_each(&mut self, mut deliver: impl FnMut(usize, &Measurement)) -> &[Measurement] {
+        self.sense_inner(
+            |i, m| {
+                deliver(i, m);
+                None
+            },
+            &mut |_| {},
+        )
+    }
+
+    /// Senses like [`World::sense`] and applies, vehicle by vehicle while its
+    /// data is in cache, what `answer` returns for it at once (as
+    /// [`World::apply`] would: in-process controllers answer immediately).
+    pub fn sense_and_apply(
+        &mut self,
+        answer: impl FnMut(usize, &Measurement) -> Option<Arrival>,
+        on_event: &mut dyn FnMut(Event),
+    ) -> &[Measurement] {
+        self.sense_inner(answer, on_event)
+    }
+
+    fn sense_inner(
+        &mut self,
+        mut answer: impl FnMut(usize, &Measurement) -> Option<Arrival>,
+        on_event: &mut dyn FnMut(Event),
+    ) -> &[Measurement] {
         let range2 = self.params.sensing_range_m * self.params.sensing_range_m;
         self.grid
             .build(&self.points, 0.5 * self.params.sensing_range_m);
@@ -207,11 +245,6 @@ impl World {
         self.lost.fill(LinkLoss::default());
         let mut instant_min = f64::INFINITY;
         self.neighbours.clear();
-        let ids = &self.ids;
-        // Nearer wins; at the same distance, the lower id (spec §2).
-        let better = |d2: f64, j: usize, best: &(f64, Point, usize)| {
-            d2 < best.0 || (d2 == best.0 && ids[j].0 < ids[best.2].0)
-        };
         for i in 0..self.points.len() {
             let pi = self.points[i];
             let mut best = (f64::INFINITY, pi, i);
@@ -223,7 +256,7 @@ impl World {
                     if j == i {
                         continue;
                     }
-                    if better(d2, j, &best) {
+                    if nearer(&self.ids, d2, j, &best) {
                         best = (d2, sorted[k], j);
                     }
                     if d2 < p_limit2 && j > i {
@@ -238,7 +271,7 @@ impl World {
             if best.0 > cell * cell {
                 self.grid.for_each_in_outer_ring(i, |j, pj| {
                     let d2 = pi.distance_squared(pj);
-                    if better(d2, j, &best) {
+                    if nearer(&self.ids, d2, j, &best) {
                         best = (d2, pj, j);
                     }
                 });
@@ -249,9 +282,15 @@ impl World {
                 goal_bearing: h.bearing(pi, self.goal),
                 contact: in_range.then(|| contact_with(h, pi, best.1)),
             };
-            self.neighbours.push(in_range.then_some(best.2 as u32));
+            self.neighbours.push(if in_range {
+                best.2 as u32
+            } else {
+                NO_NEIGHBOUR
+            });
             let m = self.noise[i].corrupt(&self.noise_model, &truth);
-            deliver(i, &m);
+            if let Some(a) = answer(i, &m) {
+                self.apply_one(i, &a, on_event);
+            }
             self.measurements.push(m);
         }
         self.metrics.observe_separation(instant_min);
@@ -264,34 +303,39 @@ impl World {
     /// without one keeps its last until the failsafe stops it (spec §5). Losses
     /// are counted in the metrics.
     pub fn apply(&mut self, arrivals: &[Arrival], on_event: &mut dyn FnMut(Event)) {
-        let t = self.time_s();
         for (i, a) in arrivals.iter().enumerate() {
-            let id = self.ids[i];
-            let mut stopped_now = false;
-            match a.command {
-                Some(u) => {
-                    if self.failsafe.heard(i) {
-                        on_event(Event::Resumed { t, id });
-                    }
-                    // Whoever sent it, no wheel turns faster than v_max (the
-                    // world process's intake has clamped and counted it already).
-                    self.held[i] = u.clamped(self.params.v_max_m_s).unwrap_or(u);
+            self.apply_one(i, a, on_event);
+        }
+    }
+
+    /// [`World::apply`] for vehicle `i` alone.
+    #[inline]
+    fn apply_one(&mut self, i: usize, a: &Arrival, on_event: &mut dyn FnMut(Event)) {
+        let (t, id) = (self.time_s(), self.ids[i]);
+        let mut stopped_now = false;
+        match a.command {
+            Some(u) => {
+                if self.failsafe.heard(i) {
+                    on_event(Event::Resumed { t, id });
                 }
-                None => {
-                    if self.failsafe.missed(i) {
-                        stopped_now = true;
-                        self.held[i] = WheelSpeeds::STOP;
-                        on_event(Event::StaleStop { t, id });
-                    }
+                // Whoever sent it, no wheel turns faster than v_max (the
+                // world process's intake has clamped and counted it already).
+                self.held[i] = u.clamped(self.params.v_max_m_s).unwrap_or(u);
+            }
+            None => {
+                if self.failsafe.missed(i) {
+                    stopped_now = true;
+                    self.held[i] = WheelSpeeds::STOP;
+                    on_event(Event::StaleStop { t, id });
                 }
             }
-            let loss = LinkLoss {
-                sample: a.sense_lost,
-                command: a.command.is_none(),
-            };
-            if loss.sample || loss.command {
-                self.mark_lost(i, loss, stopped_now);
-            }
+        }
+        let loss = LinkLoss {
+            sample: a.sense_lost,
+            command: a.command.is_none(),
+        };
+        if loss.sample || loss.command {
+            self.mark_lost(i, loss, stopped_now);
         }
     }
 

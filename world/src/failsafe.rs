@@ -39,12 +39,18 @@ impl Failsafe {
     }
 
     /// A command for vehicle `i` arrived: true if that resumes a stopped vehicle.
+    #[inline]
     pub fn heard(&mut self, i: usize) -> bool {
-        self.missing[i] = 0;
-        std::mem::replace(&mut self.stale[i], false)
+        // Written only when they change: with 10⁵ vehicles answering every
+        // sample, needless stores dirty cache lines for nothing.
+        if self.missing[i] != 0 {
+            self.missing[i] = 0;
+        }
+        self.stale[i] && !std::mem::replace(&mut self.stale[i], false)
     }
 
     /// No command for vehicle `i` this sample: true if it must stop now.
+    #[inline]
     pub fn missed(&mut self, i: usize) -> bool {
         self.missing[i] = self.missing[i].saturating_add(1);
         if self.missing[i] >= self.timeout && !self.stale[i] {

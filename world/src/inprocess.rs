@@ -12,12 +12,12 @@ use crate::failsafe::Arrival;
 use crate::faulty::FaultyLinks;
 use crate::intake::CommandIntake;
 use crate::stepper::Boundary;
+use scentswarm_common::Measurement;
 use scentswarm_common::controller::{ControlLaw, VehicleController};
 use scentswarm_common::keys::RunName;
 use scentswarm_common::protocol::{FaultCounters, LinkCounters, Received, Responder};
 use scentswarm_common::scenario::{Scenario, VehicleId};
 use scentswarm_common::wire::{self, Sense, WIRE_VERSION};
-use scentswarm_common::{Measurement, WheelSpeeds};
 
 /// The control law a scenario's vehicles share.
 pub fn control_law(s: &Scenario) -> ControlLaw {
@@ -29,7 +29,6 @@ pub fn control_law(s: &Scenario) -> ControlLaw {
 pub struct InProcess {
     law: ControlLaw,
     controllers: Vec<VehicleController>,
-    commands: Vec<Option<WheelSpeeds>>,
 }
 
 impl InProcess {
@@ -41,11 +40,7 @@ impl InProcess {
             .iter()
             .map(|v| law.spawn(v.controller, s.pose_relative_to_goal(&v.pose)))
             .collect();
-        Self {
-            commands: vec![None; controllers.len()],
-            law,
-            controllers,
-        }
+        Self { law, controllers }
     }
 
     /// Each vehicle's controller state.
@@ -55,17 +50,15 @@ impl InProcess {
 }
 
 impl Boundary for InProcess {
+    const ANSWERS_AT_ONCE: bool = true;
+
     fn begin(&mut self, _: u64, _: f64, _: &mut Vec<Event>) {}
 
-    fn deliver(&mut self, i: usize, _: u64, _: f64, m: &Measurement) {
-        self.commands[i] = Some(self.law.command(&mut self.controllers[i], m));
+    fn deliver(&mut self, i: usize, _: u64, _: f64, m: &Measurement, arrival: &mut Arrival) {
+        arrival.command = Some(self.law.command(&mut self.controllers[i], m));
     }
 
-    fn collect(&mut self, _: u64, _: f64, arrivals: &mut [Arrival], _: &mut Vec<Event>) {
-        for (a, c) in arrivals.iter_mut().zip(&mut self.commands) {
-            a.command = c.take();
-        }
-    }
+    fn collect(&mut self, _: u64, _: f64, _: &mut [Arrival], _: &mut Vec<Event>) {}
 }
 
 /// The controllers behind the scenario's faulty links.
@@ -129,7 +122,7 @@ impl Boundary for Faulty {
         }
     }
 
-    fn deliver(&mut self, i: usize, k: u64, t: f64, m: &Measurement) {
+    fn deliver(&mut self, i: usize, k: u64, t: f64, m: &Measurement, _: &mut Arrival) {
         let sense = wire::encode(&Sense {
             version: WIRE_VERSION,
             id: self.ids[i],

@@ -27,12 +27,19 @@ use std::io;
 
 /// The world's side of the link to the vehicles' controllers, one sample at a time.
 pub trait Boundary {
+    /// Whether every answer comes back from [`Boundary::deliver`] itself (the
+    /// in-process controllers): the world then applies each vehicle's at once,
+    /// in the sensing loop, and [`Boundary::collect`] is not called.
+    const ANSWERS_AT_ONCE: bool = false;
+
     /// Sample `k` (at time `t`) begins; the boundary's own events go into `events`.
     fn begin(&mut self, k: u64, t: f64, events: &mut Vec<Event>);
-    /// Vehicle `i`'s measurement for sample `k`, as soon as the world takes it.
-    fn deliver(&mut self, i: usize, k: u64, t: f64, m: &Measurement);
-    /// What reached the world for sample `k`, per vehicle (every entry starts
-    /// as nothing arrived, nothing lost); drops and the like go into `events`.
+    /// Vehicle `i`'s measurement for sample `k`, as soon as the world takes it;
+    /// what comes back at once (an in-process controller's answer) goes into
+    /// `arrival`, which starts as nothing arrived, nothing lost.
+    fn deliver(&mut self, i: usize, k: u64, t: f64, m: &Measurement, arrival: &mut Arrival);
+    /// What reached the world for sample `k` by the end of its wait, per
+    /// vehicle (as `deliver` left them); drops and the like go into `events`.
     fn collect(&mut self, k: u64, t: f64, arrivals: &mut [Arrival], events: &mut Vec<Event>);
 }
 
@@ -110,7 +117,27 @@ impl Stepper {
         let (k, t) = (self.next, self.world.time_s());
         debug_assert_eq!(k, self.world.tick());
         b.begin(k, t, &mut self.events);
-        self.world.sense_each(|i, m| b.deliver(i, k, t, m));
+        if B::ANSWERS_AT_ONCE {
+            let events = &mut self.events;
+            self.world.sense_and_apply(
+                |i, m| {
+                    let mut a = Arrival::default();
+                    b.deliver(i, k, t, m, &mut a);
+                    Some(a)
+                },
+                &mut |e| events.push(e),
+            );
+            return k;
+        }
+        let n = self.world.ids().len();
+        if self.arrivals.len() != n {
+            self.arrivals.resize(n, Arrival::default());
+        }
+        let arrivals = &mut self.arrivals;
+        self.world.sense_each(|i, m| {
+            arrivals[i] = Arrival::default();
+            b.deliver(i, k, t, m, &mut arrivals[i]);
+        });
         k
     }
 
@@ -118,12 +145,11 @@ impl Stepper {
     /// the sample and its events, and advances (except after the last sample).
     pub fn finish<B: Boundary>(&mut self, b: &mut B, rec: &mut dyn Recorder) -> io::Result<()> {
         let (k, t) = (self.next, self.world.time_s());
-        self.arrivals.clear();
-        self.arrivals
-            .resize(self.world.ids().len(), Arrival::default());
-        b.collect(k, t, &mut self.arrivals, &mut self.events);
-        let events = &mut self.events;
-        self.world.apply(&self.arrivals, &mut |e| events.push(e));
+        if !B::ANSWERS_AT_ONCE {
+            b.collect(k, t, &mut self.arrivals, &mut self.events);
+            let events = &mut self.events;
+            self.world.apply(&self.arrivals, &mut |e| events.push(e));
+        }
         for e in self.events.drain(..) {
             rec.event(&e)?;
         }

@@ -37,7 +37,7 @@ fn sensed_by_the_middle(north: u32, south: u32) -> (u32, f64) {
     let mut w = World::new(&s);
     let contact = w.sense()[0].contact.expect("both within range");
     assert_eq!(contact.range_m, 3.0, "an exact tie");
-    let j = w.neighbours()[0].expect("a neighbour") as usize;
+    let j = w.neighbour(0).expect("a neighbour");
     (w.ids()[j].0, contact.bearing)
 }
 

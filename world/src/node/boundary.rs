@@ -118,7 +118,7 @@ impl Boundary for ZenohBoundary {
         }
     }
 
-    fn deliver(&mut self, i: usize, k: u64, t: f64, m: &Measurement) {
+    fn deliver(&mut self, i: usize, k: u64, t: f64, m: &Measurement, _: &mut Arrival) {
         let encoded = wire::encode(&Sense {
             version: WIRE_VERSION,
             id: self.ids[i],

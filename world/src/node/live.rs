@@ -125,7 +125,7 @@ impl LivePublisher {
                     x_p: p.x,
                     y_p: p.y,
                     u: [u.left, u.right],
-                    neighbour: w.neighbours()[i].map(|j| ids[j as usize].0),
+                    neighbour: w.neighbour(i).map(|j| ids[j].0),
                     status,
                 }
             })

@@ -175,9 +175,9 @@ pub async fn run(
 
 impl Node {
     fn publish_state(&mut self, stepper: &Stepper, phase: Phase) -> anyhow::Result<()> {
-        let timing = self.trips.timing();
+        let trips = &self.trips;
         self.board
-            .publish(&self.shared, stepper.world(), phase, timing)
+            .publish(&self.shared, stepper.world(), phase, || trips.timing())
     }
 
     /// Takes samples until the last or `shutdown`; true if interrupted.
@@ -192,6 +192,7 @@ impl Node {
             Duration::from_secs_f64(self.options.scenario.sample_period_s),
         );
         let origin = clock.origin(period, stepper.next_tick());
+        self.trips.start();
         while !stepper.is_done() {
             let tick_start = Instant::now();
             let k = stepper.sense(&mut self.boundary);

@@ -44,6 +44,13 @@ impl RoundTrips {
         }
     }
 
+    /// The samples begin now (ticks per second count from here, not from
+    /// before the agents joined).
+    pub(crate) fn start(&mut self) {
+        self.started = Instant::now();
+        self.ticks = 0;
+    }
+
     /// A lockstep tick took `d` from publishing its Senses to its last answer.
     pub(crate) fn record(&mut self, d: Duration) {
         let us = u64::try_from(d.as_micros()).unwrap_or(u64::MAX);
@@ -105,7 +112,7 @@ impl StateBoard {
         shared: &Shared,
         world: &World,
         phase: Phase,
-        timing: Timing,
+        timing: impl FnOnce() -> Timing,
     ) -> anyhow::Result<()> {
         if let Some((at, was)) = self.last
             && was == phase
@@ -114,7 +121,7 @@ impl StateBoard {
             return Ok(());
         }
         self.last = Some((Instant::now(), phase));
-        let json = serde_json::to_vec(&self.build(shared, world, phase, timing))?;
+        let json = serde_json::to_vec(&self.build(shared, world, phase, timing()))?;
         *lock(&shared.state) = Some(json);
         Ok(())
     }
