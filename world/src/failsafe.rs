@@ -46,7 +46,11 @@ impl Failsafe {
         if self.missing[i] != 0 {
             self.missing[i] = 0;
         }
-        self.stale[i] && !std::mem::replace(&mut self.stale[i], false)
+        if self.stale[i] {
+            self.stale[i] = false;
+            return true;
+        }
+        false
     }
 
     /// No command for vehicle `i` this sample: true if it must stop now.
