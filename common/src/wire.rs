@@ -37,6 +37,20 @@ pub struct Sense {
     pub contact: Option<(f64, f64)>,
 }
 
+impl Sense {
+    /// The Sense of vehicle `id` at sample `tick` (time `t`) carrying `m`.
+    pub fn of(id: u32, tick: u64, t: f64, m: &crate::Measurement) -> Self {
+        Self {
+            version: WIRE_VERSION,
+            id,
+            tick,
+            t,
+            goal_bearing: m.goal_bearing,
+            contact: m.contact.map(|c| (c.range_m, c.bearing)),
+        }
+    }
+}
+
 /// An agent's answer to a Sense: agent → world.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Cmd {

@@ -17,7 +17,7 @@ use scentswarm_common::controller::{ControlLaw, VehicleController};
 use scentswarm_common::keys::RunName;
 use scentswarm_common::protocol::{FaultCounters, LinkCounters, Received, Responder};
 use scentswarm_common::scenario::{Scenario, VehicleId};
-use scentswarm_common::wire::{self, Sense, WIRE_VERSION};
+use scentswarm_common::wire::{self, Sense};
 
 /// The control law a scenario's vehicles share.
 pub fn control_law(s: &Scenario) -> ControlLaw {
@@ -123,14 +123,7 @@ impl Boundary for Faulty {
     }
 
     fn deliver(&mut self, i: usize, k: u64, t: f64, m: &Measurement, _: &mut Arrival) {
-        let sense = wire::encode(&Sense {
-            version: WIRE_VERSION,
-            id: self.ids[i],
-            tick: k,
-            t,
-            goal_bearing: m.goal_bearing,
-            contact: m.contact.map(|c| (c.range_m, c.bearing)),
-        });
+        let sense = wire::encode(&Sense::of(self.ids[i], k, t, m));
         let out = self.links.sense(i, k, t, sense);
         self.sense_late[i] = !out.on_time;
         for p in out.publish {

@@ -296,25 +296,27 @@ fn claim2(r: &Results, o: &mut String) -> [Verdict; 2] {
     let Some((run, app)) = judged else {
         unreachable!("multi is one of the scenarios")
     };
+    smoother(o, "2", "fuzzy", &run, &app)
+}
+
+/// The verdicts of a smoothness claim (whole run, approach): holds where both
+/// paired differences' intervals lie below zero.
+fn smoother(
+    o: &mut String,
+    claim: &str,
+    who: &str,
+    run: &[Estimate; 2],
+    app: &[Estimate; 2],
+) -> [Verdict; 2] {
     let below = |e: &[Estimate; 2]| e.iter().all(|e| e.high() < 0.0);
-    [
-        verdict_into(
-            o,
-            Verdict::new(
-                "2, whole run",
-                below(&run),
-                format!("fuzzy: {}", smoothness_reading(&run)),
-            ),
-        ),
-        verdict_into(
-            o,
-            Verdict::new(
-                "2, approach",
-                below(&app),
-                format!("fuzzy: {}", smoothness_reading(&app)),
-            ),
-        ),
-    ]
+    [("whole run", run), ("approach", app)].map(|(part, e)| {
+        let v = Verdict::new(
+            &format!("{claim}, {part}"),
+            below(e),
+            format!("{who}: {}", smoothness_reading(e)),
+        );
+        verdict_into(o, v)
+    })
 }
 
 /// Claim 3: Kalman paths are smoother than exact ones (on `single`).
@@ -341,25 +343,7 @@ fn claim3(r: &Results, o: &mut String) -> [Verdict; 2] {
         fmt_interval(&app[0]),
         fmt_interval(&app[1]),
     );
-    let below = |e: &[Estimate; 2]| e.iter().all(|e| e.high() < 0.0);
-    [
-        verdict_into(
-            o,
-            Verdict::new(
-                "3, whole run",
-                below(&run),
-                format!("kalman: {}", smoothness_reading(&run)),
-            ),
-        ),
-        verdict_into(
-            o,
-            Verdict::new(
-                "3, approach",
-                below(&app),
-                format!("kalman: {}", smoothness_reading(&app)),
-            ),
-        ),
-    ]
+    smoother(o, "3", "kalman", &run, &app)
 }
 
 /// Claim 4: the Kalman controller overshoots, the fuzzy one does not or less.

@@ -10,7 +10,7 @@ use crate::stepper::Boundary;
 use scentswarm_common::Measurement;
 use scentswarm_common::keys::{self, RunName};
 use scentswarm_common::scenario::{Scenario, VehicleId};
-use scentswarm_common::wire::{self, Sense, WIRE_VERSION};
+use scentswarm_common::wire::{self, Sense};
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use zenoh::Wait;
@@ -119,14 +119,7 @@ impl Boundary for ZenohBoundary {
     }
 
     fn deliver(&mut self, i: usize, k: u64, t: f64, m: &Measurement, _: &mut Arrival) {
-        let encoded = wire::encode(&Sense {
-            version: WIRE_VERSION,
-            id: self.ids[i],
-            tick: k,
-            t,
-            goal_bearing: m.goal_bearing,
-            contact: m.contact.map(|c| (c.range_m, c.bearing)),
-        });
+        let encoded = wire::encode(&Sense::of(self.ids[i], k, t, m));
         let out = {
             let mut faults = lock(&self.shared.faults);
             let out = match faults.as_mut() {
