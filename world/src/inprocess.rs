@@ -15,7 +15,7 @@ use crate::stepper::Boundary;
 use scentswarm_common::Measurement;
 use scentswarm_common::controller::{ControlLaw, VehicleController};
 use scentswarm_common::keys::RunName;
-use scentswarm_common::protocol::{FaultCounters, LinkCounters, Received, Responder};
+use scentswarm_common::protocol::{FaultCounters, Received, Responder};
 use scentswarm_common::scenario::{Scenario, VehicleId};
 use scentswarm_common::wire::{self, Sense};
 
@@ -103,11 +103,6 @@ impl Faulty {
     /// What the faults did so far.
     pub fn counters(&self) -> FaultCounters {
         self.links.counters()
-    }
-
-    /// The world's counters of each vehicle's commands.
-    pub fn link_counters(&self) -> &[LinkCounters] {
-        &self.intake.record.counters
     }
 }
 

@@ -40,7 +40,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 use tokio::sync::Notify;
 
-pub use crate::faulty::FaultyLinks;
+use crate::faulty::FaultyLinks;
 pub use state::STATE_REFRESH;
 
 /// What the world runs.
