@@ -6,6 +6,7 @@ use scentswarm_common::keys::{self, RunName};
 use scentswarm_common::protocol::{AgentState, WorldState};
 use scentswarm_net::query::{get_json, get_one, open_asking};
 use scentswarm_net::session::DEFAULT_ENDPOINT;
+use std::io::{self, Write};
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -45,8 +46,9 @@ fn num(v: Option<f64>, digits: usize) -> String {
     v.map_or("—".into(), |x| format!("{x:.digits$}"))
 }
 
-fn print_table(w: &WorldState, agents: &[AgentState]) {
-    println!(
+fn print_table(out: &mut impl Write, w: &WorldState, agents: &[AgentState]) -> io::Result<()> {
+    writeln!(
+        out,
         "run {} | scenario {} | {} clock | {} | t {:.0} s (tick {} of {}) | agents alive {}",
         w.run,
         w.scenario,
@@ -56,17 +58,19 @@ fn print_table(w: &WorldState, agents: &[AgentState]) {
         w.tick,
         w.last_tick,
         w.agents_alive
-    );
+    )?;
     let m = &w.metrics;
-    println!(
+    writeln!(
+        out,
         "mean distance {:.2} m | min separation {} m | collisions {} | lost commands {} | stale stops {}",
         m.mean_final_distance_m,
         num(m.min_separation_m, 2),
         m.collisions,
         m.lost_commands,
         m.stale_stops
-    );
-    println!(
+    )?;
+    writeln!(
+        out,
         "{:>5} {:>10} {:>9} {:>9} {:>8} {:>8} {:>6} {:>6} {:>9} {:>9} {:>9}",
         "id",
         "controller",
@@ -79,10 +83,11 @@ fn print_table(w: &WorldState, agents: &[AgentState]) {
         "cmd ok",
         "cmd lost",
         "agent rej"
-    );
+    )?;
     for v in &w.vehicles {
         let agent = agents.iter().find(|x| x.id == v.pose.id);
-        println!(
+        writeln!(
+            out,
             "{:>5} {:>10} {:>9.2} {:>9.2} {:>8.3} {:>8.3} {:>6} {:>6} {:>9} {:>9} {:>9}",
             v.pose.id,
             agent.map_or("—", |x| x.controller.name()),
@@ -95,8 +100,9 @@ fn print_table(w: &WorldState, agents: &[AgentState]) {
             v.link.cmd_accepted,
             v.link.cmd_lost,
             agent.map_or("—".to_string(), |x| x.counters.rejected.to_string()),
-        );
+        )?;
     }
+    Ok(())
 }
 
 /// Runs `status`.
@@ -122,13 +128,12 @@ pub fn run(a: &StatusArgs) -> anyhow::Result<ExitCode> {
                 a.run
             );
         };
+        let mut out = io::stdout().lock();
         if a.json {
-            println!(
-                "{}",
-                serde_json::to_string_pretty(&serde_json::json!({ "world": w, "agents": agents }))?
-            );
+            let json = serde_json::json!({ "world": w, "agents": agents });
+            writeln!(out, "{}", serde_json::to_string_pretty(&json)?)?;
         } else {
-            print_table(&w, &agents);
+            print_table(&mut out, &w, &agents)?;
         }
         Ok(ExitCode::SUCCESS)
     })

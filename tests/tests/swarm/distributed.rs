@@ -172,6 +172,23 @@ fn live_state_liveliness_and_bad_messages() {
         "{frame:?}"
     );
 
+    // `scentswarm status | head -1`: a reader that goes away is not a failure,
+    // and never a panic.
+    let mut status = std::process::Command::new(bin("scentswarm"))
+        .args(["status", "--run", &run, "--connect", &listen])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("status starts");
+    drop(status.stdout.take());
+    let o = status.wait_with_output().expect("status ends");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.success() && !err.contains("panicked"),
+        "{}: {err}",
+        o.status
+    );
+
     // Bad messages are counted, never applied, and crash nothing.
     let cmd1 = format!("swarm/{run}/cmd/1");
     let good = |id: u32, tick: u64| {
