@@ -10,6 +10,7 @@ use scentswarm_common::keys::{self, RunName};
 use scentswarm_common::protocol::{FaultList, FaultProfile, WorldState};
 use scentswarm_net::query::{get_one, open_asking};
 use scentswarm_net::session::DEFAULT_ENDPOINT;
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -150,11 +151,12 @@ async fn act(session: &zenoh::Session, a: &FaultArgs) -> anyhow::Result<ExitCode
     };
     match &a.action {
         FaultAction::List => {
+            let mut out = std::io::stdout().lock();
             if list.faults.is_empty() {
-                println!("no faults (tick {})", list.tick);
+                writeln!(out, "no faults (tick {})", list.tick)?;
             }
             for f in &list.faults {
-                println!("{}", serde_json::to_string(f)?);
+                writeln!(out, "{}", serde_json::to_string(f)?)?;
             }
         }
         FaultAction::Clear => {
