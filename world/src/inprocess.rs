@@ -110,11 +110,7 @@ impl Boundary for Faulty {
     fn begin(&mut self, k: u64, t: f64, _: &mut Vec<Event>) {
         self.links.begin_tick(k, t);
         self.intake.begin_tick(k);
-        for i in 0..self.ids.len() {
-            for p in self.links.due_cmds(i, k) {
-                self.intake.offer_for(i, &p);
-            }
-        }
+        self.intake.offer_due(&mut self.links);
     }
 
     fn deliver(&mut self, i: usize, k: u64, t: f64, m: &Measurement, _: &mut Arrival) {
@@ -131,9 +127,7 @@ impl Boundary for Faulty {
                 Received::Repeat(b) => b.to_vec(),
                 Received::Dropped => continue,
             };
-            for q in self.links.cmd(i, k, t, &reply) {
-                self.intake.offer_for(i, &q);
-            }
+            self.intake.offer_through(&mut self.links, i, t, &reply);
         }
     }
 

@@ -6,6 +6,7 @@
 //! The world process runs it in Zenoh's receive callback, so it only decodes,
 //! checks and stores.
 
+use crate::faulty::FaultyLinks;
 use scentswarm_common::WheelSpeeds;
 use scentswarm_common::keys::{self, RunName};
 use scentswarm_common::protocol::{Freshness, LinkCounters, TickGate};
@@ -176,6 +177,25 @@ impl CommandIntake {
             return Verdict::Dropped("no such vehicle");
         };
         self.offer_for(i, payload)
+    }
+
+    /// Offers the commands the faults delayed that are due at the current
+    /// tick, oldest first.
+    pub fn offer_due(&mut self, links: &mut FaultyLinks) {
+        for i in 0..self.ids.len() {
+            for p in links.due_cmds(i, self.tick) {
+                self.offer_for(i, &p);
+            }
+        }
+    }
+
+    /// Offers a Cmd of vehicle `i` that arrived during the current tick (at
+    /// time `t`) through the faults: none, one, two copies or corrupted bytes
+    /// now; a delayed one later, from [`CommandIntake::offer_due`].
+    pub fn offer_through(&mut self, links: &mut FaultyLinks, i: usize, t: f64, payload: &[u8]) {
+        for p in links.cmd(i, self.tick, t, payload) {
+            self.offer_for(i, &p);
+        }
     }
 
     /// Offers one message that arrived on vehicle `i`'s cmd key.

@@ -110,11 +110,7 @@ impl Boundary for ZenohBoundary {
         intake.begin_tick(k);
         if let Some(links) = faults.as_mut() {
             links.begin_tick(k, t);
-            for i in 0..self.ids.len() {
-                for p in links.due_cmds(i, k) {
-                    intake.offer_for(i, &p);
-                }
-            }
+            intake.offer_due(links);
         }
     }
 

@@ -110,11 +110,8 @@ fn on_command(sh: &Shared, run: &RunName, period_s: f64, sample: &Sample) {
     let target = keys::id_of(key, run, "cmd").and_then(|id| intake.index(id.0));
     match (faults.as_mut(), target) {
         (Some(links), Some(i)) => {
-            let tick = intake.tick();
-            let t = tick as f64 * period_s;
-            for p in links.cmd(i, tick, t, &payload) {
-                intake.offer_for(i, &p);
-            }
+            let t = intake.tick() as f64 * period_s;
+            intake.offer_through(links, i, t, &payload);
             intake.mark_answered(i);
         }
         _ => {
