@@ -109,6 +109,7 @@ fn grants(run: &RunName, who: Identity) -> Vec<(&'static str, Vec<&'static str>,
     let faults = keys::ctl_faults(r);
     let agents = keys::agent_state_all(r);
     let poses = keys::world_pose_all(r);
+    let frame = keys::world_frame(r);
     let alive = keys::alive_all(r);
     let observer = vec![
         (
@@ -116,7 +117,11 @@ fn grants(run: &RunName, who: Identity) -> Vec<(&'static str, Vec<&'static str>,
             vec!["query"],
             vec![state.clone(), agents.clone(), faults.clone()],
         ),
-        (IN, vec!["declare_subscriber"], vec![poses.clone()]),
+        (
+            IN,
+            vec!["declare_subscriber"],
+            vec![poses.clone(), frame.clone()],
+        ),
         (
             IN,
             vec!["declare_liveliness_subscriber", "liveliness_query"],
@@ -127,12 +132,16 @@ fn grants(run: &RunName, who: Identity) -> Vec<(&'static str, Vec<&'static str>,
             vec!["reply", "declare_queryable"],
             vec![state.clone(), agents.clone(), faults.clone()],
         ),
-        (EG, vec!["put"], vec![poses.clone()]),
+        (EG, vec!["put"], vec![poses.clone(), frame.clone()]),
         (EG, vec!["liveliness_token"], vec![alive.clone()]),
     ];
     match who {
         Identity::World => vec![
-            (IN, vec!["put"], vec![keys::sense_all(r), poses.clone()]),
+            (
+                IN,
+                vec!["put"],
+                vec![keys::sense_all(r), poses.clone(), frame.clone()],
+            ),
             (
                 IN,
                 vec!["declare_subscriber"],
@@ -157,7 +166,7 @@ fn grants(run: &RunName, who: Identity) -> Vec<(&'static str, Vec<&'static str>,
             (
                 EG,
                 vec!["declare_subscriber"],
-                vec![keys::sense_all(r), poses],
+                vec![keys::sense_all(r), poses, frame],
             ),
             (EG, vec!["liveliness_token"], vec![alive]),
         ],

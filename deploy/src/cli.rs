@@ -16,6 +16,8 @@ pub struct Cli {
 pub enum Command {
     /// Run a scenario as a world process and one agent process per vehicle, over Zenoh.
     Up(crate::up::UpArgs),
+    /// Watch a live run, or replay a run directory, in the browser.
+    View(crate::view::ViewArgs),
     /// Show the live state of a run (world and agents).
     Status(crate::status::StatusArgs),
     /// Run a Zenoh router (with the REST plugin if asked) for worlds that --connect.

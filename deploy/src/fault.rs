@@ -137,20 +137,56 @@ pub fn run(a: &FaultArgs) -> anyhow::Result<ExitCode> {
     })
 }
 
-async fn act(session: &zenoh::Session, a: &FaultArgs) -> anyhow::Result<ExitCode> {
-    let list = current(session, &a.run).await?;
-    let key = keys::ctl_faults(&a.run);
-    let put = |faults: &[FaultSpec]| {
-        let body = serde_json::to_vec(&FaultProfile::of(faults));
-        let (s, key) = (session.clone(), key.clone());
-        async move {
-            s.put(&key, body?)
-                .await
-                .map_err(|e| anyhow::anyhow!("put {key}: {e}"))
+/// Puts `faults` as run `run`'s whole fault list (a put on `ctl/faults`).
+async fn put(session: &zenoh::Session, run: &RunName, faults: &[FaultSpec]) -> anyhow::Result<()> {
+    let key = keys::ctl_faults(run);
+    let body = serde_json::to_vec(&FaultProfile::of(faults))?;
+    session
+        .put(&key, body)
+        .await
+        .map_err(|e| anyhow::anyhow!("put {key}: {e}"))
+}
+
+/// Empties run `run`'s fault list; returns how many faults it held.
+pub(crate) async fn clear(session: &zenoh::Session, run: &RunName) -> anyhow::Result<usize> {
+    let list = current(session, run).await?;
+    put(session, run, &[]).await?;
+    Ok(list.faults.len())
+}
+
+/// Appends the fault `make(now)` to run `run`'s list, `now` being the world's
+/// simulated time, and waits until the world has installed it. Returns the
+/// fault's index and `now`.
+pub(crate) async fn add(
+    session: &zenoh::Session,
+    run: &RunName,
+    make: impl FnOnce(f64) -> anyhow::Result<FaultSpec>,
+) -> anyhow::Result<(usize, f64)> {
+    let list = current(session, run).await?;
+    // Faults are in simulated seconds: start from the world's time now.
+    let state: WorldState = get_one(session, &keys::world_state(run), ASK)
+        .await?
+        .ok_or_else(|| anyhow::anyhow!("no world answers for run '{run}': is it running?"))?;
+    // Ids are checked by the world, which knows them; the rest here.
+    let fault = make(state.t)?;
+    let mut faults = list.specs()?;
+    faults.push(fault);
+    let n = faults.len();
+    put(session, run, &faults).await?;
+    // The world installs the list at its next sample: check it did.
+    for _ in 0..40 {
+        tokio::time::sleep(Duration::from_millis(100)).await;
+        if current(session, run).await?.faults.len() == n {
+            return Ok((n - 1, state.t));
         }
-    };
+    }
+    bail!("the world did not take the fault within 4 s (see its log: it names what it refused)")
+}
+
+async fn act(session: &zenoh::Session, a: &FaultArgs) -> anyhow::Result<ExitCode> {
     match &a.action {
         FaultAction::List => {
+            let list = current(session, &a.run).await?;
             let mut out = std::io::stdout().lock();
             if list.faults.is_empty() {
                 writeln!(out, "no faults (tick {})", list.tick)?;
@@ -160,33 +196,12 @@ async fn act(session: &zenoh::Session, a: &FaultArgs) -> anyhow::Result<ExitCode
             }
         }
         FaultAction::Clear => {
-            put(&[]).await?;
-            println!("cleared {} faults", list.faults.len());
+            let n = clear(session, &a.run).await?;
+            println!("cleared {n} faults");
         }
-        FaultAction::Add(add) => {
-            // Faults are in simulated seconds: start from the world's time now.
-            let state: WorldState = get_one(session, &keys::world_state(&a.run), ASK)
-                .await?
-                .ok_or_else(|| {
-                    anyhow::anyhow!("no world answers for run '{}': is it running?", a.run)
-                })?;
-            // Ids are checked by the world, which knows them; the rest here.
-            let fault = add.spec(state.t)?;
-            let mut faults = list.specs()?;
-            faults.push(fault);
-            let n = faults.len();
-            put(&faults).await?;
-            // The world installs the list at its next sample: check it did.
-            for _ in 0..40 {
-                tokio::time::sleep(Duration::from_millis(100)).await;
-                if current(session, &a.run).await?.faults.len() == n {
-                    println!("added fault {} from t = {} s", n - 1, state.t);
-                    return Ok(ExitCode::SUCCESS);
-                }
-            }
-            bail!(
-                "the world did not take the fault within 4 s (see its log: it names what it refused)"
-            );
+        FaultAction::Add(add_args) => {
+            let (i, now) = add(session, &a.run, |now| add_args.spec(now)).await?;
+            println!("added fault {i} from t = {now} s");
         }
     }
     Ok(ExitCode::SUCCESS)

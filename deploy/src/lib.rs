@@ -21,6 +21,7 @@ pub mod supervise;
 pub mod sweep;
 pub mod ui;
 pub mod up;
+pub mod view;
 
 use std::process::ExitCode;
 
@@ -38,6 +39,7 @@ pub fn run(cli: cli::Cli) -> anyhow::Result<ExitCode> {
         cli::Command::Up(a) => up::run(&a),
         cli::Command::Router(a) => router::run(&a),
         cli::Command::Status(a) => status::run(&a),
+        cli::Command::View(a) => view::run(&a),
         cli::Command::Validate(a) => scentswarm_world::scenario_args::validate(&a),
     }
 }

@@ -1,6 +1,6 @@
 //! What the commands show a person: progress bars and a run's summary.
 
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{ProgressBar, ProgressState, ProgressStyle};
 use scentswarm_world::RunMetrics;
 use scentswarm_world::metrics::Summary;
 
@@ -8,8 +8,12 @@ use scentswarm_world::metrics::Summary;
 pub fn progress_bar(total: u64, what: &str) -> ProgressBar {
     let bar = ProgressBar::new(total);
     bar.set_style(
-        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} {per_sec} eta {eta}")
+        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} {rate} eta {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar())
+            // indicatif's own {per_sec} prints four decimals ("8.9033/s").
+            .with_key("rate", |s: &ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = write!(w, "{:.1}/s", s.per_sec());
+            })
             .progress_chars("=> "),
     );
     bar.set_message(what.to_string());

@@ -57,6 +57,10 @@ pub struct UpArgs {
     /// Address of Zenoh's REST API, or `none`.
     #[arg(long, default_value = "127.0.0.1:8000")]
     pub rest: String,
+    /// Where to serve the live view in the browser, HOST:PORT (port 0: any free
+    /// port), or `none`.
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub view: String,
     /// Longest wait for one lockstep tick's answers, ms.
     #[arg(long, default_value_t = 2000)]
     pub deadline_ms: u64,
@@ -201,6 +205,52 @@ struct Plan {
     rest_on: bool,
     world_bin: PathBuf,
     agent_bin: PathBuf,
+}
+
+/// The live view's listener (none with `--view none`), bound before anything
+/// starts so that an address in use is one clear sentence.
+fn bind_view(a: &UpArgs) -> anyhow::Result<Option<std::net::TcpListener>> {
+    if a.view.eq_ignore_ascii_case("none") {
+        return Ok(None);
+    }
+    crate::view::bind(&a.view, "--view")
+        .map(Some)
+        .map_err(|e| anyhow::anyhow!("{e:#} (or --view none)"))
+}
+
+/// Serves the live view on `listener` (as the operator in a secure run) until
+/// `stop` fires; a view that cannot start is said and the run goes on.
+fn start_view(
+    a: &UpArgs,
+    plan: &Plan,
+    listener: std::net::TcpListener,
+    stop: tokio::sync::oneshot::Receiver<()>,
+) -> tokio::task::JoinHandle<()> {
+    let options = ClientOptions {
+        connect: vec![plan.endpoint.clone()],
+        config_file: plan
+            .secure
+            .as_ref()
+            .map(|f| f.client_config(Identity::Operator)),
+        open_timeout: Some(Duration::from_secs(5)),
+    };
+    let run = a.run.clone();
+    tokio::spawn(async move {
+        let served = match session::open_client(&options).await {
+            Ok(s) => {
+                let r = crate::view::serve_live(listener, s.clone(), run, true, async {
+                    let _ = stop.await;
+                })
+                .await;
+                let _ = s.close().await;
+                r
+            }
+            Err(e) => Err(e),
+        };
+        if let Err(e) = served {
+            eprintln!("view: {e:#}; the run goes on without it");
+        }
+    })
 }
 
 /// Checks the flags, writes the run directory's scenario (and credentials),
@@ -402,6 +452,7 @@ fn conclude(plan: &Plan, status: ExitStatus, interrupted: bool) -> anyhow::Resul
         print!("{}", summary_text(m));
     }
     println!("run directory: {}", plan.out.display());
+    println!("replay it: scentswarm view {}", plan.out.display());
     if interrupted || status.code() == Some(130) {
         eprintln!("interrupted: the records cover the samples taken");
         return Ok(ExitCode::from(130));
@@ -418,6 +469,10 @@ fn conclude(plan: &Plan, status: ExitStatus, interrupted: bool) -> anyhow::Resul
 /// Runs `up`.
 pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
     let plan = prepare(a)?;
+    let view = bind_view(a)?;
+    if let Some(l) = &view {
+        eprintln!("view: {} (live view of run '{}')", crate::view::url(l), a.run);
+    }
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -444,9 +499,15 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
                 return Err(e);
             }
         };
+        let (stop_view, view_stopped) = tokio::sync::oneshot::channel();
+        let view = view.map(|l| start_view(a, &plan, l, view_stopped));
         header(a, &plan, agents.running());
         let (status, interrupted) = watch(a, &plan, &mut world, &mut agents).await?;
         agents.stop_all(Duration::from_secs(5));
+        let _ = stop_view.send(());
+        if let Some(v) = view {
+            let _ = tokio::time::timeout(Duration::from_secs(3), v).await;
+        }
         conclude(&plan, status, interrupted)
     })
 }

@@ -2,7 +2,49 @@
 //! (published only while someone subscribes): what a live view draws, so a
 //! viewer of 500 vehicles gets one message a sample instead of 500.
 
+use crate::controller::ControllerKind;
+use crate::kinematics::Point;
+use crate::params::VehicleParams;
+use crate::scenario::Scenario;
 use serde::{Deserialize, Serialize};
+
+/// What stays the same for a whole run, as a viewer needs it to draw one:
+/// part of `world/state`, and built from `scenario.toml` in a replay.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Scene {
+    /// Scenario name.
+    pub scenario: String,
+    /// The goal (the scent source), m.
+    pub goal: Point,
+    /// Vehicle parameters (body radius, offset of P, sensing range, ...).
+    pub params: VehicleParams,
+    /// Sample period T, s.
+    pub sample_period_s: f64,
+    /// Length of the run, simulated s.
+    pub duration_s: f64,
+    /// Samples without a command before the failsafe stops a vehicle.
+    pub cmd_timeout_samples: u32,
+    /// Each vehicle's id, in scenario order.
+    pub ids: Vec<u32>,
+    /// Each vehicle's controller, in scenario order.
+    pub controllers: Vec<ControllerKind>,
+}
+
+impl Scene {
+    /// The scene of scenario `s`.
+    pub fn of(s: &Scenario) -> Self {
+        Self {
+            scenario: s.name.clone(),
+            goal: s.goal,
+            params: s.params,
+            sample_period_s: s.sample_period_s,
+            duration_s: s.duration_s,
+            cmd_timeout_samples: s.cmd_timeout_samples,
+            ids: s.vehicles.iter().map(|v| v.id.0).collect(),
+            controllers: s.vehicles.iter().map(|v| v.controller).collect(),
+        }
+    }
+}
 
 /// What the world knows of a vehicle's link.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -39,6 +81,10 @@ pub struct FrameVehicle {
     pub neighbour: Option<u32>,
     /// Its link's status.
     pub status: VehicleStatus,
+    /// This sample's Sense was lost on its way.
+    pub sense_lost: bool,
+    /// No command arrived for this sample (the held one was applied).
+    pub cmd_lost: bool,
 }
 
 /// The whole swarm at one sample.

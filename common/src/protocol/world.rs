@@ -220,6 +220,8 @@ pub struct WorldState {
     pub run: String,
     /// Scenario name.
     pub scenario: String,
+    /// What a viewer needs to draw the run (goal, parameters, controllers).
+    pub scene: super::Scene,
     /// The clock.
     pub clock: ClockKind,
     /// Current sample index.

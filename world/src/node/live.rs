@@ -116,7 +116,7 @@ impl LivePublisher {
                 } else {
                     VehicleStatus::Running
                 };
-                let (pose, p, u) = (w.poses()[i], w.points()[i], w.held()[i]);
+                let (pose, p, u, lost) = (w.poses()[i], w.points()[i], w.held()[i], w.losses()[i]);
                 FrameVehicle {
                     id: ids[i].0,
                     x_c: pose.x_c,
@@ -127,6 +127,8 @@ impl LivePublisher {
                     u: [u.left, u.right],
                     neighbour: w.neighbour(i).map(|j| ids[j].0),
                     status,
+                    sense_lost: lost.sample,
+                    cmd_lost: lost.command,
                 }
             })
             .collect();

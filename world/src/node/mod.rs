@@ -142,7 +142,7 @@ pub async fn run(
         live: LivePublisher::new(&session, run, s, Arc::clone(&shared)).await?,
         board: StateBoard::new(
             run.to_string(),
-            s.name.clone(),
+            s,
             options.clock.kind(),
             stepper.last_tick(),
         ),

@@ -8,7 +8,8 @@ use super::live::pose_report;
 use super::shared::{Shared, lock};
 use crate::engine::World;
 use hdrhistogram::Histogram;
-use scentswarm_common::protocol::{ClockKind, Phase, Timing, VehicleReport, WorldState};
+use scentswarm_common::protocol::{ClockKind, Phase, Scene, Timing, VehicleReport, WorldState};
+use scentswarm_common::scenario::Scenario;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
@@ -90,16 +91,18 @@ impl RoundTrips {
 pub(crate) struct StateBoard {
     pub(crate) run: String,
     pub(crate) scenario: String,
+    pub(crate) scene: Scene,
     pub(crate) clock: ClockKind,
     pub(crate) last_tick: u64,
     last: Option<(Instant, Phase)>,
 }
 
 impl StateBoard {
-    pub(crate) fn new(run: String, scenario: String, clock: ClockKind, last_tick: u64) -> Self {
+    pub(crate) fn new(run: String, scenario: &Scenario, clock: ClockKind, last_tick: u64) -> Self {
         Self {
             run,
-            scenario,
+            scenario: scenario.name.clone(),
+            scene: Scene::of(scenario),
             clock,
             last_tick,
             last: None,
@@ -133,6 +136,7 @@ impl StateBoard {
         WorldState {
             run: self.run.clone(),
             scenario: self.scenario.clone(),
+            scene: self.scene.clone(),
             clock: self.clock,
             tick: world.tick(),
             last_tick: self.last_tick,

@@ -1,0 +1,171 @@
+//! `scentswarm view`: the swarm in a browser. Live, it is one more Zenoh
+//! observer of a run (like `status` or a user's script) that serves a page on
+//! `--http` and streams the world's frames to it; given a run directory, it
+//! replays it on the same page, with a timeline. `scentswarm up` starts the
+//! live view by default ([`serve_live`]).
+
+pub mod frame;
+pub mod live;
+pub mod replay;
+pub mod server;
+
+use anyhow::Context;
+use clap::Args;
+use scentswarm_common::keys::RunName;
+use scentswarm_net::query::open_asking;
+use scentswarm_net::session::DEFAULT_ENDPOINT;
+use std::future::Future;
+use std::io::Write;
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// `scentswarm view`.
+#[derive(Debug, Args)]
+pub struct ViewArgs {
+    /// A run directory to replay (from sim, up, world or reproduce); without it,
+    /// the live run --run.
+    #[arg(conflicts_with_all = ["connect", "zenoh_config"])]
+    pub rundir: Option<PathBuf>,
+    /// The live run.
+    #[arg(long, default_value = "demo")]
+    pub run: RunName,
+    /// The router to reach the run through.
+    #[arg(long, default_value = DEFAULT_ENDPOINT)]
+    pub connect: String,
+    /// A Zenoh client configuration (secure run: `observer.json5` to look,
+    /// `operator.json5` to change faults too).
+    #[arg(long)]
+    pub zenoh_config: Option<PathBuf>,
+    /// Where to serve the page, HOST:PORT (port 0: any free port).
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub http: String,
+    /// Offer no fault controls, whatever the credentials.
+    #[arg(long)]
+    pub read_only: bool,
+}
+
+/// Binds the page's address; the error says which flag to change.
+pub fn bind(addr: &str, flag: &str) -> anyhow::Result<std::net::TcpListener> {
+    let sock: SocketAddr = addr
+        .parse()
+        .map_err(|_| anyhow::anyhow!("{flag} '{addr}': expected HOST:PORT, such as 127.0.0.1:8080"))?;
+    let l = std::net::TcpListener::bind(sock).map_err(|e| match e.kind() {
+        std::io::ErrorKind::AddrInUse => anyhow::anyhow!(
+            "{flag} {sock}: the address is already in use (another viewer?); choose another with {flag}"
+        ),
+        _ => anyhow::anyhow!("{flag} {sock}: cannot listen there: {e}"),
+    })?;
+    l.set_nonblocking(true)?;
+    Ok(l)
+}
+
+/// The page's address, for people.
+pub fn url(l: &std::net::TcpListener) -> String {
+    match l.local_addr() {
+        Ok(a) => format!("http://{a}/"),
+        Err(_) => "(unknown address)".to_string(),
+    }
+}
+
+/// Whether a viewer with this client configuration may change faults: without
+/// one (a plain run) or with the operator's credentials; `observer` and any
+/// other user look only.
+pub fn is_operator(config: Option<&Path>) -> anyhow::Result<bool> {
+    let Some(path) = config else {
+        return Ok(true);
+    };
+    let config = scentswarm_net::session::load_config(path)?;
+    let user = config
+        .get_json("transport/auth/usrpwd/user")
+        .unwrap_or_default();
+    Ok(user.trim_matches('"') == "operator")
+}
+
+/// Serves the live view of `run` on `listener` over `session` until `shutdown`.
+pub async fn serve_live(
+    listener: std::net::TcpListener,
+    session: zenoh::Session,
+    run: RunName,
+    operator: bool,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> anyhow::Result<()> {
+    let hub = Arc::new(live::Hub::default());
+    let _live = live::Live::start(&session, &run, Arc::clone(&hub)).await?;
+    let source = server::Source::Live {
+        session,
+        run,
+        hub,
+        operator,
+    };
+    serve(listener, source, shutdown).await
+}
+
+async fn serve(
+    listener: std::net::TcpListener,
+    source: server::Source,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> anyhow::Result<()> {
+    let listener = tokio::net::TcpListener::from_std(listener)?;
+    axum::serve(listener, server::router(source))
+        .with_graceful_shutdown(shutdown)
+        .await
+        .context("the viewer's HTTP server failed")
+}
+
+/// Runs `view`.
+pub fn run(a: &ViewArgs) -> anyhow::Result<ExitCode> {
+    scentswarm_net::logging::init("warn");
+    let listener = bind(&a.http, "--http")?;
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    rt.block_on(async {
+        match &a.rundir {
+            Some(dir) => {
+                let started = Instant::now();
+                let replay = replay::Replay::load(dir)?;
+                eprintln!(
+                    "{} samples of {} vehicles loaded in {:.2} s",
+                    replay.len(),
+                    replay.scene.ids.len(),
+                    started.elapsed().as_secs_f64()
+                );
+                announce(&listener, &format!("replay of {}", dir.display()))?;
+                let source = server::Source::Replay(Arc::new(replay));
+                serve(listener, source, scentswarm_net::shutdown_signal()).await?;
+            }
+            None => {
+                let operator = !a.read_only && is_operator(a.zenoh_config.as_deref())?;
+                let session = open_asking(&a.connect, a.zenoh_config.as_deref(), Duration::from_secs(5))
+                    .await?;
+                announce(
+                    &listener,
+                    &format!(
+                        "run '{}' through {}{}",
+                        a.run,
+                        a.connect,
+                        if operator { "" } else { ", view only" }
+                    ),
+                )?;
+                let served =
+                    serve_live(listener, session.clone(), a.run.clone(), operator, scentswarm_net::shutdown_signal())
+                        .await;
+                let _ = session.close().await;
+                served?;
+            }
+        }
+        Ok(ExitCode::SUCCESS)
+    })
+}
+
+/// Prints the page's address (stdout, so scripts can read it).
+fn announce(l: &std::net::TcpListener, what: &str) -> anyhow::Result<()> {
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "view: {} ({what}); Ctrl-C stops", url(l))?;
+    out.flush()?;
+    Ok(())
+}
