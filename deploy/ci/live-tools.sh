@@ -56,6 +56,16 @@ assert len(agents) == 10 and len(spawns) == 10, keys
 print('  ', len(keys), 'replies')
 " "REST swarm/demo/** is missing replies"
 
+echo "== curl: the live view that up starts by default (http://127.0.0.1:8080/)"
+head -n1 "$work/up.err" | grep -q '^view: http://127.0.0.1:8080/' || fail "up did not print the view's address first"
+curl -sf 'http://127.0.0.1:8080/' | grep -q '<title>scentswarm view</title>' || fail "the view's page is not served"
+curl -sf 'http://127.0.0.1:8080/api/info' > "$work/info.json"
+check "
+import json
+d = json.load(open('$work/info.json'))
+assert d == {'mode': 'live', 'run': 'demo', 'operator': True}, d
+" "the view's /api/info is not what it should be"
+
 echo "== curl: a stream of poses (server-sent events)"
 timeout 3 curl -s -N -H 'Accept: text/event-stream' 'http://127.0.0.1:8000/swarm/demo/world/pose/*' > "$work/sse.txt" || true
 grep -q '"key":"swarm/demo/world/pose/' "$work/sse.txt" || fail "no pose arrived on the event stream"

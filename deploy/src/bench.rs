@@ -32,6 +32,8 @@ pub enum BenchTarget {
     Sim,
     /// The world and agent processes over Zenoh against a bare Zenoh echo.
     Distributed,
+    /// The world's lockstep ticks/s without and with a `scentswarm view` attached (--agents, default 100).
+    View,
     /// The world's lockstep tick under a flood of commands on one vehicle's key (--flood-rate).
     Flood,
     /// The fixed-point C controller on a simulated ATmega328P (needs gcc-avr, avr-libc, libsimavr-dev).
@@ -267,6 +269,13 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
             .filter(|_| a.agents.len() == 1)
             .unwrap_or(10);
         crate::bench_distributed::run_flood(n, a.ticks.max(1000), a.flood_rate, 2000)?;
+    }
+    if a.target == BenchTarget::View {
+        let n = match a.agents.as_slice() {
+            [n] => *n,
+            _ => 100,
+        };
+        crate::bench_distributed::run_view(n, a.ticks.max(300), 3)?;
     }
     if a.target == BenchTarget::Avr {
         return bench_avr(a);

@@ -265,7 +265,56 @@ async fn flood(
 
 /// The real protocol: world process and N agents, lockstep, for `ticks` samples.
 pub fn protocol(n: u32, ticks: u32) -> anyhow::Result<Figures> {
-    protocol_with(n, ticks, None).map(|(f, _)| f)
+    protocol_with(n, ticks, None, false).map(|(f, _)| f)
+}
+
+/// A `scentswarm view` of run `run` on the router at `port`, serving on
+/// `http`, and a reader of its page stream (as a browser's would be) until
+/// `stop`. Returns the viewer process and the reader's thread (bytes read).
+fn attach_viewer(
+    run: &RunName,
+    port: u16,
+    stop: &Arc<AtomicBool>,
+) -> anyhow::Result<(Child, std::thread::JoinHandle<u64>)> {
+    let http = procs::free_port()?;
+    let viewer = procs::spawn(
+        &procs::beside("scentswarm")?,
+        &[
+            "view".to_string(),
+            "--run".into(),
+            run.to_string(),
+            "--connect".into(),
+            format!("tcp/127.0.0.1:{port}"),
+            "--http".into(),
+            format!("127.0.0.1:{http}"),
+        ],
+        &[],
+        None,
+    )?;
+    let stop = Arc::clone(stop);
+    let reader = std::thread::spawn(move || {
+        use std::io::{Read, Write};
+        let until = Instant::now() + Duration::from_secs(10);
+        let mut stream = loop {
+            match std::net::TcpStream::connect(("127.0.0.1", http)) {
+                Ok(s) => break s,
+                Err(_) if Instant::now() < until => std::thread::sleep(Duration::from_millis(50)),
+                Err(_) => return 0,
+            }
+        };
+        let _ = stream.set_read_timeout(Some(Duration::from_millis(200)));
+        let _ = stream.write_all(b"GET /api/stream HTTP/1.1\r\nHost: bench\r\n\r\n");
+        let (mut buf, mut total) = (vec![0u8; 1 << 16], 0u64);
+        while !stop.load(Ordering::Relaxed) {
+            match stream.read(&mut buf) {
+                Ok(0) => break,
+                Ok(k) => total += k as u64,
+                Err(_) => {}
+            }
+        }
+        total
+    });
+    Ok((viewer, reader))
 }
 
 /// [`protocol`], with a flood of `flood_per_s` messages a second on `cmd/0`
@@ -275,6 +324,7 @@ pub fn protocol_with(
     n: u32,
     ticks: u32,
     flood_per_s: Option<u32>,
+    viewer: bool,
 ) -> anyhow::Result<(Figures, Option<FloodReport>)> {
     let port = procs::free_port()?;
     let run: RunName = format!("bench{n}").parse().context("run name")?;
@@ -307,8 +357,13 @@ pub fn protocol_with(
     let log = dir.path().join("world.log");
     let mut w = procs::spawn(&world, &args, &[], Some(&log))?;
     std::thread::sleep(Duration::from_millis(300));
-    let mut agents = spawn_agents(&run, n, port, false)?;
     let stop = Arc::new(AtomicBool::new(false));
+    let mut watching = if viewer {
+        Some(attach_viewer(&run, port, &stop)?)
+    } else {
+        None
+    };
+    let mut agents = spawn_agents(&run, n, port, false)?;
     let flooder = flood_per_s.map(|per_s| {
         let (stop, run) = (Arc::clone(&stop), run.clone());
         std::thread::spawn(move || -> anyhow::Result<FloodReport> {
@@ -338,6 +393,13 @@ pub fn protocol_with(
         None => None,
     };
     procs::stop_all(&mut agents, Duration::from_secs(5));
+    if let Some((mut v, reader)) = watching.take() {
+        procs::stop(&mut v, Duration::from_secs(5));
+        let bytes = reader.join().unwrap_or(0);
+        if bytes == 0 {
+            bail!("the viewer streamed nothing: it was not attached");
+        }
+    }
     if !status.success() {
         let tail = std::fs::read_to_string(&log).unwrap_or_default();
         bail!(
@@ -370,12 +432,12 @@ pub fn run_flood(n: u32, ticks: u32, per_s: u32, deadline_ms: u64) -> anyhow::Re
         "  {:>22} | {:>9} | {:>9} | {:>8} | {:>22}",
         "", "p50 (ms)", "p99 (ms)", "ticks/s", "flood sent"
     );
-    let (quiet, _) = protocol_with(n, ticks, None)?;
+    let (quiet, _) = protocol_with(n, ticks, None, false)?;
     println!(
         "  {:>22} | {:>9.2} | {:>9.2} | {:>8.1} | {:>22}",
         "no flood", quiet.p50_ms, quiet.p99_ms, quiet.ticks_per_s, "—"
     );
-    let (loud, sent) = protocol_with(n, ticks, Some(per_s))?;
+    let (loud, sent) = protocol_with(n, ticks, Some(per_s), false)?;
     let (sent, secs, link) = sent.unwrap_or((0, 0.0, serde_json::Value::Null));
     println!(
         "  {:>22} | {:>9.2} | {:>9.2} | {:>8.1} | {:>9} ({:>7.0}/s)",
@@ -397,6 +459,28 @@ pub fn run_flood(n: u32, ticks: u32, per_s: u32, deadline_ms: u64) -> anyhow::Re
     println!(
         "  tick deadline {deadline_ms} ms: p99 with the flood is {:.1}% of it",
         100.0 * loud.p99_ms / deadline_ms as f64
+    );
+    Ok(())
+}
+
+/// `bench view`: the world's lockstep ticks/s with N agents, without and with a
+/// `scentswarm view` attached (and a page's stream read), alternating `rounds`
+/// times in one run so the machine's drift falls on both alike.
+pub fn run_view(n: u32, ticks: u32, rounds: u32) -> anyhow::Result<()> {
+    println!("a viewer's cost to the world: {n} agents, lockstep, {ticks} ticks per run, {rounds} rounds");
+    let (mut without, mut with) = (Vec::new(), Vec::new());
+    for round in 1..=rounds {
+        let a = protocol_with(n, ticks, None, false)?.0.ticks_per_s;
+        let b = protocol_with(n, ticks, None, true)?.0.ticks_per_s;
+        println!("  round {round}: {a:>7.1} ticks/s without a viewer, {b:>7.1} with");
+        without.push(a);
+        with.push(b);
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let (a, b) = (mean(&without), mean(&with));
+    println!(
+        "  mean: {a:.1} without, {b:.1} with: the viewer costs {:.1}% of the ticks/s (target ≤ 5%)",
+        100.0 * (1.0 - b / a)
     );
     Ok(())
 }

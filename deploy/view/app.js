@@ -14,7 +14,7 @@ const MAX_MARKERS = 2000;  // collision and near-miss marks kept
 
 const S = (window.scentswarm = {
   run: null, mode: null, t: null, tick: null, vehicles: [], faults: [], status: "connecting",
-  operator: false, selected: null, draws: 0, frames_received: 0,
+  operator: false, selected: null, draws: 0, draw_ms_total: 0, frames_received: 0,
   colours: COLOURS,
   toScreen(x, y) { return view.toScreen(x, y); },
   select(id) { select(id); },
@@ -256,9 +256,11 @@ function stepReplay(now) {
 
 // ---- drawing and input ----------------------------------------------------
 function draw() {
+  const t0 = performance.now();
   drawArena(view, { scene: P.scene, vehicles: S.vehicles, trails: P.trails, markers: P.markers,
     selected: S.selected, ekf: P.ekf });
   S.draws++;
+  S.draw_ms_total += performance.now() - t0;
 }
 let plotsAt = 0;
 function drawPlots(now) {
