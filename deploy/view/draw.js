@@ -29,7 +29,7 @@ export class View {
     for (const [x, y] of points) { x0 = Math.min(x0, x); y0 = Math.min(y0, y); x1 = Math.max(x1, x); y1 = Math.max(y1, y); }
     const w = Math.max(x1 - x0, 4), h = Math.max(y1 - y0, 4);
     this.cx = (x0 + x1) / 2; this.cy = (y0 + y1) / 2;
-    this.scale = Math.min(this.width / (w * 1.15), this.height / (h * 1.15));
+    this.scale = Math.min(this.width / (w * 1.25), this.height / (h * 1.25));
     this.fitted = true;
   }
   zoomAt(px, py, factor) {

@@ -25,24 +25,29 @@ export function drawPlot(canvas, t, y, { cursor = null, threshold = null, bars =
   if (!isFinite(lo)) { lo = 0; hi = 1; }
   if (bars) lo = 0;
   if (hi - lo < 1e-9) hi = lo + 1;
-  const X = tt => padL + ((tt - t0) / (t1 - t0)) * pw, Y = v => 4 + ph - ((v - lo) / (hi - lo)) * ph;
   ctx.fillStyle = "#666"; ctx.font = "10px system-ui";
   ctx.fillText(hi.toPrecision(3), 2, 12); ctx.fillText(lo.toPrecision(3), 2, ph + 4);
+  // A margin, so a flat line is not drawn on the frame's edge.
+  const pad = 0.06 * (hi - lo);
+  hi += pad; if (!bars) lo -= pad;
+  const X = tt => padL + ((tt - t0) / (t1 - t0)) * pw, Y = v => 4 + ph - ((v - lo) / (hi - lo)) * ph;
   ctx.fillText(`${t0.toFixed(0)} s`, padL, h - 1); ctx.fillText(`${t1.toFixed(0)} s`, w - 40, h - 1);
   if (threshold != null) { ctx.strokeStyle = "#D55E00"; ctx.beginPath(); ctx.moveTo(padL, Y(threshold)); ctx.lineTo(padL + pw, Y(threshold)); ctx.stroke(); }
   // One min/max pair per pixel column.
   const cols = Math.max(1, Math.floor(pw));
   const mins = new Array(cols).fill(Infinity), maxs = new Array(cols).fill(-Infinity);
+  const gaps = new Array(cols).fill(false);
   for (let i = 0; i < t.length; i++) {
-    if (y[i] == null) continue;
     const c = Math.min(cols - 1, Math.floor(((t[i] - t0) / (t1 - t0)) * cols));
+    if (y[i] == null) { gaps[c] = true; continue; }
     mins[c] = Math.min(mins[c], y[i]); maxs[c] = Math.max(maxs[c], y[i]);
   }
   ctx.strokeStyle = colour; ctx.fillStyle = colour; ctx.lineWidth = 1.2;
   ctx.beginPath();
   let started = false;
   for (let c = 0; c < cols; c++) {
-    if (mins[c] === Infinity) { started = false; continue; }
+    // A column without samples continues the line; one with a gap (null) breaks it.
+    if (mins[c] === Infinity) { if (gaps[c]) started = false; continue; }
     const x = padL + c + 0.5;
     if (bars) { if (maxs[c] > 0) ctx.rect(x - 0.5, Y(maxs[c]), 1, Y(lo) - Y(maxs[c])); continue; }
     if (!started) { ctx.moveTo(x, Y(maxs[c])); started = true; } else ctx.lineTo(x, Y(maxs[c]));

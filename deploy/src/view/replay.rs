@@ -376,3 +376,72 @@ fn series(frames: &[Frame], scene: &Scene) -> Series {
     }
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frame(tick: u64, ids: &[u32]) -> Frame {
+        Frame {
+            tick,
+            t: tick as f64,
+            vehicles: ids
+                .iter()
+                .map(|&id| FrameVehicle {
+                    id,
+                    x_c: 0.0,
+                    y_c: 0.0,
+                    theta: 0.0,
+                    x_p: f64::from(id),
+                    y_p: 0.0,
+                    u: [0.0; 2],
+                    neighbour: None,
+                    status: VehicleStatus::Running,
+                    sense_lost: false,
+                    cmd_lost: false,
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn statuses_follow_the_events() {
+        let mut frames: Vec<Frame> = (0..6).map(|k| frame(k, &[0, 1])).collect();
+        let st = Statuses {
+            changes: vec![
+                (1.0, 0, VehicleStatus::Stale, true),
+                (2.0, 1, VehicleStatus::Gone, true),
+                (3.0, 0, VehicleStatus::Stale, false),
+                (4.0, 1, VehicleStatus::Gone, false),
+            ],
+            cut: HashMap::from([(5, vec![0])]),
+        };
+        apply_statuses(&mut frames, &st);
+        let of = |k: usize, i: usize| frames[k].vehicles[i].status;
+        use VehicleStatus::*;
+        let want = [
+            [Running, Running],
+            [Stale, Running],
+            [Stale, Gone],
+            [Running, Gone],
+            [Running, Running],
+            [Cut, Running],
+        ];
+        for (k, w) in want.iter().enumerate() {
+            assert_eq!([of(k, 0), of(k, 1)], *w, "sample {k}");
+        }
+    }
+
+    #[test]
+    fn a_contact_gets_the_nearest_neighbour_lowest_id_on_a_tie() {
+        let mut f = frame(0, &[0, 1, 2]);
+        // 0 at x=0, 1 at x=1, 2 at x=2: vehicle 1 is equally near 0 and 2.
+        let senses = vec![(0.0, Some(1.0), Some(0.0)); 3];
+        set_neighbours(&mut f, &senses);
+        let n: Vec<Option<u32>> = f.vehicles.iter().map(|v| v.neighbour).collect();
+        assert_eq!(n, vec![Some(1), Some(0), Some(1)]);
+        let mut g = frame(0, &[0, 1]);
+        set_neighbours(&mut g, &[(0.0, None, None), (0.0, Some(1.0), Some(0.0))]);
+        assert_eq!(g.vehicles[0].neighbour, None);
+    }
+}
