@@ -275,7 +275,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
             [n] => *n,
             _ => 100,
         };
-        crate::bench_distributed::run_view(n, a.ticks.max(300), 3)?;
+        crate::bench_distributed::run_view(n, a.ticks.max(1000), 4)?;
     }
     if a.target == BenchTarget::Avr {
         return bench_avr(a);

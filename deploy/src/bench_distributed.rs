@@ -270,7 +270,7 @@ pub fn protocol(n: u32, ticks: u32) -> anyhow::Result<Figures> {
 
 /// A `scentswarm view` of run `run` on the router at `port`, serving on
 /// `http`, and a reader of its page stream (as a browser's would be) until
-/// `stop`. Returns the viewer process and the reader's thread (bytes read).
+/// `stop`. Returns the viewer process and the reader's thread (frames read).
 fn attach_viewer(
     run: &RunName,
     port: u16,
@@ -304,15 +304,22 @@ fn attach_viewer(
         };
         let _ = stream.set_read_timeout(Some(Duration::from_millis(200)));
         let _ = stream.write_all(b"GET /api/stream HTTP/1.1\r\nHost: bench\r\n\r\n");
-        let (mut buf, mut total) = (vec![0u8; 1 << 16], 0u64);
+        // Frames seen: "event: frame" lines (a line split across two reads is
+        // missed, which only undercounts).
+        let (mut buf, mut frames) = (vec![0u8; 1 << 16], 0u64);
         while !stop.load(Ordering::Relaxed) {
             match stream.read(&mut buf) {
                 Ok(0) => break,
-                Ok(k) => total += k as u64,
+                Ok(k) => {
+                    frames += buf[..k]
+                        .windows(12)
+                        .filter(|w| *w == b"event: frame")
+                        .count() as u64;
+                }
                 Err(_) => {}
             }
         }
-        total
+        frames
     });
     Ok((viewer, reader))
 }
@@ -326,6 +333,16 @@ pub fn protocol_with(
     flood_per_s: Option<u32>,
     viewer: bool,
 ) -> anyhow::Result<(Figures, Option<FloodReport>)> {
+    protocol_run(n, ticks, flood_per_s, viewer).map(|(f, flood, _)| (f, flood))
+}
+
+/// [`protocol_with`], also returning the frames a viewer's page stream carried.
+fn protocol_run(
+    n: u32,
+    ticks: u32,
+    flood_per_s: Option<u32>,
+    viewer: bool,
+) -> anyhow::Result<(Figures, Option<FloodReport>, u64)> {
     let port = procs::free_port()?;
     let run: RunName = format!("bench{n}").parse().context("run name")?;
     let dir = tempfile::tempdir().context("temporary run directory")?;
@@ -393,11 +410,12 @@ pub fn protocol_with(
         None => None,
     };
     procs::stop_all(&mut agents, Duration::from_secs(5));
+    let mut frames = 0;
     if let Some((mut v, reader)) = watching.take() {
         procs::stop(&mut v, Duration::from_secs(5));
-        let bytes = reader.join().unwrap_or(0);
-        if bytes == 0 {
-            bail!("the viewer streamed nothing: it was not attached");
+        frames = reader.join().unwrap_or(0);
+        if frames == 0 {
+            bail!("the viewer streamed no frames: it was not attached");
         }
     }
     if !status.success() {
@@ -420,7 +438,7 @@ pub fn protocol_with(
         rss_mean_mb,
         rss_max_mb,
     };
-    Ok((figures, flooded))
+    Ok((figures, flooded, frames))
 }
 
 /// `bench flood`: the world's lockstep tick with and without a flood on `cmd/0`.
@@ -467,20 +485,49 @@ pub fn run_flood(n: u32, ticks: u32, per_s: u32, deadline_ms: u64) -> anyhow::Re
 /// `scentswarm view` attached (and a page's stream read), alternating `rounds`
 /// times in one run so the machine's drift falls on both alike.
 pub fn run_view(n: u32, ticks: u32, rounds: u32) -> anyhow::Result<()> {
-    println!("a viewer's cost to the world: {n} agents, lockstep, {ticks} ticks per run, {rounds} rounds");
+    println!(
+        "a viewer's cost to the world: {n} agents, lockstep, {ticks} ticks per run, {rounds} rounds"
+    );
     let (mut without, mut with) = (Vec::new(), Vec::new());
+    // One warm-up run (page cache, binaries), then alternate which goes first.
+    protocol_run(n, ticks.min(100), None, false)?;
     for round in 1..=rounds {
-        let a = protocol_with(n, ticks, None, false)?.0.ticks_per_s;
-        let b = protocol_with(n, ticks, None, true)?.0.ticks_per_s;
-        println!("  round {round}: {a:>7.1} ticks/s without a viewer, {b:>7.1} with");
-        without.push(a);
-        with.push(b);
+        let mut pair = [0.0; 2];
+        let mut seen = 0;
+        let order = if round % 2 == 1 {
+            [false, true]
+        } else {
+            [true, false]
+        };
+        for viewer in order {
+            let (f, _, frames) = protocol_run(n, ticks, None, viewer)?;
+            pair[usize::from(viewer)] = f.ticks_per_s;
+            seen = seen.max(frames);
+        }
+        println!(
+            "  round {round}: {:>7.1} ticks/s without a viewer, {:>7.1} with (its page stream carried {seen} frames)",
+            pair[0], pair[1]
+        );
+        without.push(pair[0]);
+        with.push(pair[1]);
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
     let (a, b) = (mean(&without), mean(&with));
     println!(
-        "  mean: {a:.1} without, {b:.1} with: the viewer costs {:.1}% of the ticks/s (target ≤ 5%)",
-        100.0 * (1.0 - b / a)
+        "  mean: {a:.1} without, {b:.1} with: the viewer costs {:.1}% of the ticks/s (target ≤ 5%; rounds spread {:.0}% on this machine)",
+        100.0 * (1.0 - b / a),
+        100.0
+            * (without
+                .iter()
+                .chain(&with)
+                .copied()
+                .fold(f64::MIN, f64::max)
+                - without
+                    .iter()
+                    .chain(&with)
+                    .copied()
+                    .fold(f64::MAX, f64::min))
+            / a
     );
     Ok(())
 }

@@ -207,6 +207,15 @@ struct Plan {
     agent_bin: PathBuf,
 }
 
+/// A client of the run's router, with `who`'s credentials in a secure run.
+fn client_of(plan: &Plan, who: Identity) -> ClientOptions {
+    ClientOptions {
+        connect: vec![plan.endpoint.clone()],
+        config_file: plan.secure.as_ref().map(|f| f.client_config(who)),
+        open_timeout: Some(Duration::from_secs(5)),
+    }
+}
+
 /// The live view's listener (none with `--view none`), bound before anything
 /// starts so that an address in use is one clear sentence.
 fn bind_view(a: &UpArgs) -> anyhow::Result<Option<std::net::TcpListener>> {
@@ -226,14 +235,7 @@ fn start_view(
     listener: std::net::TcpListener,
     stop: tokio::sync::oneshot::Receiver<()>,
 ) -> tokio::task::JoinHandle<()> {
-    let options = ClientOptions {
-        connect: vec![plan.endpoint.clone()],
-        config_file: plan
-            .secure
-            .as_ref()
-            .map(|f| f.client_config(Identity::Operator)),
-        open_timeout: Some(Duration::from_secs(5)),
-    };
+    let options = client_of(plan, Identity::Operator);
     let run = a.run.clone();
     tokio::spawn(async move {
         let served = match session::open_client(&options).await {
@@ -382,15 +384,7 @@ async fn watch(
         .chaos
         .map(|ChaosArg::KillAgents| Chaos::new(a.every, a.count as usize, a.chaos_seed));
     let supervisor_log = plan.logs.join("supervisor.log");
-    let observer = session::open_client(&ClientOptions {
-        connect: vec![plan.endpoint.clone()],
-        config_file: plan
-            .secure
-            .as_ref()
-            .map(|f| f.client_config(Identity::Observer)),
-        open_timeout: Some(Duration::from_secs(5)),
-    })
-    .await;
+    let observer = session::open_client(&client_of(plan, Identity::Observer)).await;
     let bar = progress_bar(plan.scenario.sample_count() + 1, "samples");
     let stop = scentswarm_net::shutdown_signal();
     tokio::pin!(stop);
@@ -471,7 +465,11 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
     let plan = prepare(a)?;
     let view = bind_view(a)?;
     if let Some(l) = &view {
-        eprintln!("view: {} (live view of run '{}')", crate::view::url(l), a.run);
+        eprintln!(
+            "view: {} (live view of run '{}')",
+            crate::view::url(l),
+            a.run
+        );
     }
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)

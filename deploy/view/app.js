@@ -14,14 +14,14 @@ const MAX_MARKERS = 2000;  // collision and near-miss marks kept
 
 const S = (window.scentswarm = {
   run: null, mode: null, t: null, tick: null, vehicles: [], faults: [], status: "connecting",
-  operator: false, selected: null, draws: 0, draw_ms_total: 0, frames_received: 0,
-  colours: COLOURS,
+  operator: false, selected: null, rafs: 0, draws: 0, draw_ms_total: 0, frames_received: 0,
+  colours: COLOURS, profile: {},
   toScreen(x, y) { return view.toScreen(x, y); },
   select(id) { select(id); },
 });
 const view = new View($("arena"));
 // What the page holds beyond the public object.
-const P = { scene: null, frame: null, trails: new Map(), markers: [], inClose: new Set(),
+const P = { dirty: true, scene: null, frame: null, trails: new Map(), markers: [], inClose: new Set(),
   series: { t: [], dist: [], sep: [], lost: [] }, agent: null, ekf: null, state: null };
 
 function vehiclesOf(f) {
@@ -31,7 +31,7 @@ function vehiclesOf(f) {
 
 // Shows frame `f` (and, in replay, the trail frames before it).
 function show(f, trailFrames = null) {
-  P.frame = f;
+  P.frame = f; P.dirty = true;
   S.t = f.t; S.tick = f.tick; S.vehicles = vehiclesOf(f);
   if (trailFrames) {
     P.trails = new Map();
@@ -52,7 +52,7 @@ function show(f, trailFrames = null) {
 }
 
 function select(id) {
-  S.selected = id; P.agent = undefined; P.ekf = null;
+  S.selected = id; P.agent = undefined; P.ekf = null; P.dirty = true;
   $("cut").disabled = id == null;
   showSelected();
   if (id != null && S.mode === "live") askAgent();
@@ -71,7 +71,7 @@ async function askAgent() {
     const r = await fetch(`/api/agent/${id}`);
     const j = await r.json();
     if (S.selected !== id) return;
-    P.agent = j; P.ekf = j.ekf ?? null;
+    P.agent = j; P.ekf = j.ekf ?? null; P.dirty = true;
   } catch (e) { P.agent = { error: String(e) }; }
   showSelected();
 }
@@ -115,7 +115,7 @@ function startLive() {
   });
   es.addEventListener("state", e => {
     const st = JSON.parse(e.data);
-    P.state = st; P.scene = st.scene;
+    P.state = st; P.scene = st.scene; P.dirty = true;
     S.faults = st.faults.map(f => ({ ...f, text: faultText(f) }));
     showFaults(S.faults);
     const clock = st.clock;
@@ -247,7 +247,8 @@ function stepReplay(now) {
   const dt = (now - (R.last ?? now)) / 1000; R.last = now;
   const want = R.pos + (dt * R.speed) / P.scene.sample_period_s;
   const k = Math.min(R.info.samples - 1, Math.floor(want));
-  loadChunk(chunkOf(Math.min(R.info.samples - 1, k + CHUNK)));
+  // Two chunks ahead: at ×100 a chunk lasts well under a second.
+  for (const ahead of [CHUNK, 2 * CHUNK]) loadChunk(chunkOf(Math.min(R.info.samples - 1, k + ahead)));
   if (k !== R.k) {
     if (R.cache.has(k)) { showIndex(k); R.pos = want; } else loadChunk(chunkOf(k));
   } else R.pos = want;
@@ -255,10 +256,13 @@ function stepReplay(now) {
 }
 
 // ---- drawing and input ----------------------------------------------------
+// The arena is drawn again only when something changed (a sample, the view, a
+// selection): a page left open costs the machine, and the swarm on it, little.
 function draw() {
+  P.dirty = false;
   const t0 = performance.now();
   drawArena(view, { scene: P.scene, vehicles: S.vehicles, trails: P.trails, markers: P.markers,
-    selected: S.selected, ekf: P.ekf });
+    selected: S.selected, ekf: P.ekf, profile: S.profile });
   S.draws++;
   S.draw_ms_total += performance.now() - t0;
 }
@@ -281,8 +285,10 @@ function drawPlots(now) {
   }
 }
 function loop(now) {
+  S.rafs++;
   if (S.mode === "replay" && R.info) stepReplay(now);
-  draw();
+  const c = view.canvas;
+  if (P.dirty || c.clientWidth !== view.width || c.clientHeight !== view.height) draw();
   drawPlots(now);
   requestAnimationFrame(loop);
 }
@@ -300,10 +306,10 @@ function wireArena() {
     if (!drag) return;
     const dx = e.offsetX - drag.x, dy = e.offsetY - drag.y;
     if (Math.abs(dx) + Math.abs(dy) > 2) drag.moved = true;
-    if (drag.moved) { view.pan(dx, dy); drag.x = e.offsetX; drag.y = e.offsetY; }
+    if (drag.moved) { view.pan(dx, dy); drag.x = e.offsetX; drag.y = e.offsetY; P.dirty = true; }
   });
-  c.addEventListener("wheel", e => { e.preventDefault(); view.zoomAt(e.offsetX, e.offsetY, Math.exp(-e.deltaY * 0.0015)); }, { passive: false });
-  c.addEventListener("dblclick", () => { view.fitted = false; if (P.frame) view.fit([...S.vehicles.map(v => [v.x_c, v.y_c]), [P.scene.goal.x, P.scene.goal.y]]); });
+  c.addEventListener("wheel", e => { e.preventDefault(); view.zoomAt(e.offsetX, e.offsetY, Math.exp(-e.deltaY * 0.0015)); P.dirty = true; }, { passive: false });
+  c.addEventListener("dblclick", () => { view.fitted = false; P.dirty = true; if (P.frame) view.fit([...S.vehicles.map(v => [v.x_c, v.y_c]), [P.scene.goal.x, P.scene.goal.y]]); });
 }
 function pick(px, py) {
   if (!P.scene) return;

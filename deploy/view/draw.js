@@ -14,9 +14,11 @@ export class View {
     this.canvas = canvas;
     this.cx = 0; this.cy = 0; this.scale = 10; // px per m
     this.fitted = false;
+    this.measure();
   }
-  get width() { return this.canvas.clientWidth; }
-  get height() { return this.canvas.clientHeight; }
+  // The canvas's size in CSS pixels, read once per draw: reading clientWidth
+  // in every toScreen would lay the page out thousands of times a frame.
+  measure() { this.width = this.canvas.clientWidth; this.height = this.canvas.clientHeight; }
   toScreen(x, y) {
     return { x: this.width / 2 + (x - this.cx) * this.scale, y: this.height / 2 - (y - this.cy) * this.scale };
   }
@@ -81,25 +83,36 @@ function drawGoal(ctx, view, goal) {
   ctx.setLineDash([]);
 }
 
-// Trails: one path per age bucket, so 500 fading trails cost a handful of strokes.
+// Trails: one path per state and age bucket, so 500 fading trails cost a
+// dozen strokes; points nearer than 3 px to the last one drawn are skipped
+// (software rasterising is the page's main cost).
 function drawTrails(ctx, view, trails, colourOf) {
-  const BUCKETS = 6;
-  ctx.lineWidth = 1.5;
-  for (const state of STATES) {
-    ctx.strokeStyle = COLOURS[state];
+  const BUCKETS = 4, MIN2 = 9;
+  const byState = new Map(STATES.map(st => [st, Array.from({ length: BUCKETS }, () => [])]));
+  for (const [id, pts] of trails) {
+    const n = pts.length;
+    if (n < 2) continue;
+    const buckets = byState.get(colourOf(id));
+    let last = view.toScreen(pts[0][0], pts[0][1]);
     for (let b = 0; b < BUCKETS; b++) {
-      ctx.globalAlpha = 0.08 + 0.5 * (b + 1) / BUCKETS;
-      ctx.beginPath();
-      for (const [id, pts] of trails) {
-        if (colourOf(id) !== state || pts.length < 2) continue;
-        const n = pts.length, from = Math.floor((b * (n - 1)) / BUCKETS), to = Math.floor(((b + 1) * (n - 1)) / BUCKETS);
-        if (to <= from) continue;
-        let p = view.toScreen(pts[from][0], pts[from][1]);
-        ctx.moveTo(p.x, p.y);
-        for (let k = from + 1; k <= to; k++) { p = view.toScreen(pts[k][0], pts[k][1]); ctx.lineTo(p.x, p.y); }
+      const to = Math.floor(((b + 1) * (n - 1)) / BUCKETS), seg = [last];
+      for (let k = Math.floor((b * (n - 1)) / BUCKETS) + 1; k <= to; k++) {
+        const p = view.toScreen(pts[k][0], pts[k][1]);
+        if ((p.x - last.x) ** 2 + (p.y - last.y) ** 2 >= MIN2 || k === n - 1) { seg.push(p); last = p; }
       }
-      ctx.stroke();
+      if (seg.length > 1) buckets[b].push(seg);
     }
+  }
+  ctx.lineWidth = 1;
+  for (const [state, buckets] of byState) {
+    ctx.strokeStyle = COLOURS[state];
+    buckets.forEach((segs, b) => {
+      if (!segs.length) return;
+      ctx.globalAlpha = 0.1 + 0.6 * (b + 1) / BUCKETS;
+      ctx.beginPath();
+      for (const seg of segs) { ctx.moveTo(seg[0].x, seg[0].y); for (let k = 1; k < seg.length; k++) ctx.lineTo(seg[k].x, seg[k].y); }
+      ctx.stroke();
+    });
   }
   ctx.globalAlpha = 1;
 }
@@ -134,6 +147,7 @@ function drawEllipse(ctx, view, ekf, goal) {
 // Draws one frame. `vehicles` are objects {id, x_c, y_c, theta, x_p, y_p, state, neighbour}.
 export function drawArena(view, s) {
   const canvas = view.canvas, dpr = window.devicePixelRatio || 1;
+  view.measure();
   const w = view.width, h = view.height;
   if (canvas.width !== Math.round(w * dpr) || canvas.height !== Math.round(h * dpr)) {
     canvas.width = Math.round(w * dpr); canvas.height = Math.round(h * dpr);
@@ -141,12 +155,17 @@ export function drawArena(view, s) {
   const ctx = canvas.getContext("2d");
   ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
   ctx.fillStyle = COLOURS.background; ctx.fillRect(0, 0, w, h);
+  const prof = s.profile || {}, tick = name => { const n = performance.now(); prof[name] = (prof[name] || 0) + n - (prof._t || n); prof._t = n; };
+  prof._t = performance.now();
   const step = drawGrid(ctx, view);
+  tick("grid");
   if (!s.scene) return;
   const r = s.scene.params.body_radius_m, rpx = Math.max(3, r * view.scale);
   drawGoal(ctx, view, s.scene.goal);
   const byId = new Map(s.vehicles.map(v => [v.id, v]));
+  tick("goal");
   drawTrails(ctx, view, s.trails, id => byId.get(id)?.state ?? "running");
+  tick("trails");
   // Sensed neighbours, from P to P.
   ctx.strokeStyle = COLOURS.neighbour; ctx.lineWidth = 1; ctx.globalAlpha = 0.8;
   ctx.beginPath();
@@ -157,7 +176,9 @@ export function drawArena(view, s) {
     ctx.moveTo(a.x, a.y); ctx.lineTo(b.x, b.y);
   }
   ctx.stroke(); ctx.globalAlpha = 1;
+  tick("neighbours");
   drawMarkers(ctx, view, s.markers, 2 * r);
+  tick("markers");
   // Bodies, one fill per state.
   for (const state of STATES) {
     ctx.fillStyle = COLOURS[state];
@@ -169,6 +190,7 @@ export function drawArena(view, s) {
     }
     ctx.fill();
   }
+  tick("bodies");
   // Headings (the front half of the body) and points P.
   ctx.strokeStyle = "#fff"; ctx.lineWidth = Math.max(1, rpx / 4);
   ctx.beginPath();
@@ -184,6 +206,7 @@ export function drawArena(view, s) {
     ctx.moveTo(p.x + pr, p.y); ctx.arc(p.x, p.y, pr, 0, 2 * Math.PI);
   }
   ctx.fill();
+  tick("headings");
   const sel = s.selected != null ? byId.get(s.selected) : null;
   if (sel) {
     const c = view.toScreen(sel.x_c, sel.y_c);
@@ -193,4 +216,5 @@ export function drawArena(view, s) {
     if (s.ekf) drawEllipse(ctx, view, s.ekf, s.scene.goal);
   }
   drawScaleBar(ctx, view, step);
+  tick("rest");
 }

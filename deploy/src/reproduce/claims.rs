@@ -173,7 +173,7 @@ pub(super) fn report_text(r: &Results, figures: &[(&str, &str)]) -> (String, Vec
          and the paper's parameters (a = R = 0.58 m, k = 0.1136 m/s, c2 = 10 m³, v_max = 0.45 m/s). \
          {n} seeds per scenario and controller (seeds 1 to {n}); ± is the half-width of the 95% \
          confidence interval of the mean (Student's t). Comparisons pair runs with the same seed. \
-         The tables are also in `results.csv`, the verdicts in `verdicts.json`.\n"
+         The tables are also in `results.csv`, the verdicts in `verdicts.json`; seed 1 of each scenario and controller is in `runs/` (`scentswarm view runs/multi-fuzzy`).\n"
     );
     let _ = writeln!(
         o,

@@ -17,10 +17,10 @@ use scentswarm_common::controller::ControllerKind;
 use scentswarm_common::noise::NoiseModel;
 use scentswarm_common::scenario::{Overrides, Scenario, builtin};
 use scentswarm_world::metrics::Summary;
-use scentswarm_world::record::{NullRecorder, PathHistory, Recorder};
+use scentswarm_world::record::{Both, NullRecorder, PathHistory, Recorder, RunRecorder};
 use scentswarm_world::{RunMetrics, Simulation};
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// `scentswarm reproduce`.
@@ -57,11 +57,16 @@ fn scenario(name: &str, controller: ControllerKind, seed: u64) -> anyhow::Result
     Ok(s)
 }
 
-fn run_one(s: &Scenario, keep_paths: bool) -> anyhow::Result<(RunMetrics, Option<PathHistory>)> {
+/// Runs scenario `s`; with `keep`, also writes its run directory there (for
+/// `scentswarm view`) and returns its paths (for the figures).
+fn run_one(s: &Scenario, keep: Option<&Path>) -> anyhow::Result<(RunMetrics, Option<PathHistory>)> {
     let mut sim = Simulation::new(s);
-    if keep_paths {
+    if let Some(dir) = keep {
         let mut paths = PathHistory::new(usize::MAX);
-        let m = sim.run(&mut paths, &mut |_, _| {})?;
+        let mut records = RunRecorder::create(dir, s)
+            .with_context(|| format!("cannot write the run directory {}", dir.display()))?;
+        let m = sim.run(&mut Both(&mut paths, &mut records), &mut |_, _| {})?;
+        records.finish(&m, &format!("{} — seed {}", s.name, s.seed), s.goal)?;
         Ok((m, Some(paths)))
     } else {
         let m = sim.run(&mut NullRecorder as &mut dyn Recorder, &mut |_, _| {})?;
@@ -124,13 +129,16 @@ pub fn run(a: &ReproduceArgs) -> anyhow::Result<ExitCode> {
         }
     }
     jobs.extend(BIASES_DEG.iter().map(|&b| Job::Bias(b)));
+    let runs_dir = a.out.join("runs");
     let done = report::run_jobs(&jobs, "runs", |job| match *job {
         Job::Run(scen, c, seed) => {
-            let (m, paths) = run_one(&scenario(scen, c, seed)?, seed == 1)?;
+            // Seed 1 of each scenario and controller is kept as a run directory.
+            let keep = (seed == 1).then(|| runs_dir.join(format!("{scen}-{}", c.name())));
+            let (m, paths) = run_one(&scenario(scen, c, seed)?, keep.as_deref())?;
             Ok(Done::Run(scen, c, seed, Box::new(m.summary), paths))
         }
         Job::Bias(b) => {
-            let (m, _) = run_one(&bias_scenario(b)?, false)?;
+            let (m, _) = run_one(&bias_scenario(b)?, None)?;
             let s = m.summary;
             Ok(Done::Bias(
                 b,

@@ -50,7 +50,11 @@ impl Hub {
     /// A new page's feed: the last messages, then everything from now on.
     pub fn subscribe(&self) -> (Vec<Message>, broadcast::Receiver<Message>) {
         let rx = self.tx.subscribe();
-        let last = self.last.lock().unwrap_or_else(PoisonError::into_inner).clone();
+        let last = self
+            .last
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone();
         (last, rx)
     }
 }
@@ -98,7 +102,11 @@ fn digest(s: &WorldState) -> String {
 
 impl Live {
     /// Declares the frame subscriber and starts asking for the state.
-    pub async fn start(session: &zenoh::Session, run: &RunName, hub: Arc<Hub>) -> anyhow::Result<Self> {
+    pub async fn start(
+        session: &zenoh::Session,
+        run: &RunName,
+        hub: Arc<Hub>,
+    ) -> anyhow::Result<Self> {
         let scene: SharedScene = Arc::default();
         let (h, sc) = (Arc::clone(&hub), Arc::clone(&scene));
         let key = keys::world_frame(run);
@@ -108,7 +116,10 @@ impl Live {
                 let frame: Frame = match serde_json::from_slice(&sample.payload().to_bytes()) {
                     Ok(f) => f,
                     Err(e) => {
-                        tracing::warn!("a frame on {} that does not decode: {e}", sample.key_expr());
+                        tracing::warn!(
+                            "a frame on {} that does not decode: {e}",
+                            sample.key_expr()
+                        );
                         return;
                     }
                 };
@@ -116,7 +127,11 @@ impl Live {
                     return;
                 };
                 if frame.vehicles.len() != scene.ids.len() {
-                    tracing::warn!("a frame with {} vehicles for a run of {}", frame.vehicles.len(), scene.ids.len());
+                    tracing::warn!(
+                        "a frame with {} vehicles for a run of {}",
+                        frame.vehicles.len(),
+                        scene.ids.len()
+                    );
                     return;
                 }
                 if let Ok(s) = serde_json::to_string(&ViewFrame::of(&frame, &scene)) {
@@ -139,15 +154,16 @@ async fn poll_state(session: zenoh::Session, run: RunName, hub: Arc<Hub>, scene:
     let waiting = format!("waiting for run {run}: no world answers on {key}");
     let mut was: Option<bool> = None;
     loop {
-        let (live, message) = match get_one::<WorldState>(&session, &key, Duration::from_secs(1)).await {
-            Ok(Some(s)) => {
-                *scene.lock().unwrap_or_else(PoisonError::into_inner) = Some(s.scene.clone());
-                hub.publish("state", digest(&s));
-                (true, format!("run {run}"))
-            }
-            Ok(None) => (false, waiting.clone()),
-            Err(e) => (false, format!("{waiting} ({e:#})")),
-        };
+        let (live, message) =
+            match get_one::<WorldState>(&session, &key, Duration::from_secs(1)).await {
+                Ok(Some(s)) => {
+                    *scene.lock().unwrap_or_else(PoisonError::into_inner) = Some(s.scene.clone());
+                    hub.publish("state", digest(&s));
+                    (true, format!("run {run}"))
+                }
+                Ok(None) => (false, waiting.clone()),
+                Err(e) => (false, format!("{waiting} ({e:#})")),
+            };
         if was != Some(live) {
             hub.publish("status", status(live, &message));
             was = Some(live);

@@ -49,9 +49,9 @@ pub struct ViewArgs {
 
 /// Binds the page's address; the error says which flag to change.
 pub fn bind(addr: &str, flag: &str) -> anyhow::Result<std::net::TcpListener> {
-    let sock: SocketAddr = addr
-        .parse()
-        .map_err(|_| anyhow::anyhow!("{flag} '{addr}': expected HOST:PORT, such as 127.0.0.1:8080"))?;
+    let sock: SocketAddr = addr.parse().map_err(|_| {
+        anyhow::anyhow!("{flag} '{addr}': expected HOST:PORT, such as 127.0.0.1:8080")
+    })?;
     let l = std::net::TcpListener::bind(sock).map_err(|e| match e.kind() {
         std::io::ErrorKind::AddrInUse => anyhow::anyhow!(
             "{flag} {sock}: the address is already in use (another viewer?); choose another with {flag}"
@@ -140,8 +140,12 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<ExitCode> {
             }
             None => {
                 let operator = !a.read_only && is_operator(a.zenoh_config.as_deref())?;
-                let session = open_asking(&a.connect, a.zenoh_config.as_deref(), Duration::from_secs(5))
-                    .await?;
+                let session = open_asking(
+                    &a.connect,
+                    a.zenoh_config.as_deref(),
+                    Duration::from_secs(5),
+                )
+                .await?;
                 announce(
                     &listener,
                     &format!(
@@ -151,9 +155,14 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<ExitCode> {
                         if operator { "" } else { ", view only" }
                     ),
                 )?;
-                let served =
-                    serve_live(listener, session.clone(), a.run.clone(), operator, scentswarm_net::shutdown_signal())
-                        .await;
+                let served = serve_live(
+                    listener,
+                    session.clone(),
+                    a.run.clone(),
+                    operator,
+                    scentswarm_net::shutdown_signal(),
+                )
+                .await;
                 let _ = session.close().await;
                 served?;
             }

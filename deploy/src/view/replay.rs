@@ -76,15 +76,19 @@ fn mark(event: &Event) -> Option<Mark> {
         Event::Resumed { t, id } => (*t, "resumed", format!("vehicle {id} resumed")),
         Event::AgentJoined { t, id } => (*t, "joined", format!("agent {id} joined")),
         Event::AgentLeft { t, id } => (*t, "left", format!("agent {id} left")),
-        Event::FaultStarted { t, fault, kind } => {
-            (*t, "fault_started", format!("fault {fault} ({kind:?}) started"))
-        }
+        Event::FaultStarted { t, fault, kind } => (
+            *t,
+            "fault_started",
+            format!("fault {fault} ({kind:?}) started"),
+        ),
         Event::FaultEnded { t, fault, kind } => {
             (*t, "fault_ended", format!("fault {fault} ({kind:?}) ended"))
         }
-        Event::RunResumed { t, tick } => {
-            (*t, "run_resumed", format!("world resumed from sample {tick}"))
-        }
+        Event::RunResumed { t, tick } => (
+            *t,
+            "run_resumed",
+            format!("world resumed from sample {tick}"),
+        ),
         Event::RunInterrupted { t } => (*t, "interrupted", "run interrupted".to_string()),
         _ => return None,
     };
@@ -138,8 +142,12 @@ fn tick_of(t: f64, period: f64) -> u64 {
 /// A trajectory.csv field as a number; the error names the row.
 fn num(rec: &csv::StringRecord, i: usize, row: usize) -> anyhow::Result<f64> {
     let s = rec.get(i).unwrap_or("");
-    s.parse::<f64>()
-        .with_context(|| format!("trajectory.csv row {row}, column {}: '{s}' is not a number", i + 1))
+    s.parse::<f64>().with_context(|| {
+        format!(
+            "trajectory.csv row {row}, column {}: '{s}' is not a number",
+            i + 1
+        )
+    })
 }
 
 fn opt(rec: &csv::StringRecord, i: usize, row: usize) -> anyhow::Result<Option<f64>> {
@@ -150,7 +158,10 @@ fn opt(rec: &csv::StringRecord, i: usize, row: usize) -> anyhow::Result<Option<f
 }
 
 /// A vehicle's row (without status and neighbour) and what it measured.
-fn vehicle_row(rec: &csv::StringRecord, row: usize) -> anyhow::Result<(f64, FrameVehicle, ViewSense)> {
+fn vehicle_row(
+    rec: &csv::StringRecord,
+    row: usize,
+) -> anyhow::Result<(f64, FrameVehicle, ViewSense)> {
     let id = rec.get(1).unwrap_or("");
     let v = FrameVehicle {
         id: id
@@ -180,8 +191,8 @@ fn read_trajectory(dir: &Path, period: f64) -> anyhow::Result<(Vec<Frame>, Vec<V
             dir.display()
         );
     }
-    let mut reader = csv::Reader::from_path(&path)
-        .with_context(|| format!("cannot read {}", path.display()))?;
+    let mut reader =
+        csv::Reader::from_path(&path).with_context(|| format!("cannot read {}", path.display()))?;
     let (mut frames, mut senses): (Vec<Frame>, Vec<Vec<ViewSense>>) = (Vec::new(), Vec::new());
     let mut rec = csv::StringRecord::new();
     let mut row = 1;

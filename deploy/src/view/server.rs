@@ -16,7 +16,7 @@ use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use futures_util::stream::{self, Stream};
-use scentswarm_common::faults::{Direction, FaultFields, FaultKind, FaultSpec};
+use scentswarm_common::faults::{FaultFields, FaultKind, FaultSpec};
 use scentswarm_common::keys::{self, RunName};
 use scentswarm_common::scenario::VehicleId;
 use serde::Deserialize;
@@ -28,13 +28,41 @@ use tokio::sync::broadcast::error::RecvError;
 
 /// The page's files: (path, content type, body).
 const ASSETS: &[(&str, &str, &str)] = &[
-    ("/", "text/html; charset=utf-8", include_str!("../../view/index.html")),
-    ("/style.css", "text/css; charset=utf-8", include_str!("../../view/style.css")),
-    ("/app.js", "text/javascript; charset=utf-8", include_str!("../../view/app.js")),
-    ("/draw.js", "text/javascript; charset=utf-8", include_str!("../../view/draw.js")),
-    ("/plots.js", "text/javascript; charset=utf-8", include_str!("../../view/plots.js")),
-    ("/panel.js", "text/javascript; charset=utf-8", include_str!("../../view/panel.js")),
-    ("/favicon.ico", "image/svg+xml", include_str!("../../view/favicon.svg")),
+    (
+        "/",
+        "text/html; charset=utf-8",
+        include_str!("../../view/index.html"),
+    ),
+    (
+        "/style.css",
+        "text/css; charset=utf-8",
+        include_str!("../../view/style.css"),
+    ),
+    (
+        "/app.js",
+        "text/javascript; charset=utf-8",
+        include_str!("../../view/app.js"),
+    ),
+    (
+        "/draw.js",
+        "text/javascript; charset=utf-8",
+        include_str!("../../view/draw.js"),
+    ),
+    (
+        "/plots.js",
+        "text/javascript; charset=utf-8",
+        include_str!("../../view/plots.js"),
+    ),
+    (
+        "/panel.js",
+        "text/javascript; charset=utf-8",
+        include_str!("../../view/panel.js"),
+    ),
+    (
+        "/favicon.ico",
+        "image/svg+xml",
+        include_str!("../../view/favicon.svg"),
+    ),
 ];
 
 /// What the server shows.
@@ -64,7 +92,10 @@ fn error(code: StatusCode, message: impl std::fmt::Display) -> Response {
 pub fn router(source: Source) -> Router {
     let mut r = Router::new();
     for &(path, kind, body) in ASSETS {
-        r = r.route(path, get(move || async move { ([(header::CONTENT_TYPE, kind)], body) }));
+        r = r.route(
+            path,
+            get(move || async move { ([(header::CONTENT_TYPE, kind)], body) }),
+        );
     }
     r.route("/api/info", get(info))
         .route("/api/stream", get(stream_events))
@@ -81,8 +112,9 @@ async fn info(State(s): State<Source>) -> Response {
             axum::Json(json!({ "mode": "live", "run": run.to_string(), "operator": operator }))
                 .into_response()
         }
-        Source::Replay(r) => axum::Json(json!({ "mode": "replay", "run": r.run, "operator": false }))
-            .into_response(),
+        Source::Replay(r) => {
+            axum::Json(json!({ "mode": "replay", "run": r.run, "operator": false })).into_response()
+        }
     }
 }
 
@@ -93,7 +125,10 @@ async fn stream_events(
         return Err(error(StatusCode::NOT_FOUND, "a replay has no live stream"));
     };
     let (last, rx) = hub.subscribe();
-    let first = stream::iter(last.into_iter().map(|(n, d)| Ok(Event::default().event(n).data(&*d))));
+    let first = stream::iter(
+        last.into_iter()
+            .map(|(n, d)| Ok(Event::default().event(n).data(&*d))),
+    );
     let rest = stream::unfold(rx, |mut rx| async move {
         loop {
             match rx.recv().await {
@@ -109,15 +144,24 @@ async fn stream_events(
 
 async fn agent(State(s): State<Source>, Path(id): Path<String>) -> Response {
     let Source::Live { session, run, .. } = s else {
-        return error(StatusCode::NOT_FOUND, "agents' states are not recorded in a run directory");
+        return error(
+            StatusCode::NOT_FOUND,
+            "agents' states are not recorded in a run directory",
+        );
     };
     let Ok(id) = id.parse::<u32>() else {
-        return error(StatusCode::BAD_REQUEST, format!("'{id}' is not a vehicle id"));
+        return error(
+            StatusCode::BAD_REQUEST,
+            format!("'{id}' is not a vehicle id"),
+        );
     };
     let key = keys::agent_state(&run, VehicleId(id));
     match scentswarm_net::query::get_one::<Value>(&session, &key, Duration::from_secs(1)).await {
         Ok(Some(v)) => axum::Json(v).into_response(),
-        Ok(None) => error(StatusCode::NOT_FOUND, format!("agent {id} does not answer on {key}")),
+        Ok(None) => error(
+            StatusCode::NOT_FOUND,
+            format!("agent {id} does not answer on {key}"),
+        ),
         Err(e) => error(StatusCode::BAD_GATEWAY, format!("{e:#}")),
     }
 }
@@ -141,7 +185,13 @@ enum FaultRequest {
 }
 
 async fn faults(State(s): State<Source>, body: axum::body::Bytes) -> Response {
-    let Source::Live { session, run, operator, .. } = s else {
+    let Source::Live {
+        session,
+        run,
+        operator,
+        ..
+    } = s
+    else {
         return error(StatusCode::NOT_FOUND, "a replay's faults cannot change");
     };
     if !operator {
@@ -158,23 +208,19 @@ async fn faults(State(s): State<Source>, body: axum::body::Bytes) -> Response {
         FaultRequest::Clear => fault::clear(&session, &run)
             .await
             .map(|n| format!("cleared {n} faults")),
-        FaultRequest::Add { kind, ids, probability, duration_s } => {
+        FaultRequest::Add {
+            kind,
+            ids,
+            probability,
+            duration_s,
+        } => {
             let make = |now: f64| {
                 FaultSpec::try_from(FaultFields {
-                    kind,
-                    direction: Direction::Both,
                     ids,
-                    fraction: None,
                     start_s: now,
                     duration_s,
                     probability,
-                    p: None,
-                    r: None,
-                    loss_bad: None,
-                    loss_good: None,
-                    samples: None,
-                    jitter_samples: None,
-                    bits: None,
+                    ..FaultFields::of(kind)
                 })
                 .map_err(|e| anyhow::anyhow!("{}: {}", e.field, e.message))
             };

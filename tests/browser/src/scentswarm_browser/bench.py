@@ -1,10 +1,12 @@
 """``scentswarm-view-bench``: the web view's speed in headless Chromium.
 
 Prints, for 500 vehicles live (a ``scentswarm up`` run) and in replay (a
-``scentswarm sim`` run directory played at ×10), the frames per second the page
-draws (``requestAnimationFrame`` callbacks that drew, counted over 5 s) and its
-mean draw time; and how long a 100-vehicle, 10 000-sample run takes to open
-(the viewer's loading, then the page's first drawn sample). Figures only: the
+``scentswarm sim`` run directory played at ×10 and at ×100), the page's frames
+per second (``requestAnimationFrame`` callbacks, counted over 5 s), how many of
+them drew the arena (the page draws only when a sample, the view or the
+selection changed: at ×100 every callback has a new sample), and the mean time
+of one draw; and how long a 100-vehicle, 10 000-sample run takes to open (the
+viewer's loading, then the page's first drawn sample). Figures only: the
 targets are printed beside them, nothing is asserted.
 """
 
@@ -19,17 +21,20 @@ from pathlib import Path
 from .harness import Proc, binary, chromium, free_port, open_page, page_state, scentswarm, wait_for
 
 
-def drawing_rate(page, seconds: float) -> tuple[float, float, float]:
-    """(frames drawn per second, mean draw ms, samples received or shown per second)."""
-    d0, f0, k0 = page.evaluate("[scentswarm.draws, scentswarm.draw_ms_total, scentswarm.frames_received]")
-    t0 = time.monotonic()
-    tick0 = page.evaluate("scentswarm.tick") or 0
+COUNTERS = "[scentswarm.rafs, scentswarm.draws, scentswarm.draw_ms_total, scentswarm.frames_received, scentswarm.tick || 0]"
+
+
+def drawing_rate(page, seconds: float) -> str:
+    """The page's rates over ``seconds``, as one line."""
+    r0, d0, m0, k0, t0 = page.evaluate(COUNTERS)
+    start = time.monotonic()
     time.sleep(seconds)
-    d1, f1, k1 = page.evaluate("[scentswarm.draws, scentswarm.draw_ms_total, scentswarm.frames_received]")
-    tick1 = page.evaluate("scentswarm.tick") or 0
-    dt = time.monotonic() - t0
-    samples = (k1 - k0) if k1 > k0 else (tick1 - tick0)
-    return (d1 - d0) / dt, (f1 - f0) / max(1, d1 - d0), samples / dt
+    r1, d1, m1, k1, t1 = page.evaluate(COUNTERS)
+    dt = time.monotonic() - start
+    samples = (k1 - k0) if k1 > k0 else (t1 - t0)
+    ms = (m1 - m0) / max(1, d1 - d0)
+    return (f"{(r1 - r0) / dt:.1f} frames/s (target ≥ 30), {(d1 - d0) / dt:.1f} of them drew, "
+            f"{ms:.2f} ms per draw (≈ {1000 / max(ms, 1e-3):.0f} draws/s possible), {samples / dt:.1f} samples/s")
 
 
 def replay_fps(browser, work: Path, n: int, seconds: float) -> str:
@@ -41,10 +46,14 @@ def replay_fps(browser, work: Path, n: int, seconds: float) -> str:
     try:
         page = open_page(browser, view.url())
         wait_for("the replay", lambda: page_state(page)["t"] is not None, 30)
-        page.select_option("#speed", "10")
-        page.click("#play")
-        fps, ms, sps = drawing_rate(page, seconds)
-        return f"replay, {n} vehicles, playing ×10: {fps:.1f} frames/s drawn (target ≥ 30), {ms:.2f} ms per draw, {sps:.1f} samples/s shown"
+        lines = []
+        for speed in ("10", "100"):
+            page.evaluate("scentswarm.seek(0)")
+            page.select_option("#speed", speed)
+            page.click("#play")
+            lines.append(f"replay, {n} vehicles, playing ×{speed}: " + drawing_rate(page, seconds))
+            page.click("#play")
+        return "\n  ".join(lines)
     finally:
         view.stop()
 
@@ -59,8 +68,7 @@ def live_fps(browser, work: Path, n: int, seconds: float) -> str:
         wait_for(f"{n} vehicles on the page, all running",
                  lambda: len(s := page_state(page)["vehicles"]) == n and all(v["state"] == "running" for v in s),
                  300, 0.5)
-        fps, ms, sps = drawing_rate(page, seconds)
-        return f"live, {n} vehicles, realtime ×10: {fps:.1f} frames/s drawn (target ≥ 30), {ms:.2f} ms per draw, {sps:.1f} samples/s received"
+        return f"live, {n} vehicles, realtime ×10 (the agents share the machine): " + drawing_rate(page, seconds)
     finally:
         up.stop(timeout=60)
 
