@@ -172,11 +172,10 @@ function replayFaults(t) {
   const on = new Map();
   for (const m of R.info.marks) {
     if (m.t > t) break;
-    const idx = m.text.match(/fault (\d+)/)?.[1];
-    if (m.kind === "fault_started") on.set(idx, m.text.replace(" started", ""));
-    if (m.kind === "fault_ended") on.delete(idx);
+    if (m.kind === "fault_started") on.set(m.fault, m.text.replace(" started", ""));
+    if (m.kind === "fault_ended") on.delete(m.fault);
   }
-  return [...on].map(([index, text]) => ({ index: Number(index), active: true, text }));
+  return [...on].map(([index, text]) => ({ index, active: true, text }));
 }
 function showIndex(k) {
   const f = R.cache.get(k);

@@ -59,8 +59,9 @@ impl Hub {
     }
 }
 
-/// The scene of the run, once the world has answered.
-type SharedScene = Arc<Mutex<Option<Scene>>>;
+/// The scene of the run, once the world has answered (an `Arc`, so each
+/// frame takes it without copying 2 × N ids and controllers).
+type SharedScene = Arc<Mutex<Option<Arc<Scene>>>>;
 
 /// Watches run `run` on `session` and feeds `hub` until dropped.
 #[derive(Debug)]
@@ -157,7 +158,8 @@ async fn poll_state(session: zenoh::Session, run: RunName, hub: Arc<Hub>, scene:
         let (live, message) =
             match get_one::<WorldState>(&session, &key, Duration::from_secs(1)).await {
                 Ok(Some(s)) => {
-                    *scene.lock().unwrap_or_else(PoisonError::into_inner) = Some(s.scene.clone());
+                    *scene.lock().unwrap_or_else(PoisonError::into_inner) =
+                        Some(Arc::new(s.scene.clone()));
                     hub.publish("state", digest(&s));
                     (true, format!("run {run}"))
                 }

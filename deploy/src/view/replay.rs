@@ -25,6 +25,9 @@ pub struct Mark {
     pub kind: &'static str,
     /// One line for a person.
     pub text: String,
+    /// The fault's index, for `fault_started` and `fault_ended`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fault: Option<usize>,
 }
 
 /// The swarm's metrics over the run, one entry per sample, for the plots.
@@ -63,7 +66,8 @@ pub struct Replay {
 /// Statuses over time, from the events.
 #[derive(Debug, Default)]
 struct Statuses {
-    /// (t, id, status change): `Some(s)` enters stale or gone, `None` leaves it.
+    /// (t, id, status, entering): the vehicle enters (true) or leaves (false)
+    /// `Stale` or `Gone` at time t.
     changes: Vec<(f64, u32, VehicleStatus, bool)>,
     /// Vehicles a partition cut off at a time.
     cut: HashMap<u64, Vec<u32>>,
@@ -92,10 +96,15 @@ fn mark(event: &Event) -> Option<Mark> {
         Event::RunInterrupted { t } => (*t, "interrupted", "run interrupted".to_string()),
         _ => return None,
     };
+    let fault = match event {
+        Event::FaultStarted { fault, .. } | Event::FaultEnded { fault, .. } => Some(*fault),
+        _ => None,
+    };
     Some(Mark {
         t,
         kind,
         text: text.to_lowercase(),
+        fault,
     })
 }
 
@@ -182,15 +191,9 @@ fn vehicle_row(
     Ok((num(rec, 0, row)?, v, sense))
 }
 
-/// The samples of trajectory.csv.
+/// The samples of trajectory.csv (whose presence [`Replay::load`] checked).
 fn read_trajectory(dir: &Path, period: f64) -> anyhow::Result<(Vec<Frame>, Vec<Vec<ViewSense>>)> {
     let path = dir.join("trajectory.csv");
-    if !path.is_file() {
-        bail!(
-            "{} has no trajectory.csv: it is not a run directory (sim, up and world write one)",
-            dir.display()
-        );
-    }
     let mut reader =
         csv::Reader::from_path(&path).with_context(|| format!("cannot read {}", path.display()))?;
     let (mut frames, mut senses): (Vec<Frame>, Vec<Vec<ViewSense>>) = (Vec::new(), Vec::new());
