@@ -54,6 +54,10 @@ export function drawPlot(canvas, t, y, { cursor = null, threshold = null, bars =
     if (mins[c] !== maxs[c]) ctx.lineTo(x, Y(mins[c]));
   }
   bars ? ctx.fill() : ctx.stroke();
+  // A line needs two columns: a lone one (the first sample) is drawn as a dot.
+  const filled = [];
+  for (let c = 0; c < cols && filled.length < 2; c++) if (mins[c] !== Infinity) filled.push(c);
+  if (!bars && filled.length === 1) ctx.fillRect(padL + filled[0] - 1, Y(maxs[filled[0]]) - 1.5, 3, 3);
   if (cursor != null) { ctx.strokeStyle = "#000"; ctx.beginPath(); ctx.moveTo(X(cursor), 4); ctx.lineTo(X(cursor), 4 + ph); ctx.stroke(); }
 }
 
