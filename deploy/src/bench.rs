@@ -36,6 +36,8 @@ pub enum BenchTarget {
     View,
     /// The world's lockstep tick under a flood of commands on one vehicle's key (--flood-rate).
     Flood,
+    /// Writing run.mcap: a 1 000-vehicle (--agents), 600-sample `sim` without it and with each compression.
+    Mcap,
     /// The fixed-point C controller on a simulated ATmega328P (needs gcc-avr, avr-libc, libsimavr-dev).
     Avr,
     /// Controllers and simulation (not distributed, not AVR).
@@ -276,6 +278,14 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
             _ => 100,
         };
         crate::bench_distributed::run_view(n, a.ticks.max(1000), 4)?;
+    }
+    if a.target == BenchTarget::Mcap {
+        let n = match a.agents.as_slice() {
+            [n] => *n,
+            _ => 1000,
+        };
+        let samples = if a.samples == 40 { 600 } else { a.samples };
+        crate::bench_mcap::run(n, samples, 3, a.controller.into())?;
     }
     if a.target == BenchTarget::Avr {
         return bench_avr(a);

@@ -1,5 +1,6 @@
 //! `scentswarm export`: the fuzzy controller for MATLAB/Octave (.fis), fuzzylite
-//! (.fll) or an 8-bit microcontroller (fixed-point C).
+//! (.fll) or an 8-bit microcontroller (fixed-point C); or a run directory as
+//! MCAP for Foxglove, Lichtblick and Rerun.
 
 use crate::args::AndArg;
 use anyhow::{Context, bail};
@@ -8,6 +9,7 @@ use scentswarm_common::VehicleParams;
 use scentswarm_common::controller::fuzzy_c::{self, CExport};
 use scentswarm_common::controller::fuzzy_export::{to_fis, to_fll};
 use scentswarm_common::controller::{AndMethod, ExactController, FuzzyController};
+use scentswarm_world::mcap::{Compression, MCAP_FILE, export as export_mcap};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -21,6 +23,29 @@ pub enum ExportFormat {
     Fll,
     /// Fixed-point C99 for 8-bit microcontrollers: `scentswarm_fuzzy.h` and `.c` in the `--out` directory.
     C,
+    /// A run directory's records as MCAP (Foxglove's schemas): `RUNDIR/run.mcap`, or `--out FILE`.
+    Mcap,
+}
+
+/// Chunk compression of an MCAP export.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum CompressionArg {
+    /// Uncompressed chunks.
+    None,
+    /// LZ4 (the default; what runs write).
+    Lz4,
+    /// Zstandard: smaller, slower to write.
+    Zstd,
+}
+
+impl From<CompressionArg> for Compression {
+    fn from(c: CompressionArg) -> Self {
+        match c {
+            CompressionArg::None => Compression::None,
+            CompressionArg::Lz4 => Compression::Lz4,
+            CompressionArg::Zstd => Compression::Zstd,
+        }
+    }
 }
 
 /// `scentswarm export`.
@@ -29,9 +54,15 @@ pub struct ExportArgs {
     /// File format.
     #[arg(long, value_enum)]
     pub format: ExportFormat,
-    /// Output file (stdout when absent); for `--format c`, the directory to write both files into (required).
+    /// The run directory to export (`--format mcap` only).
+    pub run_dir: Option<PathBuf>,
+    /// Output file (stdout when absent); for `--format c`, the directory to write both files into (required);
+    /// for `--format mcap`, the file (default RUNDIR/run.mcap).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Chunk compression (`--format mcap` only).
+    #[arg(long, value_enum, default_value_t = CompressionArg::Lz4)]
+    pub compression: CompressionArg,
     /// AND method of the exported system.
     #[arg(long = "and", value_enum, default_value_t = AndArg::Prod)]
     pub and: AndArg,
@@ -64,12 +95,42 @@ pub fn write_c(c: &CExport, dir: &Path) -> anyhow::Result<[PathBuf; 2]> {
     Ok([header, source])
 }
 
+/// `export --format mcap RUNDIR`.
+fn mcap(a: &ExportArgs) -> anyhow::Result<ExitCode> {
+    let Some(dir) = &a.run_dir else {
+        bail!(
+            "--format mcap exports a run directory: scentswarm export --format mcap RUNDIR [--out FILE]"
+        );
+    };
+    let out = a.out.clone().unwrap_or_else(|| dir.join(MCAP_FILE));
+    let started = std::time::Instant::now();
+    let samples = export_mcap(dir, &out, a.compression.into())?;
+    let bytes = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
+    eprintln!(
+        "{samples} samples, {:.1} MB, in {:.1} s",
+        bytes as f64 / 1e6,
+        started.elapsed().as_secs_f64()
+    );
+    println!("{}", out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
 /// Runs `export`.
 pub fn run(a: &ExportArgs) -> anyhow::Result<ExitCode> {
+    if a.format != ExportFormat::Mcap
+        && let Some(dir) = &a.run_dir
+    {
+        bail!(
+            "{}: only --format mcap takes a run directory (--format {:?} exports the fuzzy controller)",
+            dir.display(),
+            a.format
+        );
+    }
     let (fuzzy, params) = controller(a.and.into());
     let text = match a.format {
         ExportFormat::Fis => to_fis(&fuzzy, params.v_max_m_s),
         ExportFormat::Fll => to_fll(&fuzzy, params.v_max_m_s),
+        ExportFormat::Mcap => return mcap(a),
         ExportFormat::C => {
             let Some(dir) = &a.out else {
                 bail!("--format c writes two files: give the directory with --out DIR");

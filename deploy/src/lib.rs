@@ -5,6 +5,7 @@ pub mod args;
 pub mod avr;
 pub mod bench;
 pub mod bench_distributed;
+pub mod bench_mcap;
 pub mod cli;
 pub mod eval;
 pub mod export;

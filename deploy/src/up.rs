@@ -61,6 +61,10 @@ pub struct UpArgs {
     /// port), or `none`.
     #[arg(long, default_value = "127.0.0.1:8080")]
     pub view: String,
+    /// Also serve the live run to Foxglove or Lichtblick over the Foxglove
+    /// WebSocket protocol, HOST:PORT (off by default).
+    #[arg(long)]
+    pub foxglove: Option<String>,
     /// Longest wait for one lockstep tick's answers, ms.
     #[arg(long, default_value_t = 2000)]
     pub deadline_ms: u64,
@@ -227,12 +231,12 @@ fn bind_view(a: &UpArgs) -> anyhow::Result<Option<std::net::TcpListener>> {
         .map_err(|e| anyhow::anyhow!("{e:#} (or --view none)"))
 }
 
-/// Serves the live view on `listener` (as the operator in a secure run) until
+/// Serves the live view on its outlets (as the operator in a secure run) until
 /// `stop` fires; a view that cannot start is said and the run goes on.
 fn start_view(
     a: &UpArgs,
     plan: &Plan,
-    listener: std::net::TcpListener,
+    outlets: crate::view::Outlets,
     stop: tokio::sync::oneshot::Receiver<()>,
 ) -> tokio::task::JoinHandle<()> {
     let options = client_of(plan, Identity::Operator);
@@ -240,7 +244,7 @@ fn start_view(
     tokio::spawn(async move {
         let served = match session::open_client(&options).await {
             Ok(s) => {
-                let r = crate::view::serve_live(listener, s.clone(), run, true, async {
+                let r = crate::view::serve_live(outlets, s.clone(), run, true, async {
                     let _ = stop.await;
                 })
                 .await;
@@ -476,6 +480,17 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
         .enable_all()
         .build()?;
     rt.block_on(async {
+        let foxglove = match &a.foxglove {
+            Some(addr) => {
+                let b = crate::view::bridge::Bridge::start(addr, "--foxglove").await?;
+                eprintln!(
+                    "foxglove: {} (open it in Foxglove or Lichtblick)",
+                    b.url(addr)
+                );
+                Some(b)
+            }
+            None => None,
+        };
         let world_log = plan.logs.join("world.log");
         let mut world = procs::spawn(
             &plan.world_bin,
@@ -498,7 +513,13 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
             }
         };
         let (stop_view, view_stopped) = tokio::sync::oneshot::channel();
-        let view = view.map(|l| start_view(a, &plan, l, view_stopped));
+        let view = (view.is_some() || foxglove.is_some()).then(|| {
+            let outlets = crate::view::Outlets {
+                page: view,
+                foxglove,
+            };
+            start_view(a, &plan, outlets, view_stopped)
+        });
         header(a, &plan, agents.running());
         let (status, interrupted) = watch(a, &plan, &mut world, &mut agents).await?;
         agents.stop_all(Duration::from_secs(5));

@@ -17,6 +17,7 @@ use crate::metrics::MetricsAccumulator;
 use scentswarm_common::kinematics::Heading;
 use scentswarm_common::kinematics::transition_from;
 use scentswarm_common::noise::NoiseStream;
+use scentswarm_common::protocol::{Frame, FrameVehicle, VehicleStatus};
 use scentswarm_common::scenario::{Scenario, VehicleId};
 use scentswarm_common::sensing::contact_with;
 use scentswarm_common::{Measurement, Point, Pose, VehicleParams, WheelSpeeds};
@@ -169,6 +170,36 @@ impl World {
     /// This sample's link losses, per vehicle.
     pub fn losses(&self) -> &[LinkLoss] {
         &self.lost
+    }
+
+    /// This sample as a frame (what `world/frame` publishes and run.mcap
+    /// records), with each vehicle's link status from `status(index)`.
+    pub fn frame(&self, status: impl Fn(usize) -> VehicleStatus) -> Frame {
+        let vehicles = (0..self.ids.len())
+            .map(|i| {
+                let (pose, p, u, lost) =
+                    (self.poses[i], self.points[i], self.held[i], self.lost[i]);
+                FrameVehicle {
+                    id: self.ids[i].0,
+                    x_c: pose.x_c,
+                    y_c: pose.y_c,
+                    theta: pose.theta,
+                    x_p: p.x,
+                    y_p: p.y,
+                    u: [u.left, u.right],
+                    neighbour: self.neighbour(i).map(|j| self.ids[j].0),
+                    sense: self.measurements[i],
+                    status: status(i),
+                    sense_lost: lost.sample,
+                    cmd_lost: lost.command,
+                }
+            })
+            .collect();
+        Frame {
+            tick: self.tick(),
+            t: self.time_s(),
+            vehicles,
+        }
     }
 
     /// Marks this sample's Sense or Cmd of vehicle `index` as lost, and counts it.

@@ -24,6 +24,14 @@ pub enum RecordError {
         /// What is wrong with it.
         message: String,
     },
+    /// run.mcap could not be written (the other records are whole).
+    #[error("{path}: {message}")]
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
     /// A picture could not be drawn.
     #[error("{path}: cannot draw: {message}")]
     Plot {

@@ -114,3 +114,96 @@ pub enum Event {
         samples: u64,
     },
 }
+
+/// How much an event matters to someone watching the run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Severity {
+    /// A message a fault kept back: routine under a lossy fault.
+    Debug,
+    /// The run's course: start, end, agents, faults.
+    Info,
+    /// Something went wrong for a vehicle: a stop, a lost agent.
+    Warning,
+    /// Two vehicles touched.
+    Error,
+}
+
+impl Event {
+    /// Simulated time of the event, s.
+    pub fn t(&self) -> f64 {
+        match self {
+            Event::RunStarted { t, .. }
+            | Event::Collision { t, .. }
+            | Event::AgentJoined { t, .. }
+            | Event::AgentLeft { t, .. }
+            | Event::StaleStop { t, .. }
+            | Event::Resumed { t, .. }
+            | Event::FaultStarted { t, .. }
+            | Event::FaultEnded { t, .. }
+            | Event::MessageDropped { t, .. }
+            | Event::RunResumed { t, .. }
+            | Event::RunInterrupted { t }
+            | Event::RunFinished { t, .. } => *t,
+        }
+    }
+
+    /// Its kind (the `event` tag of events.jsonl), how much it matters, and one
+    /// lower-case line for a person.
+    pub fn describe(&self) -> (&'static str, Severity, String) {
+        use Severity::{Debug, Error, Info, Warning};
+        match self {
+            Event::RunStarted {
+                scenario,
+                seed,
+                vehicles,
+                ..
+            } => (
+                "run_started",
+                Info,
+                format!("run of {scenario} started: {vehicles} vehicles, seed {seed}"),
+            ),
+            Event::Collision { a, b, .. } => ("collision", Error, format!("collision {a}–{b}")),
+            Event::AgentJoined { id, .. } => ("agent_joined", Info, format!("agent {id} joined")),
+            Event::AgentLeft { id, .. } => ("agent_left", Warning, format!("agent {id} left")),
+            Event::StaleStop { id, .. } => (
+                "stale_stop",
+                Warning,
+                format!("vehicle {id} stopped (stale)"),
+            ),
+            Event::Resumed { id, .. } => ("resumed", Info, format!("vehicle {id} resumed")),
+            Event::FaultStarted { fault, kind, .. } => (
+                "fault_started",
+                Info,
+                format!("fault {fault} ({kind:?}) started").to_lowercase(),
+            ),
+            Event::FaultEnded { fault, kind, .. } => (
+                "fault_ended",
+                Info,
+                format!("fault {fault} ({kind:?}) ended").to_lowercase(),
+            ),
+            Event::MessageDropped {
+                id,
+                link,
+                reason,
+                fault,
+                ..
+            } => (
+                "message_dropped",
+                Debug,
+                format!("{link:?} of vehicle {id} dropped ({reason:?}, fault {fault})")
+                    .to_lowercase(),
+            ),
+            Event::RunResumed { tick, .. } => (
+                "run_resumed",
+                Warning,
+                format!("world resumed from sample {tick}"),
+            ),
+            Event::RunInterrupted { .. } => ("run_interrupted", Warning, "run interrupted".into()),
+            Event::RunFinished { samples, .. } => (
+                "run_finished",
+                Info,
+                format!("run finished after {samples} samples"),
+            ),
+        }
+    }
+}

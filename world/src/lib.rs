@@ -8,6 +8,7 @@
 //! [`stepper::Boundary`]: in process ([`inprocess`], used by [`sim::Simulation`])
 //! or over Zenoh ([`node`], the world process).
 
+pub mod channels;
 pub mod engine;
 pub mod error;
 pub mod events;
@@ -16,10 +17,12 @@ pub mod faulty;
 pub mod grid;
 pub mod inprocess;
 pub mod intake;
+pub mod mcap;
 pub mod metrics;
 pub mod node;
 pub mod plot;
 pub mod record;
+pub mod records;
 pub mod scenario_args;
 pub mod sim;
 pub mod stepper;

@@ -1,5 +1,6 @@
 //! Recording a run into its directory: `scenario.toml`, `trajectory.csv`,
-//! `events.jsonl`, `metrics.json`, `paths.svg` and `paths.png`.
+//! `events.jsonl`, `metrics.json`, `paths.svg`, `paths.png` and `run.mcap`
+//! (see [`crate::mcap`]).
 //!
 //! Rows and events are written as they happen, so a run that fails half way
 //! leaves everything up to that point on disk.
@@ -7,9 +8,11 @@
 use crate::engine::World;
 use crate::error::{RecordError, io_at};
 use crate::events::Event;
+use crate::mcap::{Compression, DEFAULT_COMPRESSION, McapRecorder};
 use crate::metrics::RunMetrics;
 use crate::plot::{self, PathSet};
 use scentswarm_common::Point;
+use scentswarm_common::protocol::Scene;
 use scentswarm_common::scenario::{Scenario, file::to_toml};
 use serde::{Deserialize, Serialize};
 use std::fs::{self, File};
@@ -251,6 +254,7 @@ pub struct RunRecorder {
     csv: TrajectoryCsv<BufWriter<File>>,
     events: BufWriter<File>,
     paths: PathHistory,
+    mcap: Option<McapRecorder>,
 }
 
 fn csv_error(path: &Path, e: csv::Error) -> RecordError {
@@ -261,11 +265,22 @@ fn csv_error(path: &Path, e: csv::Error) -> RecordError {
 }
 
 impl RunRecorder {
-    /// Creates `dir` (and parents) and writes the resolved scenario into it.
+    /// Creates `dir` (and parents) and writes the resolved scenario into it;
+    /// run.mcap is written with the default compression.
     pub fn create(dir: &Path, scenario: &Scenario) -> Result<Self, RecordError> {
+        Self::create_with(dir, scenario, Some(DEFAULT_COMPRESSION))
+    }
+
+    /// [`RunRecorder::create`] with run.mcap compressed so, or not written (`None`).
+    pub fn create_with(
+        dir: &Path,
+        scenario: &Scenario,
+        mcap: Option<Compression>,
+    ) -> Result<Self, RecordError> {
         fs::create_dir_all(dir).map_err(io_at(dir))?;
         let scenario_path = dir.join("scenario.toml");
-        fs::write(&scenario_path, to_toml(scenario)).map_err(io_at(&scenario_path))?;
+        let toml = to_toml(scenario);
+        fs::write(&scenario_path, &toml).map_err(io_at(&scenario_path))?;
         let csv_path = dir.join("trajectory.csv");
         let csv_file = File::create(&csv_path).map_err(io_at(&csv_path))?;
         let csv = TrajectoryCsv::new(BufWriter::new(csv_file)).map_err(io_at(&csv_path))?;
@@ -276,6 +291,7 @@ impl RunRecorder {
             csv,
             events,
             paths: PathHistory::new(MAX_PLOTTED_VEHICLES),
+            mcap: mcap.map(|c| McapRecorder::create(dir, &toml, &Scene::of(scenario), c)),
         })
     }
 
@@ -308,10 +324,12 @@ impl RunRecorder {
             csv,
             events,
             paths: PathHistory::replay(dir, MAX_PLOTTED_VEHICLES)?,
+            mcap: Some(McapRecorder::resume(dir)),
         })
     }
 
-    /// Flushes the records and writes metrics.json and the pictures.
+    /// Flushes the records and writes metrics.json, the pictures and run.mcap
+    /// (its thread finishing while the pictures are drawn).
     pub fn finish(self, metrics: &RunMetrics, title: &str, goal: Point) -> Result<(), RecordError> {
         let csv_path = self.dir.join("trajectory.csv");
         self.csv.into_inner().map_err(io_at(&csv_path))?;
@@ -322,22 +340,35 @@ impl RunRecorder {
         let json = serde_json::to_string_pretty(metrics)
             .map_err(|e| io_at(&metrics_path)(io::Error::other(e)))?;
         fs::write(&metrics_path, json + "\n").map_err(io_at(&metrics_path))?;
-        plot::paths(
+        let pictures = plot::paths(
             &self.dir.join("paths"),
             title,
             &self.paths.as_path_set(goal),
             None,
-        )
+        );
+        let mcap = self.mcap.map_or(Ok(()), |m| {
+            m.finish().map(drop).map_err(|e| RecordError::Mcap {
+                path: self.dir.join(crate::mcap::MCAP_FILE),
+                message: format!("{e:#}"),
+            })
+        });
+        pictures.and(mcap)
     }
 }
 
 impl Recorder for RunRecorder {
     fn sample(&mut self, w: &World) -> io::Result<()> {
         self.csv.sample(w)?;
+        if let Some(m) = &mut self.mcap {
+            m.sample(w)?;
+        }
         self.paths.sample(w)
     }
     fn event(&mut self, e: &Event) -> io::Result<()> {
         self.paths.event(e)?;
+        if let Some(m) = &mut self.mcap {
+            m.event(e)?;
+        }
         let line = serde_json::to_string(e).map_err(io::Error::other)?;
         writeln!(self.events, "{line}")
     }

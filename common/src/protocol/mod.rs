@@ -18,7 +18,7 @@ mod world;
 pub use crate::spawn::SpawnRecord;
 pub use agent::{AgentCounters, AgentState, CmdReport, EkfState, SenseReport};
 pub use faults::{FaultEntry, FaultList, FaultProfile, ProfileError};
-pub use frame::{Frame, FrameVehicle, Scene, VehicleStatus};
+pub use frame::{Close, Frame, FrameMetrics, FrameVehicle, Scene, VehicleStatus, near_miss_m};
 pub use gate::{Freshness, TickGate};
 pub use responder::{Received, Responder, measurement_of};
 pub use world::{

@@ -5,6 +5,7 @@
 //! `state` digest (scene, clock, tick, rate, agents alive, faults) and one
 //! `frame` per sample. A frame that does not decode is logged and dropped.
 
+use super::bridge::Bridge;
 use super::frame::ViewFrame;
 use scentswarm_common::keys::{self, RunName};
 use scentswarm_common::protocol::{Frame, Scene, WorldState};
@@ -103,13 +104,15 @@ fn digest(s: &WorldState) -> String {
 
 impl Live {
     /// Declares the frame subscriber and starts asking for the state.
+    /// Frames go to the pages through `hub` and, if given, to Foxglove through `bridge`.
     pub async fn start(
         session: &zenoh::Session,
         run: &RunName,
         hub: Arc<Hub>,
+        bridge: Option<Arc<Bridge>>,
     ) -> anyhow::Result<Self> {
         let scene: SharedScene = Arc::default();
-        let (h, sc) = (Arc::clone(&hub), Arc::clone(&scene));
+        let (h, sc, br) = (Arc::clone(&hub), Arc::clone(&scene), bridge.clone());
         let key = keys::world_frame(run);
         let frames = session
             .declare_subscriber(key.clone())
@@ -135,13 +138,16 @@ impl Live {
                     );
                     return;
                 }
+                if let Some(b) = &br {
+                    b.frame(&frame, &scene);
+                }
                 if let Ok(s) = serde_json::to_string(&ViewFrame::of(&frame, &scene)) {
                     h.publish("frame", s);
                 }
             })
             .await
             .map_err(|e| anyhow::anyhow!("subscribe to {key}: {e}"))?;
-        let poll = tokio::spawn(poll_state(session.clone(), run.clone(), hub, scene));
+        let poll = tokio::spawn(poll_state(session.clone(), run.clone(), hub, scene, bridge));
         Ok(Self {
             poll,
             _frames: frames,
@@ -150,16 +156,31 @@ impl Live {
 }
 
 /// Asks for the world's state twice a second, for as long as the viewer runs.
-async fn poll_state(session: zenoh::Session, run: RunName, hub: Arc<Hub>, scene: SharedScene) {
+/// Fault changes it sees go to `bridge`'s `/events`.
+async fn poll_state(
+    session: zenoh::Session,
+    run: RunName,
+    hub: Arc<Hub>,
+    scene: SharedScene,
+    bridge: Option<Arc<Bridge>>,
+) {
     let key = keys::world_state(&run);
     let waiting = format!("waiting for run {run}: no world answers on {key}");
     let mut was: Option<bool> = None;
+    let mut faults_were = String::new();
     loop {
         let (live, message) =
             match get_one::<WorldState>(&session, &key, Duration::from_secs(1)).await {
                 Ok(Some(s)) => {
                     *scene.lock().unwrap_or_else(PoisonError::into_inner) =
                         Some(Arc::new(s.scene.clone()));
+                    let faults = serde_json::to_string(&s.faults).unwrap_or_default();
+                    if let Some(b) = &bridge
+                        && faults != faults_were
+                    {
+                        b.note(s.t, format!("faults: {faults}"));
+                        faults_were = faults;
+                    }
                     hub.publish("state", digest(&s));
                     (true, format!("run {run}"))
                 }

@@ -4,6 +4,7 @@
 //! replays it on the same page, with a timeline. `scentswarm up` starts the
 //! live view by default ([`serve_live`]).
 
+pub mod bridge;
 pub mod frame;
 pub mod live;
 pub mod replay;
@@ -45,6 +46,10 @@ pub struct ViewArgs {
     /// Offer no fault controls, whatever the credentials.
     #[arg(long)]
     pub read_only: bool,
+    /// Also serve the live run to Foxglove or Lichtblick over the Foxglove
+    /// WebSocket protocol, HOST:PORT (they connect to ws://HOST:PORT).
+    #[arg(long, conflicts_with = "rundir")]
+    pub foxglove: Option<String>,
 }
 
 /// Binds the page's address; the error says which flag to change.
@@ -84,23 +89,41 @@ pub fn is_operator(config: Option<&Path>) -> anyhow::Result<bool> {
     Ok(user.trim_matches('"') == "operator")
 }
 
-/// Serves the live view of `run` on `listener` over `session` until `shutdown`.
+/// Where a live run is shown: the page's listener, the Foxglove bridge, or both.
+#[derive(Debug)]
+pub struct Outlets {
+    /// The page's listener.
+    pub page: Option<std::net::TcpListener>,
+    /// The Foxglove WebSocket server.
+    pub foxglove: Option<Arc<bridge::Bridge>>,
+}
+
+/// Serves the live view of `run` over `session` until `shutdown`: the page on
+/// its listener (fault controls if `operator`) and frames to the Foxglove bridge.
 pub async fn serve_live(
-    listener: std::net::TcpListener,
+    outlets: Outlets,
     session: zenoh::Session,
     run: RunName,
     operator: bool,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> anyhow::Result<()> {
     let hub = Arc::new(live::Hub::default());
-    let _live = live::Live::start(&session, &run, Arc::clone(&hub)).await?;
-    let source = server::Source::Live {
-        session,
-        run,
-        hub,
-        operator,
-    };
-    serve(listener, source, shutdown).await
+    let _live = live::Live::start(&session, &run, Arc::clone(&hub), outlets.foxglove).await?;
+    match outlets.page {
+        Some(listener) => {
+            let source = server::Source::Live {
+                session,
+                run,
+                hub,
+                operator,
+            };
+            serve(listener, source, shutdown).await
+        }
+        None => {
+            shutdown.await;
+            Ok(())
+        }
+    }
 }
 
 async fn serve(
@@ -140,6 +163,10 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<ExitCode> {
             }
             None => {
                 let operator = !a.read_only && is_operator(a.zenoh_config.as_deref())?;
+                let foxglove = match &a.foxglove {
+                    Some(addr) => Some(bridge::Bridge::start(addr, "--foxglove").await?),
+                    None => None,
+                };
                 let session = open_asking(
                     &a.connect,
                     a.zenoh_config.as_deref(),
@@ -155,8 +182,18 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<ExitCode> {
                         if operator { "" } else { ", view only" }
                     ),
                 )?;
+                if let (Some(b), Some(addr)) = (&foxglove, &a.foxglove) {
+                    println!(
+                        "foxglove: {} (open it in Foxglove or Lichtblick)",
+                        b.url(addr)
+                    );
+                }
+                let outlets = Outlets {
+                    page: Some(listener),
+                    foxglove,
+                };
                 let served = serve_live(
-                    listener,
+                    outlets,
                     session.clone(),
                     a.run.clone(),
                     operator,

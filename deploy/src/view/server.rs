@@ -5,7 +5,6 @@
 //! `scentswarm fault` does). Replay: `/api/replay` (scene, timeline marks,
 //! plots) and `/api/frames?from=K&count=N`. `/api/info` says which.
 
-use super::frame::near_miss_m;
 use super::live::Hub;
 use super::replay::Replay;
 use crate::fault;
@@ -18,6 +17,7 @@ use axum::routing::{get, post};
 use futures_util::stream::{self, Stream};
 use scentswarm_common::faults::{FaultFields, FaultKind, FaultSpec};
 use scentswarm_common::keys::{self, RunName};
+use scentswarm_common::protocol::near_miss_m;
 use scentswarm_common::scenario::VehicleId;
 use serde::Deserialize;
 use serde_json::{Value, json};

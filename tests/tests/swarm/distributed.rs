@@ -796,4 +796,27 @@ fn a_world_killed_with_sigkill_and_resumed_leaves_a_whole_trajectory() {
     let ev = events(&out);
     assert_eq!(ev.iter().filter(|e| e["event"] == "run_resumed").count(), 1);
     assert_eq!(ev.iter().filter(|e| e["event"] == "run_started").count(), 1);
+    // run.mcap, written afresh by the resumed world: every sample once, and
+    // the very file an export of the records gives.
+    let mcap = std::fs::read(out.join("run.mcap")).expect("run.mcap");
+    let mut ticks = Vec::new();
+    for m in mcap::MessageStream::new(&mcap).expect("an MCAP file") {
+        let m = m.expect("a whole message");
+        if m.channel.topic == "/metrics" {
+            let v: serde_json::Value = serde_json::from_slice(&m.data).expect("json");
+            ticks.push(v["tick"].as_u64().expect("tick"));
+        }
+    }
+    assert_eq!(
+        ticks,
+        (0..=1200).collect::<Vec<u64>>(),
+        "samples of run.mcap"
+    );
+    let again = dir.path().join("again.mcap");
+    scentswarm_world::mcap::export(&out, &again, scentswarm_world::mcap::DEFAULT_COMPRESSION)
+        .expect("export");
+    assert!(
+        std::fs::read(&again).expect("export") == mcap,
+        "the resumed world's run.mcap differs from an export of its records"
+    );
 }

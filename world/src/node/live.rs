@@ -9,7 +9,7 @@ use crate::engine::World;
 use crate::events::Event;
 use crate::record::Recorder;
 use scentswarm_common::keys::{self, RunName};
-use scentswarm_common::protocol::{Frame, FrameVehicle, PoseReport, VehicleStatus};
+use scentswarm_common::protocol::{Frame, PoseReport, VehicleStatus};
 use scentswarm_common::scenario::Scenario;
 use std::io;
 use std::sync::Arc;
@@ -104,39 +104,17 @@ impl LivePublisher {
     fn frame(&self, w: &World) -> Frame {
         let faults = lock(&self.shared.faults);
         let intake = lock(&self.shared.intake);
-        let ids = w.ids();
-        let vehicles = (0..ids.len())
-            .map(|i| {
-                let status = if !intake.is_alive(i) {
-                    VehicleStatus::Gone
-                } else if faults.as_ref().is_some_and(|f| f.cuts_off(i, w.tick())) {
-                    VehicleStatus::Cut
-                } else if w.is_stale(i) {
-                    VehicleStatus::Stale
-                } else {
-                    VehicleStatus::Running
-                };
-                let (pose, p, u, lost) = (w.poses()[i], w.points()[i], w.held()[i], w.losses()[i]);
-                FrameVehicle {
-                    id: ids[i].0,
-                    x_c: pose.x_c,
-                    y_c: pose.y_c,
-                    theta: pose.theta,
-                    x_p: p.x,
-                    y_p: p.y,
-                    u: [u.left, u.right],
-                    neighbour: w.neighbour(i).map(|j| ids[j].0),
-                    status,
-                    sense_lost: lost.sample,
-                    cmd_lost: lost.command,
-                }
-            })
-            .collect();
-        Frame {
-            tick: w.tick(),
-            t: w.time_s(),
-            vehicles,
-        }
+        w.frame(|i| {
+            if !intake.is_alive(i) {
+                VehicleStatus::Gone
+            } else if faults.as_ref().is_some_and(|f| f.cuts_off(i, w.tick())) {
+                VehicleStatus::Cut
+            } else if w.is_stale(i) {
+                VehicleStatus::Stale
+            } else {
+                VehicleStatus::Running
+            }
+        })
     }
 }
 

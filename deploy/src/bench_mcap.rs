@@ -1,0 +1,96 @@
+//! `scentswarm bench mcap`: what writing run.mcap costs a `sim` run.
+//!
+//! The same run (`random`, N vehicles, 600 samples by default) is recorded into
+//! a fresh directory without run.mcap and with it under each compression, in
+//! rotation for several rounds; the median wall time of each (the run, its
+//! records, pictures and run.mcap all finished) and the file's size per
+//! vehicle-sample are printed, then what `export --format mcap` takes to write
+//! the same file from the records.
+
+use crate::ui::progress_bar;
+use anyhow::Context;
+use scentswarm_common::controller::ControllerKind;
+use scentswarm_common::scenario::{Overrides, Scenario, builtin};
+use scentswarm_world::Simulation;
+use scentswarm_world::mcap::{Compression, MCAP_FILE, export};
+use scentswarm_world::record::RunRecorder;
+use std::path::Path;
+use std::time::Instant;
+
+/// The variants timed: without run.mcap, then each compression.
+const VARIANTS: [(&str, Option<Compression>); 4] = [
+    ("without run.mcap", None),
+    ("lz4 (default)", Some(Compression::Lz4)),
+    ("zstd", Some(Compression::Zstd)),
+    ("uncompressed", Some(Compression::None)),
+];
+
+/// One recorded run into `dir`; its wall time, s.
+fn record(s: &Scenario, dir: &Path, mcap: Option<Compression>) -> anyhow::Result<f64> {
+    let _ = std::fs::remove_dir_all(dir);
+    let start = Instant::now();
+    let mut rec = RunRecorder::create_with(dir, s, mcap)?;
+    let mut sim = Simulation::new(s);
+    let metrics = sim.run(&mut rec, &mut |_, _| {})?;
+    rec.finish(&metrics, "bench", s.goal)?;
+    Ok(start.elapsed().as_secs_f64())
+}
+
+fn median(mut xs: Vec<f64>) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    xs[xs.len() / 2]
+}
+
+/// Runs the benchmark: `n` vehicles, `samples` samples, `rounds` rounds.
+pub fn run(n: u32, samples: u64, rounds: usize, controller: ControllerKind) -> anyhow::Result<()> {
+    let mut s = builtin::random(n).with_context(|| format!("random scenario with {n} vehicles"))?;
+    s.apply(&Overrides {
+        controller: Some(controller),
+        duration_s: Some(samples as f64 * s.sample_period_s),
+        ..Overrides::default()
+    })?;
+    let tmp = tempfile::tempdir().context("cannot make a temporary directory")?;
+    let dir = tmp.path().join("run");
+    let mut times = vec![Vec::new(); VARIANTS.len()];
+    let mut sizes = vec![0u64; VARIANTS.len()];
+    let bar = progress_bar((rounds * VARIANTS.len()) as u64, "runs");
+    for _ in 0..rounds {
+        for (k, (_, c)) in VARIANTS.iter().enumerate() {
+            times[k].push(record(&s, &dir, *c)?);
+            sizes[k] = std::fs::metadata(dir.join(MCAP_FILE)).map_or(0, |m| m.len());
+            bar.inc(1);
+        }
+    }
+    bar.finish_and_clear();
+    let vs = f64::from(n) * (s.sample_count() + 1) as f64;
+    let base = median(times[0].clone());
+    println!(
+        "\nrun.mcap of a sim run: random, {n} vehicles, {} samples, {controller} controller; median of {rounds} rounds",
+        s.sample_count() + 1
+    );
+    println!(
+        "  {:<18} {:>8} {:>9} {:>9} {:>14}",
+        "", "wall s", "added", "MB", "B/vehicle-sample"
+    );
+    for (k, (name, c)) in VARIANTS.iter().enumerate() {
+        let t = median(times[k].clone());
+        let (added, mb, per) = match c {
+            None => ("—".to_string(), "—".to_string(), "—".to_string()),
+            Some(_) => (
+                format!("{:+.0}%", (t / base - 1.0) * 100.0),
+                format!("{:.1}", sizes[k] as f64 / 1e6),
+                format!("{:.1}", sizes[k] as f64 / vs),
+            ),
+        };
+        println!("  {name:<18} {t:>8.2} {added:>9} {mb:>9} {per:>14}");
+    }
+    // The same file from the records afterwards (the run directory of the last variant).
+    let out = tmp.path().join("export.mcap");
+    let start = Instant::now();
+    export(&dir, &out, Compression::Lz4)?;
+    println!(
+        "  export --format mcap (lz4) from the records: {:.2} s",
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}

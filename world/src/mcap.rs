@@ -1,0 +1,437 @@
+//! `run.mcap`: a run for Foxglove, Lichtblick, Rerun and the `mcap` tools, with
+//! the channels of [`crate::channels`] and the resolved scenario as the
+//! metadata record `scenario`.
+//!
+//! A run writes it as it goes ([`McapRecorder`], on a thread of its own so the
+//! sample loop does not wait for encoding and compression) into `run.mcap.part`,
+//! renamed to `run.mcap` when the run ends or is interrupted. A world resumed
+//! from its checkpoint writes it afresh: first the records on disk (cut back to
+//! the checkpoint), then the samples it goes on with, so the file holds every
+//! sample once. [`export`] writes it from any run directory's records; a
+//! finished run's recorded file and its export are the same bytes.
+//!
+//! Log times are the run's start time (the modification time of its
+//! scenario.toml, written when the run began) plus simulated time.
+
+use crate::channels::Channels;
+use crate::engine::World;
+use crate::events::Event;
+use crate::record::Recorder;
+use crate::records::{Item, RunRecords, Timeline};
+use anyhow::{Context as _, anyhow, bail};
+use foxglove::{Context, McapCompression, McapWriteOptions, McapWriterHandle};
+use scentswarm_common::protocol::{Frame, Scene, VehicleStatus};
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{self, BufWriter};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::thread::JoinHandle;
+use std::time::UNIX_EPOCH;
+
+/// File name of the recording in a run directory.
+pub const MCAP_FILE: &str = "run.mcap";
+
+/// Compression of the file's chunks: lz4, chosen by `scentswarm bench mcap`
+/// (it measures none, lz4 and zstd on a 1 000-vehicle run).
+pub const DEFAULT_COMPRESSION: Compression = Compression::Lz4;
+
+/// How the chunks of a file are compressed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Compression {
+    /// Not compressed.
+    None,
+    /// LZ4 frames: fast, about half the size.
+    Lz4,
+    /// Zstandard: smaller, slower.
+    Zstd,
+}
+
+impl Compression {
+    fn mcap(self) -> Option<McapCompression> {
+        match self {
+            Compression::None => None,
+            Compression::Lz4 => Some(McapCompression::Lz4),
+            Compression::Zstd => Some(McapCompression::Zstd),
+        }
+    }
+}
+
+/// Samples and events in flight to the writer thread.
+const QUEUE: usize = 64;
+
+/// The run's start, Unix ns: when its scenario.toml was written.
+pub fn start_ns(dir: &Path) -> anyhow::Result<u64> {
+    let path = dir.join("scenario.toml");
+    let modified = std::fs::metadata(&path)
+        .and_then(|m| m.modified())
+        .with_context(|| format!("cannot read the time of {}", path.display()))?;
+    let since = modified.duration_since(UNIX_EPOCH).unwrap_or_default();
+    Ok(u64::try_from(since.as_nanos()).unwrap_or(u64::MAX))
+}
+
+/// An MCAP file being written: a Foxglove context whose one sink is the file.
+pub struct McapLog {
+    // The context the channels live on; dropped after them.
+    channels: Channels,
+    writer: McapWriterHandle<BufWriter<File>>,
+    _ctx: Arc<Context>,
+}
+
+impl std::fmt::Debug for McapLog {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("McapLog")
+            .field("channels", &self.channels)
+            .finish_non_exhaustive()
+    }
+}
+
+impl McapLog {
+    /// Creates `path` for the run of `scene`, started at `start_ns`, and writes
+    /// its metadata (`scenario`: the resolved TOML; `run`: start and times).
+    pub fn create(
+        path: &Path,
+        scenario_toml: &str,
+        scene: &Scene,
+        start_ns: u64,
+        compression: Compression,
+    ) -> anyhow::Result<Self> {
+        let ctx = Context::new();
+        let options = McapWriteOptions::new()
+            .compression(compression.mcap())
+            .chunk_size(Some(4 << 20))
+            .profile("");
+        let writer = ctx
+            .mcap_writer_with_options(options)
+            .create_new_buffered_file(path)
+            .map_err(|e| anyhow!("cannot create {}: {e}", path.display()))?;
+        let meta = |pairs: &[(&str, String)]| -> BTreeMap<String, String> {
+            pairs
+                .iter()
+                .map(|(k, v)| ((*k).to_string(), v.clone()))
+                .collect()
+        };
+        writer
+            .write_metadata(
+                "scenario",
+                meta(&[("scenario.toml", scenario_toml.to_string())]),
+            )
+            .and_then(|()| {
+                writer.write_metadata(
+                    "run",
+                    meta(&[
+                        ("scenario", scene.scenario.clone()),
+                        ("vehicles", scene.ids.len().to_string()),
+                        ("start_unix_ns", start_ns.to_string()),
+                        (
+                            "log_time",
+                            "start_unix_ns + simulated time (start: when scenario.toml was written)"
+                                .into(),
+                        ),
+                        ("sample_period_s", scene.sample_period_s.to_string()),
+                        ("writer", format!("scentswarm {}", env!("CARGO_PKG_VERSION"))),
+                    ]),
+                )
+            })
+            .map_err(|e| anyhow!("cannot write to {}: {e}", path.display()))?;
+        let channels = Channels::new(&ctx, scene, start_ns)
+            .map_err(|e| anyhow!("cannot declare the channels of {}: {e}", path.display()))?;
+        Ok(Self {
+            channels,
+            writer,
+            _ctx: ctx,
+        })
+    }
+
+    /// Logs one item of a timeline.
+    pub fn item(&mut self, item: &Item) {
+        match item {
+            Item::Event { line, event } => self.channels.event(*line, event),
+            Item::Frame(f) => self.channels.frame(f),
+        }
+    }
+
+    /// Writes the summary and closes the file.
+    pub fn close(self, path: &Path) -> anyhow::Result<()> {
+        let McapLog {
+            channels, writer, ..
+        } = self;
+        drop(channels);
+        writer
+            .close()
+            .map(drop)
+            .map_err(|e| anyhow!("cannot finish {}: {e}", path.display()))
+    }
+}
+
+/// Where a file is written before it is whole: `NAME.part` beside it.
+pub fn part_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".part");
+    path.with_file_name(name)
+}
+
+/// Writes the run.mcap of run directory `dir` into `out` from its records; on
+/// any error nothing is left under `out`'s name (it is written beside it first).
+pub fn export(dir: &Path, out: &Path, compression: Compression) -> anyhow::Result<u64> {
+    let records = RunRecords::read(dir)?;
+    let start = start_ns(dir)?;
+    let part = part_path(out);
+    let result = (|| {
+        let mut log = McapLog::create(
+            &part,
+            &records.scenario_toml,
+            &records.scene,
+            start,
+            compression,
+        )?;
+        let samples = records.frames.len() as u64;
+        records.replay(&mut |item| log.item(&item));
+        log.close(&part)?;
+        std::fs::rename(&part, out)
+            .with_context(|| format!("cannot move {} to {}", part.display(), out.display()))?;
+        Ok(samples)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&part);
+    }
+    result
+}
+
+enum Msg {
+    Frame(Frame),
+    Event(Event),
+}
+
+/// How the writer thread starts.
+enum Start {
+    Fresh {
+        toml: String,
+        scene: Scene,
+        compression: Compression,
+    },
+    /// Read the run directory's records first (a resumed world).
+    Resume,
+}
+
+/// Writes run.mcap while a run goes: hands each sample and event to a thread
+/// that keeps the timeline and the file.
+#[derive(Debug)]
+pub struct McapRecorder {
+    dir: PathBuf,
+    tx: Option<SyncSender<Msg>>,
+    worker: Option<JoinHandle<anyhow::Result<()>>>,
+}
+
+impl McapRecorder {
+    /// Starts run.mcap of the run just begun in `dir` (its scenario.toml written).
+    pub fn create(
+        dir: &Path,
+        scenario_toml: &str,
+        scene: &Scene,
+        compression: Compression,
+    ) -> Self {
+        Self::start(
+            dir,
+            Start::Fresh {
+                toml: scenario_toml.to_string(),
+                scene: scene.clone(),
+                compression,
+            },
+        )
+    }
+
+    /// Starts run.mcap of a run going on from its checkpoint: the records in
+    /// `dir` (already cut back to it) first.
+    pub fn resume(dir: &Path) -> Self {
+        Self::start(dir, Start::Resume)
+    }
+
+    fn start(dir: &Path, start: Start) -> Self {
+        let (tx, rx) = sync_channel(QUEUE);
+        let d = dir.to_path_buf();
+        let worker = std::thread::Builder::new()
+            .name("run.mcap".into())
+            .spawn(move || write(&d, start, &rx));
+        let (tx, worker) = match worker {
+            Ok(w) => (Some(tx), Some(w)),
+            Err(e) => {
+                tracing::warn!("run.mcap will not be written: cannot start its thread: {e}");
+                (None, None)
+            }
+        };
+        Self {
+            dir: dir.to_path_buf(),
+            tx,
+            worker,
+        }
+    }
+
+    /// Waits for the file to be whole and names it run.mcap.
+    pub fn finish(mut self) -> anyhow::Result<PathBuf> {
+        drop(self.tx.take());
+        let Some(worker) = self.worker.take() else {
+            bail!("run.mcap was not written (its thread did not start)");
+        };
+        worker
+            .join()
+            .map_err(|_| anyhow!("the thread writing run.mcap failed"))??;
+        Ok(self.dir.join(MCAP_FILE))
+    }
+
+    fn send(&self, msg: Msg) {
+        // A writer that failed reports it at `finish`; the run goes on.
+        if let Some(tx) = &self.tx {
+            let _ = tx.send(msg);
+        }
+    }
+}
+
+impl Recorder for McapRecorder {
+    fn sample(&mut self, w: &World) -> io::Result<()> {
+        // Statuses come from the events, as in a replay, by the timeline.
+        self.send(Msg::Frame(w.frame(|_| VehicleStatus::Running)));
+        Ok(())
+    }
+    fn event(&mut self, e: &Event) -> io::Result<()> {
+        self.send(Msg::Event(e.clone()));
+        Ok(())
+    }
+}
+
+/// The writer thread: the file from the records (on resume) and what arrives.
+fn write(dir: &Path, start: Start, rx: &Receiver<Msg>) -> anyhow::Result<()> {
+    let part = part_path(&dir.join(MCAP_FILE));
+    let start_ns = start_ns(dir)?;
+    let (mut log, mut timeline) = match start {
+        Start::Fresh {
+            toml,
+            scene,
+            compression,
+        } => {
+            let log = McapLog::create(&part, &toml, &scene, start_ns, compression)?;
+            (log, Timeline::new(scene.sample_period_s))
+        }
+        Start::Resume => {
+            let records = RunRecords::read(dir)?;
+            let mut log = McapLog::create(
+                &part,
+                &records.scenario_toml,
+                &records.scene,
+                start_ns,
+                DEFAULT_COMPRESSION,
+            )?;
+            let mut timeline = Timeline::new(records.scene.sample_period_s);
+            records.feed(&mut timeline, &mut |item| log.item(&item));
+            (log, timeline)
+        }
+    };
+    while let Ok(msg) = rx.recv() {
+        match msg {
+            Msg::Frame(f) => timeline.frame(f, &mut |item| log.item(&item)),
+            Msg::Event(e) => timeline.event(e),
+        }
+    }
+    timeline.finish(&mut |item| log.item(&item));
+    log.close(&part)?;
+    let path = dir.join(MCAP_FILE);
+    std::fs::rename(&part, &path)
+        .with_context(|| format!("cannot move {} to {}", part.display(), path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Simulation;
+    use crate::record::RunRecorder;
+    use foxglove::Decode;
+    use foxglove::schemas::{FrameTransforms, Log, SceneUpdate};
+    use scentswarm_common::scenario::file;
+
+    fn lossy() -> scentswarm_common::scenario::Scenario {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../deploy/scenarios/lossy-multi.toml"
+        );
+        let mut s = file::load(Path::new(path)).expect("lossy-multi.toml");
+        s.duration_s = 200.0;
+        s
+    }
+
+    /// Every message of `path`: (topic, log time, bytes).
+    fn messages(path: &Path) -> Vec<(String, u64, Vec<u8>)> {
+        let bytes = std::fs::read(path).expect("run.mcap");
+        mcap::MessageStream::new(&bytes)
+            .expect("an MCAP file")
+            .map(|m| {
+                let m = m.expect("a whole message");
+                (m.channel.topic.clone(), m.log_time, m.data.into_owned())
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_recorded_run_and_its_export_are_the_same_file() {
+        let tmp = tempfile::tempdir().expect("tmp");
+        let dir = tmp.path().join("run");
+        let s = lossy();
+        let mut rec = RunRecorder::create(&dir, &s).expect("recorder");
+        let m = Simulation::new(&s)
+            .run(&mut rec, &mut |_, _| {})
+            .expect("run");
+        rec.finish(&m, "t", s.goal).expect("finish");
+        let out = tmp.path().join("again.mcap");
+        let samples = export(&dir, &out, DEFAULT_COMPRESSION).expect("export");
+        assert_eq!(samples, s.sample_count() + 1);
+        let (a, b) = (
+            std::fs::read(dir.join(MCAP_FILE)).expect("run.mcap"),
+            std::fs::read(&out).expect("export"),
+        );
+        assert!(a == b, "the recorded run.mcap and its export differ");
+        assert!(!part_path(&dir.join(MCAP_FILE)).exists());
+
+        let msgs = messages(&out);
+        let tf: Vec<_> = msgs.iter().filter(|m| m.0 == "/tf").collect();
+        assert_eq!(tf.len() as u64, samples, "one /tf message per sample");
+        let first = FrameTransforms::decode(&tf[0].2[..]).expect("FrameTransforms");
+        assert_eq!(first.transforms.len(), s.vehicles.len());
+        assert_eq!(first.transforms[3].child_frame_id, "vehicle_3");
+        let scenes = msgs.iter().filter(|m| m.0 == "/scene").count() as u64;
+        assert_eq!(scenes, samples);
+        // The partition of vehicles 3 and 7 colours them cut in some sample.
+        let cut = msgs.iter().filter(|m| m.0 == "/scene").any(|m| {
+            let u = SceneUpdate::decode(&m.2[..]).expect("SceneUpdate");
+            u.entities.iter().any(|e| {
+                e.id == "vehicle_3" && e.cylinders[0].color.is_some_and(|c| c.b > 0.6 && c.r > 0.7)
+            })
+        });
+        assert!(cut, "vehicle 3 is never drawn cut off");
+        let lines = std::fs::read_to_string(dir.join("events.jsonl")).expect("events");
+        let logs: Vec<Log> = msgs
+            .iter()
+            .filter(|m| m.0 == "/events")
+            .map(|m| Log::decode(&m.2[..]).expect("Log"))
+            .collect();
+        assert_eq!(logs.len(), lines.lines().count());
+        for (k, (log, line)) in logs.iter().zip(lines.lines()).enumerate() {
+            assert_eq!(log.line as usize, k + 1);
+            let e: serde_json::Value = serde_json::from_str(line).expect("json");
+            assert_eq!(e["event"], log.name.as_str(), "line {}", k + 1);
+        }
+    }
+
+    #[test]
+    fn a_bad_run_directory_leaves_nothing_under_the_name() {
+        let tmp = tempfile::tempdir().expect("tmp");
+        let out = tmp.path().join("x.mcap");
+        let e = export(&tmp.path().join("missing"), &out, Compression::Lz4).expect_err("missing");
+        assert!(format!("{e:#}").contains("no such run directory"), "{e:#}");
+        let dir = tmp.path().join("run");
+        std::fs::create_dir_all(&dir).expect("dir");
+        std::fs::write(dir.join("scenario.toml"), "name = \"x\"\n").expect("toml");
+        std::fs::write(dir.join("trajectory.csv"), "t,id\n0,").expect("csv");
+        assert!(export(&dir, &out, Compression::Lz4).is_err());
+        assert!(!out.exists() && !part_path(&out).exists());
+    }
+}
