@@ -12,7 +12,7 @@ use anyhow::Context;
 use scentswarm_common::controller::ControllerKind;
 use scentswarm_common::scenario::{Overrides, Scenario, builtin};
 use scentswarm_world::Simulation;
-use scentswarm_world::mcap::{Compression, MCAP_FILE, export};
+use scentswarm_world::mcap::{Compression, DEFAULT_COMPRESSION, MCAP_FILE, export};
 use scentswarm_world::record::RunRecorder;
 use std::path::Path;
 use std::time::Instant;
@@ -20,8 +20,8 @@ use std::time::Instant;
 /// The variants timed: without run.mcap, then each compression.
 const VARIANTS: [(&str, Option<Compression>); 4] = [
     ("without run.mcap", None),
-    ("lz4 (default)", Some(Compression::Lz4)),
-    ("zstd", Some(Compression::Zstd)),
+    ("zstd -1 (default)", Some(Compression::Zstd)),
+    ("lz4", Some(Compression::Lz4)),
     ("uncompressed", Some(Compression::None)),
 ];
 
@@ -87,9 +87,9 @@ pub fn run(n: u32, samples: u64, rounds: usize, controller: ControllerKind) -> a
     // The same file from the records afterwards (the run directory of the last variant).
     let out = tmp.path().join("export.mcap");
     let start = Instant::now();
-    export(&dir, &out, Compression::Lz4)?;
+    export(&dir, &out, DEFAULT_COMPRESSION)?;
     println!(
-        "  export --format mcap (lz4) from the records: {:.2} s",
+        "  export --format mcap (zstd) from the records: {:.2} s",
         start.elapsed().as_secs_f64()
     );
     Ok(())

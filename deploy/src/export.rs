@@ -32,9 +32,9 @@ pub enum ExportFormat {
 pub enum CompressionArg {
     /// Uncompressed chunks.
     None,
-    /// LZ4 (the default; what runs write).
+    /// LZ4: faster to write, about 40% larger.
     Lz4,
-    /// Zstandard: smaller, slower to write.
+    /// Zstandard at level 1 (the default; what runs write).
     Zstd,
 }
 
@@ -61,7 +61,7 @@ pub struct ExportArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Chunk compression (`--format mcap` only).
-    #[arg(long, value_enum, default_value_t = CompressionArg::Lz4)]
+    #[arg(long, value_enum, default_value_t = CompressionArg::Zstd)]
     pub compression: CompressionArg,
     /// AND method of the exported system.
     #[arg(long = "and", value_enum, default_value_t = AndArg::Prod)]

@@ -20,8 +20,8 @@ use foxglove::schemas::{
     LinePrimitive, Log, Point3, Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive,
     Timestamp, Vector3, line_primitive, log,
 };
-use foxglove::{Channel, Context, FoxgloveError, PartialMetadata, RawChannel, Schema};
-use scentswarm_common::protocol::{Frame, FrameMetrics, FrameVehicle, Scene, VehicleStatus};
+use foxglove::{Context, Encode, FoxgloveError, PartialMetadata, RawChannel, Schema};
+use scentswarm_common::protocol::{Frame, FrameMetrics, Scene, VehicleStatus};
 use serde::Serialize;
 use std::sync::Arc;
 
@@ -127,15 +127,20 @@ struct MetricsMsg {
 pub struct Channels {
     scene: Scene,
     start_ns: u64,
-    tf: Channel<FrameTransforms>,
-    scene_ch: Channel<SceneUpdate>,
-    events: Channel<Log>,
+    tf: Arc<RawChannel>,
+    scene_ch: Arc<RawChannel>,
+    events: Arc<RawChannel>,
     metrics: Arc<RawChannel>,
     sense: Vec<Arc<RawChannel>>,
     cmd: Vec<Arc<RawChannel>>,
-    frame_names: Vec<String>,
     /// Each vehicle's index in the scene, by id.
     index: std::collections::HashMap<u32, usize>,
+    /// The /tf and /scene messages, built once and updated in place each
+    /// sample (no allocation per vehicle and sample).
+    tf_msg: FrameTransforms,
+    scene_msg: SceneUpdate,
+    /// Neighbour lines not drawn this sample, kept for the next.
+    spare_lines: Vec<LinePrimitive>,
     buf: Vec<u8>,
 }
 
@@ -145,6 +150,29 @@ impl std::fmt::Debug for Channels {
             .field("vehicles", &self.scene.ids.len())
             .field("start_ns", &self.start_ns)
             .finish_non_exhaustive()
+    }
+}
+
+/// A channel of Foxglove schema `T` (protobuf), logged through [`log_proto`]:
+/// encoded into one reused buffer rather than the SDK's per-message one,
+/// which grows by steps for a 1 000-vehicle scene.
+fn proto_channel<T: Encode>(
+    ctx: &Arc<Context>,
+    topic: &str,
+) -> Result<Arc<RawChannel>, FoxgloveError> {
+    ctx.channel_builder(topic)
+        .message_encoding(T::get_message_encoding())
+        .schema(T::get_schema())
+        .build_raw()
+}
+
+fn log_proto(ch: &RawChannel, buf: &mut Vec<u8>, msg: &impl Encode, ns: u64) {
+    buf.clear();
+    if let Some(n) = msg.encoded_len() {
+        buf.reserve(n);
+    }
+    if msg.encode(buf).is_ok() {
+        ch.log_with_meta(buf, PartialMetadata::with_log_time(ns));
     }
 }
 
@@ -244,13 +272,22 @@ impl Channels {
         Ok(Self {
             scene: scene.clone(),
             start_ns,
-            tf: ctx.channel_builder("/tf").build(),
-            scene_ch: ctx.channel_builder("/scene").build(),
-            events: ctx.channel_builder("/events").build(),
+            tf: proto_channel::<FrameTransforms>(ctx, "/tf")?,
+            scene_ch: proto_channel::<SceneUpdate>(ctx, "/scene")?,
+            events: proto_channel::<Log>(ctx, "/events")?,
             metrics: json_channel(ctx, "/metrics".into(), "scentswarm.Metrics", METRICS_SCHEMA)?,
             sense,
             cmd,
-            frame_names: scene.ids.iter().map(|id| format!("vehicle_{id}")).collect(),
+            tf_msg: FrameTransforms {
+                transforms: scene.ids.iter().map(|&id| transform(id)).collect(),
+            },
+            scene_msg: SceneUpdate {
+                deletions: Vec::new(),
+                entities: std::iter::once(goal_entity(scene))
+                    .chain(scene.ids.iter().map(|&id| vehicle_entity(scene, id)))
+                    .collect(),
+            },
+            spare_lines: Vec::new(),
             index: scene
                 .ids
                 .iter()
@@ -277,45 +314,37 @@ impl Channels {
         }
     }
 
-    /// Logs one sample on every channel but `/events`.
+    /// Logs one sample on every channel but `/events`. Its vehicles are in
+    /// scenario order (as the world sends them and the records hold them); a
+    /// frame that is not is logged as a warning and skipped.
     pub fn frame(&mut self, f: &Frame) {
-        let ns = log_time_ns(self.start_ns, f.t);
-        let meta = || PartialMetadata::with_log_time(ns);
-        let stamp = Some(timestamp(ns));
-        let transforms = f
-            .vehicles
-            .iter()
-            .enumerate()
-            .map(|(k, v)| FrameTransform {
-                timestamp: stamp,
-                parent_frame_id: "world".into(),
-                child_frame_id: self.frame_name(k, v.id),
-                translation: Some(Vector3 {
-                    x: v.x_c,
-                    y: v.y_c,
-                    z: 0.0,
-                }),
-                rotation: Some(yaw(v.theta)),
-            })
-            .collect();
-        self.tf
-            .log_with_meta(&FrameTransforms { transforms }, meta());
-        let mut entities = Vec::with_capacity(f.vehicles.len() + 1);
-        entities.push(self.goal_entity(stamp));
-        for (k, v) in f.vehicles.iter().enumerate() {
-            entities.push(self.vehicle_entity(k, v, f, stamp));
+        if f.vehicles.len() != self.scene.ids.len()
+            || f.vehicles
+                .iter()
+                .zip(&self.scene.ids)
+                .any(|(v, id)| v.id != *id)
+        {
+            tracing::warn!(
+                "sample {}: its vehicles are not the scenario's; not logged",
+                f.tick
+            );
+            return;
         }
-        self.scene_ch.log_with_meta(
-            &SceneUpdate {
-                deletions: Vec::new(),
-                entities,
-            },
-            meta(),
-        );
+        let ns = log_time_ns(self.start_ns, f.t);
+        let stamp = Some(timestamp(ns));
+        for (tr, v) in self.tf_msg.transforms.iter_mut().zip(&f.vehicles) {
+            tr.timestamp = stamp;
+            tr.translation = Some(Vector3 {
+                x: v.x_c,
+                y: v.y_c,
+                z: 0.0,
+            });
+            tr.rotation = Some(yaw(v.theta));
+        }
+        log_proto(&self.tf, &mut self.buf, &self.tf_msg, ns);
+        self.update_scene(f, stamp);
+        log_proto(&self.scene_ch, &mut self.buf, &self.scene_msg, ns);
         for (k, v) in f.vehicles.iter().enumerate() {
-            let Some(k) = self.slot(k, v.id) else {
-                continue;
-            };
             let sense = SenseMsg {
                 tick: f.tick,
                 t: f.t,
@@ -391,153 +420,151 @@ impl Channels {
             file: file.into(),
             line: u32::try_from(line).unwrap_or(u32::MAX),
         };
-        self.events
-            .log_with_meta(&msg, PartialMetadata::with_log_time(ns));
+        log_proto(&self.events, &mut self.buf, &msg, ns);
     }
 
-    /// The scene slot of the vehicle at position `k` with `id` (its position
-    /// when the frame is in scenario order, as the world sends it).
-    fn slot(&self, k: usize, id: u32) -> Option<usize> {
-        if self.scene.ids.get(k) == Some(&id) {
-            Some(k)
-        } else {
-            self.index.get(&id).copied()
-        }
-    }
-
-    fn frame_name(&self, k: usize, id: u32) -> String {
-        match self.slot(k, id) {
-            Some(k) => self.frame_names[k].clone(),
-            None => format!("vehicle_{id}"),
-        }
-    }
-
-    fn goal_entity(&self, stamp: Option<Timestamp>) -> SceneEntity {
-        let g = self.scene.goal;
-        let ring = (0..=48)
-            .map(|k| {
-                let a = f64::from(k) * std::f64::consts::TAU / 48.0;
-                Point3 {
-                    x: 2.0 * a.cos(),
-                    y: 2.0 * a.sin(),
-                    z: 0.0,
-                }
-            })
-            .collect();
-        SceneEntity {
-            timestamp: stamp,
-            frame_id: "world".into(),
-            id: "goal".into(),
-            spheres: vec![SpherePrimitive {
-                pose: at(g.x, g.y, 0.1),
-                size: Some(Vector3 {
-                    x: 0.3,
-                    y: 0.3,
-                    z: 0.3,
-                }),
-                color: Some(colour(0x009E73, 1.0)),
-            }],
-            lines: vec![LinePrimitive {
-                r#type: line_primitive::Type::LineStrip as i32,
-                pose: at(g.x, g.y, 0.0),
-                thickness: 0.03,
-                points: ring,
-                color: Some(colour(0x009E73, 0.8)),
-                ..LinePrimitive::default()
-            }],
-            metadata: vec![KeyValuePair {
-                key: "what".into(),
-                value: "the scent source, with a 2 m ring".into(),
-            }],
-            ..SceneEntity::default()
-        }
-    }
-
-    /// A vehicle in its own frame: body disc, heading arrow, point P, and a
-    /// line from P to the sensed neighbour's P.
-    fn vehicle_entity(
-        &self,
-        k: usize,
-        v: &FrameVehicle,
-        f: &Frame,
-        stamp: Option<Timestamp>,
-    ) -> SceneEntity {
-        let r = self.scene.params.body_radius_m;
+    /// The vehicles' entities of this sample: timestamps, colours, status,
+    /// and the line to the sensed neighbour.
+    fn update_scene(&mut self, f: &Frame, stamp: Option<Timestamp>) {
         let d = self.scene.params.a_m;
-        let name = self.frame_name(k, v.id);
-        let mut lines = Vec::new();
-        if let Some(j) = v.neighbour.and_then(|n| self.neighbour_of(f, n)) {
-            // P_j in vehicle i's frame: R(−θ)(P_j − C_i).
-            let (s, c) = v.theta.sin_cos();
-            let (dx, dy) = (j.x_p - v.x_c, j.y_p - v.y_c);
-            lines.push(LinePrimitive {
-                r#type: line_primitive::Type::LineList as i32,
-                pose: at(0.0, 0.0, BODY_HEIGHT_M),
-                thickness: 0.03,
-                points: vec![
-                    Point3 {
-                        x: d,
-                        y: 0.0,
-                        z: 0.0,
-                    },
-                    Point3 {
-                        x: c * dx + s * dy,
-                        y: -s * dx + c * dy,
-                        z: 0.0,
-                    },
-                ],
-                color: Some(colour(0x56B4E9, 0.9)),
-                ..LinePrimitive::default()
+        let (goal, vehicles) = self.scene_msg.entities.split_at_mut(1);
+        goal[0].timestamp = stamp;
+        for (e, v) in vehicles.iter_mut().zip(&f.vehicles) {
+            e.timestamp = stamp;
+            e.cylinders[0].color = Some(status_colour(v.status));
+            if let Some(kv) = e.metadata.first_mut() {
+                kv.value.clear();
+                kv.value.push_str(status_name(v.status));
+            }
+            let to = v.neighbour.and_then(|n| {
+                let k = self.index.get(&n).copied()?;
+                f.vehicles.get(k)
             });
-        }
-        SceneEntity {
-            timestamp: stamp,
-            frame_id: name.clone(),
-            id: name,
-            frame_locked: true,
-            metadata: vec![KeyValuePair {
-                key: "status".into(),
-                value: status_name(v.status).into(),
-            }],
-            cylinders: vec![CylinderPrimitive {
-                pose: at(0.0, 0.0, BODY_HEIGHT_M / 2.0),
-                size: Some(Vector3 {
-                    x: 2.0 * r,
-                    y: 2.0 * r,
-                    z: BODY_HEIGHT_M,
-                }),
-                bottom_scale: 1.0,
-                top_scale: 1.0,
-                color: Some(status_colour(v.status)),
-            }],
-            arrows: vec![ArrowPrimitive {
-                pose: at(0.0, 0.0, BODY_HEIGHT_M + 0.01),
-                shaft_length: 0.7 * r,
-                shaft_diameter: 0.05,
-                head_length: 0.3 * r,
-                head_diameter: 0.12,
-                color: Some(colour(0xFFFFFF, 1.0)),
-            }],
-            spheres: vec![SpherePrimitive {
-                pose: at(d, 0.0, BODY_HEIGHT_M),
-                size: Some(Vector3 {
-                    x: 0.1,
-                    y: 0.1,
-                    z: 0.1,
-                }),
-                color: Some(colour(0x000000, 0.9)),
-            }],
-            lines,
-            ..SceneEntity::default()
+            match to {
+                Some(j) => {
+                    if e.lines.is_empty() {
+                        e.lines
+                            .push(self.spare_lines.pop().unwrap_or_else(neighbour_line));
+                    }
+                    // P_j in vehicle i's frame: R(−θ)(P_j − C_i).
+                    let (s, c) = v.theta.sin_cos();
+                    let (dx, dy) = (j.x_p - v.x_c, j.y_p - v.y_c);
+                    e.lines[0].points[0].x = d;
+                    let end = &mut e.lines[0].points[1];
+                    end.x = c * dx + s * dy;
+                    end.y = -s * dx + c * dy;
+                }
+                None => self.spare_lines.extend(e.lines.pop()),
+            }
         }
     }
+}
 
-    fn neighbour_of<'f>(&self, f: &'f Frame, id: u32) -> Option<&'f FrameVehicle> {
-        let k = self.index.get(&id).copied()?;
-        match f.vehicles.get(k) {
-            Some(v) if v.id == id => Some(v),
-            _ => f.vehicles.iter().find(|v| v.id == id),
-        }
+fn transform(id: u32) -> FrameTransform {
+    FrameTransform {
+        parent_frame_id: "world".into(),
+        child_frame_id: format!("vehicle_{id}"),
+        ..FrameTransform::default()
+    }
+}
+
+/// The goal, in the world frame: a green sphere and its 2 m ring.
+fn goal_entity(scene: &Scene) -> SceneEntity {
+    let g = scene.goal;
+    let ring = (0..=48)
+        .map(|k| {
+            let a = f64::from(k) * std::f64::consts::TAU / 48.0;
+            Point3 {
+                x: 2.0 * a.cos(),
+                y: 2.0 * a.sin(),
+                z: 0.0,
+            }
+        })
+        .collect();
+    SceneEntity {
+        frame_id: "world".into(),
+        id: "goal".into(),
+        spheres: vec![SpherePrimitive {
+            pose: at(g.x, g.y, 0.1),
+            size: Some(Vector3 {
+                x: 0.3,
+                y: 0.3,
+                z: 0.3,
+            }),
+            color: Some(colour(0x009E73, 1.0)),
+        }],
+        lines: vec![LinePrimitive {
+            r#type: line_primitive::Type::LineStrip as i32,
+            pose: at(g.x, g.y, 0.0),
+            thickness: 0.03,
+            points: ring,
+            color: Some(colour(0x009E73, 0.8)),
+            ..LinePrimitive::default()
+        }],
+        metadata: vec![KeyValuePair {
+            key: "what".into(),
+            value: "the scent source, with a 2 m ring".into(),
+        }],
+        ..SceneEntity::default()
+    }
+}
+
+/// The line from P to the sensed neighbour's P, in the vehicle's frame (its
+/// far end set each sample).
+fn neighbour_line() -> LinePrimitive {
+    LinePrimitive {
+        r#type: line_primitive::Type::LineList as i32,
+        pose: at(0.0, 0.0, BODY_HEIGHT_M),
+        thickness: 0.03,
+        points: vec![Point3::default(), Point3::default()],
+        color: Some(colour(0x56B4E9, 0.9)),
+        ..LinePrimitive::default()
+    }
+}
+
+/// A vehicle in its own frame: body disc, heading arrow and point P (the
+/// colour, status and neighbour line are set each sample).
+fn vehicle_entity(scene: &Scene, id: u32) -> SceneEntity {
+    let r = scene.params.body_radius_m;
+    let d = scene.params.a_m;
+    let name = format!("vehicle_{id}");
+    SceneEntity {
+        frame_id: name.clone(),
+        id: name,
+        frame_locked: true,
+        metadata: vec![KeyValuePair {
+            key: "status".into(),
+            value: String::with_capacity(8),
+        }],
+        cylinders: vec![CylinderPrimitive {
+            pose: at(0.0, 0.0, BODY_HEIGHT_M / 2.0),
+            size: Some(Vector3 {
+                x: 2.0 * r,
+                y: 2.0 * r,
+                z: BODY_HEIGHT_M,
+            }),
+            bottom_scale: 1.0,
+            top_scale: 1.0,
+            color: None,
+        }],
+        arrows: vec![ArrowPrimitive {
+            pose: at(0.0, 0.0, BODY_HEIGHT_M + 0.01),
+            shaft_length: 0.7 * r,
+            shaft_diameter: 0.05,
+            head_length: 0.3 * r,
+            head_diameter: 0.12,
+            color: Some(colour(0xFFFFFF, 1.0)),
+        }],
+        spheres: vec![SpherePrimitive {
+            pose: at(d, 0.0, BODY_HEIGHT_M),
+            size: Some(Vector3 {
+                x: 0.1,
+                y: 0.1,
+                z: 0.1,
+            }),
+            color: Some(colour(0x000000, 0.9)),
+        }],
+        ..SceneEntity::default()
     }
 }
 

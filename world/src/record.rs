@@ -19,9 +19,7 @@ use std::fs::{self, File};
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-/// Header of trajectory.csv.
-pub const TRAJECTORY_HEADER: &str =
-    "t,id,x_c,y_c,theta,x_p,y_p,u1,u2,phi,range,alpha,sense_lost,cmd_lost";
+pub use crate::records::TRAJECTORY_HEADER;
 
 /// Most vehicles drawn in paths.svg/png; larger runs draw an even subset and say so.
 pub const MAX_PLOTTED_VEHICLES: usize = 500;
@@ -359,15 +357,15 @@ impl RunRecorder {
 impl Recorder for RunRecorder {
     fn sample(&mut self, w: &World) -> io::Result<()> {
         self.csv.sample(w)?;
-        if let Some(m) = &mut self.mcap {
-            m.sample(w)?;
+        if let Some(m) = &self.mcap {
+            m.sample(w);
         }
         self.paths.sample(w)
     }
     fn event(&mut self, e: &Event) -> io::Result<()> {
         self.paths.event(e)?;
-        if let Some(m) = &mut self.mcap {
-            m.event(e)?;
+        if let Some(m) = &self.mcap {
+            m.event(e);
         }
         let line = serde_json::to_string(e).map_err(io::Error::other)?;
         writeln!(self.events, "{line}")

@@ -9,7 +9,6 @@
 //! a row or a sample cut short at the end of the records is left out.
 
 use crate::events::Event;
-use crate::record::TRAJECTORY_HEADER;
 use anyhow::{Context, bail};
 use scentswarm_common::faults::DropReason;
 use scentswarm_common::protocol::{Frame, FrameVehicle, Scene, VehicleStatus};
@@ -17,6 +16,10 @@ use scentswarm_common::scenario::{Scenario, file};
 use scentswarm_common::sensing::{Measurement, NeighbourContact};
 use std::collections::{HashMap, HashSet, VecDeque};
 use std::path::Path;
+
+/// Header of trajectory.csv.
+pub const TRAJECTORY_HEADER: &str =
+    "t,id,x_c,y_c,theta,x_p,y_p,u1,u2,phi,range,alpha,sense_lost,cmd_lost";
 
 /// What a timeline hands on, in the run's order.
 #[derive(Debug, Clone, PartialEq)]

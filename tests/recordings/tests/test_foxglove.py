@@ -68,3 +68,38 @@ def test_foxglove_sees_the_swarm_move_as_world_state_says(tmp_path: Path) -> Non
     finally:
         code = up.stop()
     assert code in (0, 130), up.text()
+
+
+def test_in_a_secure_run_the_bridge_needs_only_the_observers_credentials(tmp_path: Path) -> None:
+    port, fox = free_port(), free_port()
+    run, out = f"foxsec{port}", tmp_path / "run"
+    up = Proc(
+        [binary("scentswarm"), "up", "--secure", "--run", run, "--port", str(port), "--rest", "none",
+         "--view", "none", "--speed", "4", "--duration", "600", "--out", str(out)],
+        tmp_path / "logs",
+        "up",
+    )
+    bridge = None
+    try:
+        observer = out / "secure" / "observer.json5"
+        wait_for("the secure run's credentials", observer.is_file, timeout=60)
+        bridge = Proc(
+            [binary("scentswarm"), "view", "--run", run, "--connect", f"tcp/127.0.0.1:{port}",
+             "--zenoh-config", str(observer), "--http", "127.0.0.1:0", "--foxglove", f"127.0.0.1:{fox}"],
+            tmp_path / "logs",
+            "bridge",
+        )
+        wait_for("the bridge's address", lambda: f"ws://127.0.0.1:{fox}" in bridge.text(), timeout=60)
+        client = wait_for("a connection to the bridge", lambda: Client(f"ws://127.0.0.1:{fox}"), timeout=30)
+        try:
+            client.wait_topics(["/tf"], timeout=60)
+            client.subscribe(["/tf"])
+            for _ in range(3):
+                topic, _, msg = client.next_message(timeout=20)
+                assert topic == "/tf" and len(msg.transforms) == 10
+        finally:
+            client.close()
+    finally:
+        if bridge is not None:
+            bridge.stop()
+        up.stop()
