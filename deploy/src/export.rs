@@ -120,10 +120,11 @@ pub fn run(a: &ExportArgs) -> anyhow::Result<ExitCode> {
     if a.format != ExportFormat::Mcap
         && let Some(dir) = &a.run_dir
     {
+        let format = a.format.to_possible_value();
         bail!(
-            "{}: only --format mcap takes a run directory (--format {:?} exports the fuzzy controller)",
+            "{}: only --format mcap takes a run directory (--format {} exports the fuzzy controller)",
             dir.display(),
-            a.format
+            format.as_ref().map_or("?", |v| v.get_name())
         );
     }
     let (fuzzy, params) = controller(a.and.into());

@@ -12,17 +12,14 @@ import os
 import re
 import shutil
 import signal
-import socket
 import subprocess
-import time
 import urllib.request
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Iterator
 
-# The repository: $SCENTSWARM_REPO, else the directory the tests run from.
-REPO = Path(os.environ.get("SCENTSWARM_REPO", Path.cwd()))
-BIN = Path(os.environ.get("SCENTSWARM_BIN", REPO / "target" / "release"))
+from scentswarm_testkit import BIN, REPO, binary, free_port, wait_for  # noqa: F401 - re-exported
+
 CHROMIUM_FLAGS = [
     "--no-sandbox",
     "--disable-gpu",
@@ -32,34 +29,6 @@ CHROMIUM_FLAGS = [
     "--disable-component-update",
     "--disable-sync",
 ]
-
-
-def binary(name: str) -> str:
-    path = BIN / name
-    if not path.is_file():
-        raise RuntimeError(f"{path} is missing: build it with `cargo build --release --workspace`")
-    return str(path)
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def wait_for(what: str, check: Callable[[], Any], timeout: float = 30.0, every: float = 0.1) -> Any:
-    """Calls ``check`` until it returns something truthy; fails naming ``what``."""
-    end = time.monotonic() + timeout
-    last: Any = None
-    while time.monotonic() < end:
-        try:
-            last = check()
-        except Exception as e:  # noqa: BLE001 - reported below if it never succeeds
-            last = e
-        if last and not isinstance(last, Exception):
-            return last
-        time.sleep(every)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what} (last: {last!r})")
 
 
 class Proc:

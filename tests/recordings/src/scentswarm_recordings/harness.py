@@ -1,49 +1,16 @@
 """Processes for the checks: every one started here, ended by its PID.
 
-Binaries come from ``$SCENTSWARM_BIN`` (default: ``target/release`` under the
-directory the tests run from).
+Binaries come from ``$SCENTSWARM_BIN`` (see ``scentswarm_testkit``).
 """
 
 from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
-import time
 from pathlib import Path
-from typing import Any, Callable
 
-REPO = Path(os.environ.get("SCENTSWARM_REPO", Path.cwd()))
-BIN = Path(os.environ.get("SCENTSWARM_BIN", REPO / "target" / "release"))
-
-
-def binary(name: str) -> str:
-    path = BIN / name
-    if not path.is_file():
-        raise RuntimeError(f"{path} is missing: build it with `cargo build --release --workspace`")
-    return str(path)
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def wait_for(what: str, check: Callable[[], Any], timeout: float = 30.0, every: float = 0.1) -> Any:
-    """Calls ``check`` until it returns something truthy; fails naming ``what``."""
-    end = time.monotonic() + timeout
-    last: Any = None
-    while time.monotonic() < end:
-        try:
-            last = check()
-        except Exception as e:  # noqa: BLE001 - reported below if it never succeeds
-            last = e
-        if last and not isinstance(last, Exception):
-            return last
-        time.sleep(every)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what} (last: {last!r})")
+from scentswarm_testkit import binary, free_port, wait_for  # noqa: F401 - re-exported
 
 
 def run(args: list[str], timeout: float = 300) -> subprocess.CompletedProcess[str]:
