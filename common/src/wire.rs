@@ -283,4 +283,92 @@ mod tests {
             prop_assert!(decode::<Sense>(&b).is_err(), "{flips:?} went unnoticed");
         }
     }
+
+    /// The vectors of PROTOCOL.md, shared with the Python agent's tests.
+    mod vectors {
+        use super::*;
+        use crate::protocol::measurement_of;
+        use crate::scenario::VehicleId;
+        use serde_json::Value;
+
+        fn kind(e: &DecodeError) -> &'static str {
+            match e {
+                DecodeError::TooLong(_) => "too_long",
+                DecodeError::Checksum => "checksum",
+                DecodeError::TooShort(_) => "too_short",
+                DecodeError::Version { .. } => "version",
+                DecodeError::Malformed(_) => "malformed",
+                DecodeError::Trailing(_) => "trailing",
+                DecodeError::NotFinite(_) => "not_finite",
+            }
+        }
+
+        fn bytes(hex: &str) -> Vec<u8> {
+            (0..hex.len())
+                .step_by(2)
+                .map(|i| u8::from_str_radix(&hex[i..i + 2], 16).expect("hex"))
+                .collect()
+        }
+
+        fn same(a: f64, b: &Value) -> bool {
+            b.as_f64().is_some_and(|b| a.to_bits() == b.to_bits())
+        }
+
+        fn sense_is(s: &Sense, want: &Value) -> bool {
+            let contact = match (&s.contact, &want["contact"]) {
+                (None, Value::Null) => true,
+                (Some((r, a)), Value::Array(v)) => same(*r, &v[0]) && same(*a, &v[1]),
+                _ => false,
+            };
+            u64::from(s.version) == want["version"]
+                && u64::from(s.id) == want["id"]
+                && s.tick == want["tick"]
+                && same(s.t, &want["t"])
+                && same(s.goal_bearing, &want["goal_bearing"])
+                && contact
+        }
+
+        fn cmd_is(c: &Cmd, want: &Value) -> bool {
+            u64::from(c.version) == want["version"]
+                && u64::from(c.id) == want["id"]
+                && c.tick == want["tick"]
+                && same(c.u1, &want["u1"])
+                && same(c.u2, &want["u2"])
+        }
+
+        #[test]
+        fn every_vector_decodes_or_is_rejected_as_protocol_md_says() {
+            let file: Value = serde_json::from_str(include_str!("../protocol-vectors.json"))
+                .expect("protocol-vectors.json");
+            assert_eq!(file["wire_version"], u64::from(WIRE_VERSION));
+            let vectors = file["vectors"].as_array().expect("vectors");
+            assert!(vectors.len() >= 20);
+            for v in vectors {
+                let name = v["name"].as_str().expect("name");
+                let b = bytes(v["hex"].as_str().expect("hex"));
+                let got: Result<(), DecodeError> = match v["message"].as_str() {
+                    Some("sense") => decode::<Sense>(&b).map(|s| {
+                        assert!(sense_is(&s, &v["decodes_to"]), "{name}: decoded to {s:?}");
+                        assert_eq!(encode(&s), b, "{name}: encodes back to other bytes");
+                        let refused = v["refused"].as_str();
+                        let agent = VehicleId(
+                            v["agent_id"].as_u64().map_or(s.id, |a| u32::try_from(a).expect("id")),
+                        );
+                        assert_eq!(measurement_of(&s, agent).err(), refused, "{name}");
+                    }),
+                    Some("cmd") => decode::<Cmd>(&b).map(|c| {
+                        assert!(cmd_is(&c, &v["decodes_to"]), "{name}: decoded to {c:?}");
+                        assert_eq!(encode(&c), b, "{name}: encodes back to other bytes");
+                    }),
+                    other => panic!("{name}: unknown message {other:?}"),
+                };
+                match (got, v["rejected"].as_str()) {
+                    (Ok(()), None) => {}
+                    (Err(e), Some(want)) => assert_eq!(kind(&e), want, "{name}: {e}"),
+                    (Ok(()), Some(want)) => panic!("{name}: decoded, but should be rejected ({want})"),
+                    (Err(e), None) => panic!("{name}: rejected ({e}), but should decode"),
+                }
+            }
+        }
+    }
 }
