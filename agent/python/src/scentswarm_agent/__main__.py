@@ -1,0 +1,38 @@
+"""``python -m scentswarm_agent --run NAME --id N --controller exact|fuzzy``."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+import threading
+
+from .agent import DEFAULT_ENDPOINT, Options, run
+from .controllers import BUILT_IN
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m scentswarm_agent", description="Drive one vehicle of a scentswarm run.")
+    p.add_argument("--run", default="demo", help="the run (default demo)")
+    p.add_argument("--id", type=int, required=True, help="the vehicle's id")
+    p.add_argument("--controller", choices=sorted(BUILT_IN), required=True)
+    p.add_argument("--connect", default=DEFAULT_ENDPOINT, help=f"the router (default {DEFAULT_ENDPOINT})")
+    p.add_argument("--zenoh-config", help="a Zenoh client configuration (a secure run's agent-N.json5)")
+    a = p.parse_args(argv)
+    if not 0 <= a.id < 2**32:
+        p.error(f"--id {a.id}: a vehicle id is 0 to 4294967295")
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        run(a.controller, Options(a.run, a.id, a.connect, a.zenoh_config), stop)
+    except Exception as e:  # noqa: BLE001 - one sentence, not a traceback
+        print(f"scentswarm-agent: {e}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
