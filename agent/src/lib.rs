@@ -1,16 +1,25 @@
-//! A scentswarm vehicle's own process (spec §5).
+//! A scentswarm vehicle's own process (spec §5, PROTOCOL.md), as a library.
 //!
 //! The agent fetches its spawn record from the world (retrying until the world
 //! answers), then answers every `Sense` on `swarm/{run}/sense/{id}` with a `Cmd`
-//! on `swarm/{run}/cmd/{id}` from its own controller. It holds the liveliness
+//! on `swarm/{run}/cmd/{id}` from its controller. It holds the liveliness
 //! token `swarm/{run}/alive/{id}` while it lives and answers queries on
 //! `swarm/{run}/agent/{id}/state`. A malformed, stale or foreign message is
 //! counted and dropped, never applied.
 //!
-//! [`node::run`] is the whole agent given an open Zenoh session (opened with
-//! `scentswarm-net`, like every other process of the swarm).
+//! The controller is anything implementing [`Controller`]: the built-in ones
+//! ([`node::built_in`], what the `agent` binary runs) or a user's own, whose
+//! crate builds its own agent binary with [`main`] (see [`cli`] and
+//! `agent/examples/`). [`node::run`] is the whole agent given an open Zenoh
+//! session (opened with `scentswarm-net`, like every other process of the swarm).
 
+pub mod cli;
 pub mod node;
 pub mod state;
 
-pub use scentswarm_common::controller::{ControlLaw, ControllerKind, VehicleController};
+pub use cli::{AgentArgs, main, run};
+pub use scentswarm_common::controller::{
+    BuiltIn, ControlLaw, Controller, ControllerKind, VehicleController,
+};
+pub use scentswarm_common::spawn::SpawnRecord;
+pub use scentswarm_common::{Measurement, NeighbourContact, VehicleParams, WheelSpeeds};

@@ -4,6 +4,7 @@
 //! the adapter to Zenoh.
 
 use crate::state::ekf_of;
+use scentswarm_common::controller::{BuiltIn, Controller};
 use scentswarm_common::keys::{self, RunName};
 use scentswarm_common::protocol::{AgentState, CmdReport, Received, Responder, SenseReport};
 use scentswarm_common::scenario::VehicleId;
@@ -21,6 +22,20 @@ pub struct AgentOptions {
     pub run: RunName,
     /// Its vehicle.
     pub id: VehicleId,
+    /// What it reports as its implementation in its state (language, program,
+    /// version), such as `rust scentswarm-agent 0.1.0`.
+    pub implementation: String,
+}
+
+/// The built-in agent's implementation string.
+pub fn built_in_implementation() -> String {
+    format!("rust scentswarm-agent {}", env!("CARGO_PKG_VERSION"))
+}
+
+/// The controller the spawn record names, built in.
+pub fn built_in(spawn: &SpawnRecord) -> BuiltIn {
+    let (law, state) = spawn.controller();
+    BuiltIn::new(law, state)
 }
 
 /// Asks the world for the spawn record until it answers with a valid one.
@@ -117,23 +132,31 @@ async fn serve_state(
         .map_err(|e| anyhow::anyhow!("declare {key}: {e}"))
 }
 
-/// Runs the agent until `shutdown` resolves.
-pub async fn run(
+/// Runs the agent with the controller `make` builds from the spawn record,
+/// until `shutdown` resolves.
+pub async fn run<C: Controller>(
     o: AgentOptions,
     session: zenoh::Session,
     shutdown: impl Future<Output = ()>,
+    make: impl FnOnce(&SpawnRecord) -> anyhow::Result<C>,
 ) -> anyhow::Result<()> {
     tokio::pin!(shutdown);
     let spawn = tokio::select! {
         r = fetch_spawn(&session, &o) => r?,
         () = &mut shutdown => return Ok(()),
     };
-    tracing::info!("vehicle {} runs the {} controller", o.id, spawn.controller);
-    let (law, mut controller) = spawn.controller();
+    let mut controller = make(&spawn)?;
+    tracing::info!(
+        "vehicle {} runs {} (the spawn record's controller: {})",
+        o.id,
+        o.implementation,
+        spawn.controller
+    );
     let state = Arc::new(Mutex::new(AgentState {
         run: o.run.to_string(),
         id: o.id.0,
         controller: spawn.controller,
+        implementation: o.implementation.clone(),
         last_sense: None,
         last_cmd: None,
         ekf: ekf_of(&controller),
@@ -153,7 +176,7 @@ pub async fn run(
         let bytes = sample.payload().to_bytes();
         let (reply, fresh) = match responder.receive(&bytes) {
             Received::Fresh { sense, measurement } => {
-                let u = law.command(&mut controller, &measurement);
+                let u = controller.command(&measurement);
                 (responder.answer(&sense, u).to_vec(), Some(sense))
             }
             // Asked again for the tick last answered: the same answer again.

@@ -2,16 +2,13 @@
 //! [`AgentState`](scentswarm_common::protocol::AgentState), with the EKF part
 //! taken from a Kalman controller.
 
-use scentswarm_common::controller::VehicleController;
+use scentswarm_common::controller::Controller;
 use scentswarm_common::protocol::EkfState;
 
 /// The EKF part of a controller's state.
-pub fn ekf_of(c: &VehicleController) -> Option<EkfState> {
-    match c {
-        VehicleController::Kalman(f) => Some(EkfState {
-            estimate: [f.estimate[0], f.estimate[1], f.estimate[2]],
-            covariance: std::array::from_fn(|r| std::array::from_fn(|k| f.covariance[(r, k)])),
-        }),
-        _ => None,
-    }
+pub fn ekf_of(c: &dyn Controller) -> Option<EkfState> {
+    c.filter().map(|f| EkfState {
+        estimate: [f.estimate[0], f.estimate[1], f.estimate[2]],
+        covariance: std::array::from_fn(|r| std::array::from_fn(|k| f.covariance[(r, k)])),
+    })
 }

@@ -352,7 +352,9 @@ mod tests {
                         assert_eq!(encode(&s), b, "{name}: encodes back to other bytes");
                         let refused = v["refused"].as_str();
                         let agent = VehicleId(
-                            v["agent_id"].as_u64().map_or(s.id, |a| u32::try_from(a).expect("id")),
+                            v["agent_id"]
+                                .as_u64()
+                                .map_or(s.id, |a| u32::try_from(a).expect("id")),
                         );
                         assert_eq!(measurement_of(&s, agent).err(), refused, "{name}");
                     }),
@@ -365,7 +367,9 @@ mod tests {
                 match (got, v["rejected"].as_str()) {
                     (Ok(()), None) => {}
                     (Err(e), Some(want)) => assert_eq!(kind(&e), want, "{name}: {e}"),
-                    (Ok(()), Some(want)) => panic!("{name}: decoded, but should be rejected ({want})"),
+                    (Ok(()), Some(want)) => {
+                        panic!("{name}: decoded, but should be rejected ({want})")
+                    }
                     (Err(e), None) => panic!("{name}: rejected ({e}), but should decode"),
                 }
             }

@@ -71,7 +71,7 @@ fn print_table(out: &mut impl Write, w: &WorldState, agents: &[AgentState]) -> i
     )?;
     writeln!(
         out,
-        "{:>5} {:>10} {:>9} {:>9} {:>8} {:>8} {:>6} {:>6} {:>9} {:>9} {:>9}",
+        "{:>5} {:>10} {:>9} {:>9} {:>8} {:>8} {:>6} {:>6} {:>9} {:>9} {:>9}  {}",
         "id",
         "controller",
         "x_p",
@@ -82,13 +82,14 @@ fn print_table(out: &mut impl Write, w: &WorldState, agents: &[AgentState]) -> i
         "stale",
         "cmd ok",
         "cmd lost",
-        "agent rej"
+        "agent rej",
+        "implementation"
     )?;
     for v in &w.vehicles {
         let agent = agents.iter().find(|x| x.id == v.pose.id);
         writeln!(
             out,
-            "{:>5} {:>10} {:>9.2} {:>9.2} {:>8.3} {:>8.3} {:>6} {:>6} {:>9} {:>9} {:>9}",
+            "{:>5} {:>10} {:>9.2} {:>9.2} {:>8.3} {:>8.3} {:>6} {:>6} {:>9} {:>9} {:>9}  {}",
             v.pose.id,
             agent.map_or("—", |x| x.controller.name()),
             v.pose.x_p,
@@ -100,6 +101,10 @@ fn print_table(out: &mut impl Write, w: &WorldState, agents: &[AgentState]) -> i
             v.link.cmd_accepted,
             v.link.cmd_lost,
             agent.map_or("—".to_string(), |x| x.counters.rejected.to_string()),
+            agent.map_or("—", |x| match x.implementation.as_str() {
+                "" => "(not reported)",
+                i => i,
+            }),
         )?;
     }
     Ok(())

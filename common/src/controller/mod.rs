@@ -164,3 +164,49 @@ impl ControlLaw {
         }
     }
 }
+
+/// A vehicle's controller as an agent runs it: this sample's measurement in,
+/// wheel speeds (m/s) out, keeping whatever state it needs from one sample to
+/// the next. The three built-in controllers are [`BuiltIn`]; a user's own is
+/// any type implementing this (see `scentswarm_agent::run`).
+pub trait Controller: Send {
+    /// The wheel speeds for this sample (the world limits each wheel to ±v_max).
+    fn command(&mut self, m: &Measurement) -> WheelSpeeds;
+
+    /// The EKF it runs, if any (shown in the agent's state).
+    fn filter(&self) -> Option<&KalmanFilter> {
+        None
+    }
+}
+
+/// One of the three built-in controllers with its vehicle's own state.
+#[derive(Debug, Clone)]
+pub struct BuiltIn {
+    law: ControlLaw,
+    state: VehicleController,
+}
+
+impl BuiltIn {
+    /// The controller `state` (from [`ControlLaw::spawn`]) under `law`.
+    pub fn new(law: ControlLaw, state: VehicleController) -> Self {
+        Self { law, state }
+    }
+
+    /// Which of the three it is.
+    pub fn kind(&self) -> ControllerKind {
+        self.state.kind()
+    }
+}
+
+impl Controller for BuiltIn {
+    fn command(&mut self, m: &Measurement) -> WheelSpeeds {
+        self.law.command(&mut self.state, m)
+    }
+
+    fn filter(&self) -> Option<&KalmanFilter> {
+        match &self.state {
+            VehicleController::Kalman(f) => Some(f),
+            _ => None,
+        }
+    }
+}

@@ -36,8 +36,12 @@ pub struct AgentState {
     pub run: String,
     /// Vehicle id.
     pub id: u32,
-    /// Controller.
+    /// Controller (the spawn record's).
     pub controller: ControllerKind,
+    /// What answers for the vehicle: language, program and version, such as
+    /// `rust scentswarm-agent 0.1.0` (empty from agents older than the field).
+    #[serde(default)]
+    pub implementation: String,
     /// The last Sense applied.
     pub last_sense: Option<SenseReport>,
     /// The last Cmd sent.

@@ -34,7 +34,7 @@ class Options:
     id: int = 0
     connect: str = DEFAULT_ENDPOINT
     zenoh_config: str | None = None
-    implementation: str = "python"
+    implementation: str = f"python scentswarm-agent {__version__}"
 
 
 def built_in(name: str) -> ControllerFactory:
@@ -97,7 +97,6 @@ def run(controller: ControllerFactory | str, options: Options, stop: threading.E
                     "id": o.id,
                     "controller": record.controller,
                     "implementation": o.implementation,
-                    "version": __version__,
                     "last_sense": None if s is None else {
                         "tick": s.tick, "t": s.t, "goal_bearing": s.goal_bearing,
                         "range_m": None if s.contact is None else s.contact[0],
@@ -107,10 +106,12 @@ def run(controller: ControllerFactory | str, options: Options, stop: threading.E
                     "ekf": None,
                     "counters": asdict(responder.counters),
                 }
-            query.reply(query.key_expr, json.dumps(body), encoding=zenoh.Encoding.APPLICATION_JSON)
+            # On its own key (a query for agent/*/state would merge replies on the wildcard).
+            query.reply(state_key, json.dumps(body), encoding=zenoh.Encoding.APPLICATION_JSON)
 
         base = f"swarm/{o.run}"
-        queryable = session.declare_queryable(f"{base}/agent/{o.id}/state", state)
+        state_key = f"{base}/agent/{o.id}/state"
+        queryable = session.declare_queryable(state_key, state)
         publisher = session.declare_publisher(f"{base}/cmd/{o.id}")
         inbox: queue.Queue = queue.Queue()
         subscriber = session.declare_subscriber(f"{base}/sense/{o.id}", lambda s: inbox.put(s.payload.to_bytes()))
