@@ -22,7 +22,7 @@ fn main() -> ExitCode {
     let mode = if args.echo {
         Mode::Echo
     } else {
-        Mode::Drive(|spawn: &scentswarm_common::spawn::SpawnRecord| Ok(node::built_in(spawn)))
+        Mode::Drive(node::built_in)
     };
     match cli::run(&args.agent, &node::built_in_implementation(), mode) {
         Ok(()) => ExitCode::SUCCESS,

@@ -32,10 +32,10 @@ pub fn built_in_implementation() -> String {
     format!("rust scentswarm-agent {}", env!("CARGO_PKG_VERSION"))
 }
 
-/// The controller the spawn record names, built in.
-pub fn built_in(spawn: &SpawnRecord) -> BuiltIn {
-    let (law, state) = spawn.controller();
-    BuiltIn::new(law, state)
+/// The controller the spawn record names, built in (an error for `external`).
+pub fn built_in(spawn: &SpawnRecord) -> anyhow::Result<BuiltIn> {
+    let (law, state) = spawn.controller()?;
+    Ok(BuiltIn::new(law, state))
 }
 
 /// Asks the world for the spawn record until it answers with a valid one.

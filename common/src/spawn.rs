@@ -23,6 +23,11 @@ pub enum SpawnError {
         /// The id asked for.
         want: VehicleId,
     },
+    /// The vehicle's controller is someone else's.
+    #[error(
+        "vehicle {0}'s controller is external: start an agent of your own for it (PROTOCOL.md), not the built-in one"
+    )]
+    External(VehicleId),
     /// Another wire version.
     #[error("the world speaks wire version {got}, this agent {WIRE_VERSION}")]
     WrongVersion {
@@ -90,16 +95,20 @@ impl SpawnRecord {
         })
     }
 
-    /// The control law and the vehicle's fresh controller state.
-    pub fn controller(&self) -> (ControlLaw, VehicleController) {
+    /// The control law and the vehicle's fresh controller state; the error
+    /// says so when the record's controller is `external` (no built-in agent
+    /// runs it).
+    pub fn controller(&self) -> Result<(ControlLaw, VehicleController), SpawnError> {
         let law = ControlLaw::new(
             self.params,
             self.fuzzy_and,
             self.kalman,
             self.sample_period_s,
         );
-        let state = law.spawn(self.controller, self.ekf_prior);
-        (law, state)
+        let state = law
+            .spawn(self.controller, self.ekf_prior)
+            .ok_or(SpawnError::External(self.id))?;
+        Ok((law, state))
     }
 }
 

@@ -159,16 +159,15 @@ fn bench_controllers() {
         sum(law.exact().command(m.goal_bearing, m.contact))
     });
     println!("  exact                              {exact:8.1} ns");
-    let mut ekf = law.spawn(
-        ControllerKind::Kalman,
-        Pose {
-            x_c: -20.0,
-            y_c: -20.0,
-            theta: 0.0,
-        },
-    );
-    let kalman = time_per_call(&measurements, |m| sum(law.command(&mut ekf, m)));
-    println!("  kalman (EKF update + predict)      {kalman:8.1} ns");
+    let pose = Pose {
+        x_c: -20.0,
+        y_c: -20.0,
+        theta: 0.0,
+    };
+    if let Some(mut ekf) = law.spawn(ControllerKind::Kalman, pose) {
+        let kalman = time_per_call(&measurements, |m| sum(law.command(&mut ekf, m)));
+        println!("  kalman (EKF update + predict)      {kalman:8.1} ns");
+    }
 }
 
 fn bench_sim(a: &BenchArgs) -> anyhow::Result<()> {

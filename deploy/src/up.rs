@@ -11,6 +11,7 @@ use crate::ui::{progress_bar, summary_text};
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use scentswarm_common::access::Identity;
+use scentswarm_common::controller::ControllerKind;
 use scentswarm_common::keys::{self, RunName};
 use scentswarm_common::protocol::WorldState;
 use scentswarm_common::scenario::file::to_toml;
@@ -65,6 +66,11 @@ pub struct UpArgs {
     /// WebSocket protocol, HOST:PORT (off by default).
     #[arg(long)]
     pub foxglove: Option<String>,
+    /// Vehicles whose agents you start yourself (comma-separated ids; vehicles
+    /// whose controller is `external` in the scenario are too): `up` starts
+    /// the others, prints how to start these, and the world waits for them.
+    #[arg(long, value_delimiter = ',')]
+    pub external: Vec<u32>,
     /// Longest wait for one lockstep tick's answers, ms.
     #[arg(long, default_value_t = 2000)]
     pub deadline_ms: u64,
@@ -104,12 +110,8 @@ fn arg(p: &Path) -> anyhow::Result<String> {
         .with_context(|| format!("the path {} is not UTF-8", p.display()))
 }
 
-fn world_args(
-    a: &UpArgs,
-    scenario_file: &Path,
-    out: &Path,
-    secure: Option<&SecureFiles>,
-) -> anyhow::Result<Vec<String>> {
+fn world_args(a: &UpArgs, plan: &Plan) -> anyhow::Result<Vec<String>> {
+    let (scenario_file, out, secure) = (&plan.scenario_file, &plan.out, plan.secure.as_ref());
     let mut v: Vec<String> = vec![
         "--scenario".into(),
         scenario_file
@@ -127,6 +129,10 @@ fn world_args(
         "--deadline-ms".into(),
         a.deadline_ms.to_string(),
     ];
+    if !plan.external.is_empty() {
+        // Agents started by hand may take a while: the world waits up to a day.
+        v.extend(["--join-timeout-s".into(), "86400".into()]);
+    }
     match a.clock {
         ClockArg::Lockstep => v.extend(["--clock".into(), "lockstep".into()]),
         ClockArg::Realtime => v.extend([
@@ -201,6 +207,8 @@ async fn wait_port(port: u16, world: &mut Child, log: &Path) -> anyhow::Result<(
 /// What `up` settles before anything starts.
 struct Plan {
     scenario: Scenario,
+    /// The vehicles whose agents `up` does not start.
+    external: Vec<VehicleId>,
     out: PathBuf,
     logs: PathBuf,
     scenario_file: PathBuf,
@@ -259,6 +267,49 @@ fn start_view(
     })
 }
 
+/// The vehicles `up` leaves to agents started by hand: `--external` and the
+/// scenario's `external` controllers; an id of no vehicle is an error.
+fn external_ids(a: &UpArgs, s: &Scenario) -> anyhow::Result<Vec<VehicleId>> {
+    for &id in &a.external {
+        if !s.vehicles.iter().any(|v| v.id.0 == id) {
+            bail!(
+                "--external {id}: the scenario has no vehicle {id} (its ids: {})",
+                s.vehicles
+                    .iter()
+                    .map(|v| v.id.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+    }
+    Ok(s.vehicles
+        .iter()
+        .filter(|v| a.external.contains(&v.id.0) || !v.controller.is_built_in())
+        .map(|v| v.id)
+        .collect())
+}
+
+/// How to start the agent of external vehicle `id` by hand, in Python and in Rust.
+fn external_commands(a: &UpArgs, plan: &Plan, id: VehicleId) -> [String; 2] {
+    let controller = plan
+        .scenario
+        .vehicles
+        .iter()
+        .find(|v| v.id == id)
+        .map_or("exact", |v| match v.controller {
+            ControllerKind::Fuzzy => "fuzzy",
+            _ => "exact",
+        });
+    let config = plan.secure.as_ref().map_or(String::new(), |f| {
+        format!(" --zenoh-config {}", f.client_config(Identity::Agent(id)).display())
+    });
+    let common = format!("--run {} --id {id} --connect {}{config}", a.run, plan.endpoint);
+    [
+        format!("python -m scentswarm_agent {common} --controller {controller}"),
+        format!("{} {common}", plan.agent_bin.display()),
+    ]
+}
+
 /// Checks the flags, writes the run directory's scenario (and credentials),
 /// and refuses a port in use, all before any process starts.
 fn prepare(a: &UpArgs) -> anyhow::Result<Plan> {
@@ -303,7 +354,9 @@ fn prepare(a: &UpArgs) -> anyhow::Result<Plan> {
             a.port
         );
     }
+    let external = external_ids(a, &scenario)?;
     Ok(Plan {
+        external,
         rest_on: secure.is_none() && !a.rest.eq_ignore_ascii_case("none"),
         world_bin: procs::beside("world")?,
         agent_bin: procs::beside("agent")?,
@@ -494,13 +547,19 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
         let world_log = plan.logs.join("world.log");
         let mut world = procs::spawn(
             &plan.world_bin,
-            &world_args(a, &plan.scenario_file, &plan.out, plan.secure.as_ref())?,
+            &world_args(a, &plan)?,
             &[],
             Some(&world_log),
         )?;
         let started = match wait_port(a.port, &mut world, &world_log).await {
             Ok(()) => agent_spawner(a, &plan).and_then(|spawn| {
-                let ids: Vec<_> = plan.scenario.vehicles.iter().map(|v| v.id).collect();
+                let ids: Vec<_> = plan
+                    .scenario
+                    .vehicles
+                    .iter()
+                    .map(|v| v.id)
+                    .filter(|id| !plan.external.contains(id))
+                    .collect();
                 Supervisor::start(a.restart, &ids, spawn)
             }),
             Err(e) => Err(e),
@@ -521,6 +580,10 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
             start_view(a, &plan, outlets, view_stopped)
         });
         header(a, &plan, agents.running());
+        for &id in &plan.external {
+            let [python, rust] = external_commands(a, &plan, id);
+            eprintln!("waiting for vehicle {id}'s agent; start it with\n  {python}\n  or {rust}");
+        }
         let (status, interrupted) = watch(a, &plan, &mut world, &mut agents).await?;
         agents.stop_all(Duration::from_secs(5));
         let _ = stop_view.send(());

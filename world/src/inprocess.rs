@@ -24,18 +24,21 @@ pub fn control_law(s: &Scenario) -> ControlLaw {
     ControlLaw::new(s.params, s.fuzzy_and, s.kalman, s.sample_period_s)
 }
 
-/// Every vehicle's controller, called directly: nothing is lost.
+/// Every vehicle's controller, called directly: nothing is lost. A vehicle
+/// whose controller is `external` has none here: nobody answers for it, so its
+/// command is never given and the failsafe holds it stopped, as in a
+/// distributed run without its agent.
 #[derive(Debug, Clone)]
 pub struct InProcess {
     law: ControlLaw,
-    controllers: Vec<VehicleController>,
+    controllers: Vec<Option<VehicleController>>,
 }
 
 impl InProcess {
     /// The controllers of scenario `s`'s vehicles, at t = 0.
     pub fn new(s: &Scenario) -> Self {
         let law = control_law(s);
-        let controllers: Vec<VehicleController> = s
+        let controllers = s
             .vehicles
             .iter()
             .map(|v| law.spawn(v.controller, s.pose_relative_to_goal(&v.pose)))
@@ -43,8 +46,8 @@ impl InProcess {
         Self { law, controllers }
     }
 
-    /// Each vehicle's controller state.
-    pub fn controllers(&self) -> &[VehicleController] {
+    /// Each vehicle's controller state (none for an external one).
+    pub fn controllers(&self) -> &[Option<VehicleController>] {
         &self.controllers
     }
 }
@@ -55,7 +58,9 @@ impl Boundary for InProcess {
     fn begin(&mut self, _: u64, _: f64, _: &mut Vec<Event>) {}
 
     fn deliver(&mut self, i: usize, _: u64, _: f64, m: &Measurement, arrival: &mut Arrival) {
-        arrival.command = Some(self.law.command(&mut self.controllers[i], m));
+        arrival.command = self.controllers[i]
+            .as_mut()
+            .map(|c| self.law.command(c, m));
     }
 
     fn collect(&mut self, _: u64, _: f64, _: &mut [Arrival], _: &mut Vec<Event>) {}
@@ -96,7 +101,7 @@ impl Faulty {
     }
 
     /// Each vehicle's controller state.
-    pub fn controllers(&self) -> &[VehicleController] {
+    pub fn controllers(&self) -> &[Option<VehicleController>] {
         self.agents.controllers()
     }
 
@@ -121,7 +126,10 @@ impl Boundary for Faulty {
             let reply = match self.responders[i].receive(&p) {
                 Received::Fresh { sense, measurement } => {
                     let a = &mut self.agents;
-                    let u = a.law.command(&mut a.controllers[i], &measurement);
+                    let Some(c) = a.controllers[i].as_mut() else {
+                        continue; // external: nobody answers in process
+                    };
+                    let u = a.law.command(c, &measurement);
                     self.responders[i].answer(&sense, u).to_vec()
                 }
                 Received::Repeat(b) => b.to_vec(),

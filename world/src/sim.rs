@@ -44,8 +44,8 @@ impl Simulation {
         self.stepper.world()
     }
 
-    /// Each vehicle's controller state.
-    pub fn controllers(&self) -> &[VehicleController] {
+    /// Each vehicle's controller state (none for an external one).
+    pub fn controllers(&self) -> &[Option<VehicleController>] {
         match &self.agents {
             Agents::Clean(a) => a.controllers(),
             Agents::Faulty(a) => a.controllers(),

@@ -36,10 +36,14 @@ pub enum ControllerKind {
     Fuzzy,
     /// The exact controller on an EKF estimate of the goal bearing (paper §7).
     Kalman,
+    /// A controller of someone else's: no built-in agent runs it and it cannot
+    /// run in process; an agent of the user's own drives the vehicle (the spawn
+    /// record still carries the parameters). PROTOCOL.md.
+    External,
 }
 
 impl ControllerKind {
-    /// All three, in the paper's order of presentation.
+    /// The three built-in ones, in the paper's order of presentation.
     pub const ALL: [ControllerKind; 3] = [
         ControllerKind::Exact,
         ControllerKind::Fuzzy,
@@ -52,7 +56,13 @@ impl ControllerKind {
             ControllerKind::Exact => "exact",
             ControllerKind::Fuzzy => "fuzzy",
             ControllerKind::Kalman => "kalman",
+            ControllerKind::External => "external",
         }
+    }
+
+    /// Whether it is one of the three built-in controllers.
+    pub fn is_built_in(self) -> bool {
+        self != ControllerKind::External
     }
 }
 
@@ -69,8 +79,9 @@ impl FromStr for ControllerKind {
             "exact" => Ok(ControllerKind::Exact),
             "fuzzy" => Ok(ControllerKind::Fuzzy),
             "kalman" => Ok(ControllerKind::Kalman),
+            "external" => Ok(ControllerKind::External),
             other => Err(format!(
-                "unknown controller '{other}' (expected exact, fuzzy or kalman)"
+                "unknown controller '{other}' (expected exact, fuzzy, kalman or external)"
             )),
         }
     }
@@ -141,16 +152,18 @@ impl ControlLaw {
     }
 
     /// A fresh controller of `kind` for a vehicle starting at `initial_pose_rel_goal`
-    /// (its pose in a frame with the goal at the origin; only the EKF uses it).
-    pub fn spawn(&self, kind: ControllerKind, initial_pose_rel_goal: Pose) -> VehicleController {
-        match kind {
+    /// (its pose in a frame with the goal at the origin; only the EKF uses it);
+    /// none for [`ControllerKind::External`], which no built-in code runs.
+    pub fn spawn(&self, kind: ControllerKind, initial_pose_rel_goal: Pose) -> Option<VehicleController> {
+        Some(match kind {
             ControllerKind::Exact => VehicleController::Exact,
             ControllerKind::Fuzzy => VehicleController::Fuzzy,
             ControllerKind::Kalman => VehicleController::Kalman(Box::new(KalmanFilter::new(
                 &self.kalman,
                 initial_pose_rel_goal,
             ))),
-        }
+            ControllerKind::External => return None,
+        })
     }
 
     /// This sample's wheel speeds for one vehicle.

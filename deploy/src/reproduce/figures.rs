@@ -23,6 +23,7 @@ fn color_of(c: ControllerKind) -> RGBColor {
         ControllerKind::Exact => EXACT_RGB,
         ControllerKind::Fuzzy => FUZZY_RGB,
         ControllerKind::Kalman => KALMAN_RGB,
+        ControllerKind::External => RGBColor(120, 120, 120),
     }
 }
 

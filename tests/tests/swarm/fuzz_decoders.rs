@@ -209,7 +209,9 @@ fn spawn_record_decoder() {
         match SpawnRecord::decode(&b, VehicleId(k as u32)) {
             Ok(r) => {
                 ok += 1;
-                let (law, mut state): (ControlLaw, _) = r.controller();
+                let Ok((law, mut state)): Result<(ControlLaw, _), _> = r.controller() else {
+                    continue;
+                };
                 let u = law.command(&mut state, &m);
                 assert!(u.left.is_finite() && u.right.is_finite(), "{r:?}");
             }
