@@ -127,13 +127,20 @@ def test_bad_commands_are_counted_and_change_nothing(tmp_path: Path) -> None:
     ]
     link = None
     try:
-        with zenoh.open(conf) as s:
+        deadline = time.monotonic() + 60
+        while True:  # the world's router may not listen yet
+            try:
+                session = zenoh.open(conf)
+                break
+            except zenoh.ZError:
+                assert time.monotonic() < deadline, r.text()
+                time.sleep(0.2)
+        with session as s:
             key, state_key = f"swarm/{r.run}/cmd/6", f"swarm/{r.run}/world/state"
             def state() -> dict | None:
                 replies = [json.loads(x.ok.payload.to_bytes()) for x in s.get(state_key, timeout=3) if x.ok is not None]
                 return replies[0] if replies else None
 
-            deadline = time.monotonic() + 120
             # Only once tick 0 is answered is a Cmd for tick 0 stale (before, it is a command).
             while (st := state()) is None or st["tick"] < 5:
                 assert time.monotonic() < deadline, r.text()
