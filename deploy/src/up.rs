@@ -291,19 +291,25 @@ fn external_ids(a: &UpArgs, s: &Scenario) -> anyhow::Result<Vec<VehicleId>> {
 
 /// How to start the agent of external vehicle `id` by hand, in Python and in Rust.
 fn external_commands(a: &UpArgs, plan: &Plan, id: VehicleId) -> [String; 2] {
-    let controller = plan
-        .scenario
-        .vehicles
-        .iter()
-        .find(|v| v.id == id)
-        .map_or("exact", |v| match v.controller {
-            ControllerKind::Fuzzy => "fuzzy",
-            _ => "exact",
-        });
+    let controller =
+        plan.scenario
+            .vehicles
+            .iter()
+            .find(|v| v.id == id)
+            .map_or("exact", |v| match v.controller {
+                ControllerKind::Fuzzy => "fuzzy",
+                _ => "exact",
+            });
     let config = plan.secure.as_ref().map_or(String::new(), |f| {
-        format!(" --zenoh-config {}", f.client_config(Identity::Agent(id)).display())
+        format!(
+            " --zenoh-config {}",
+            f.client_config(Identity::Agent(id)).display()
+        )
     });
-    let common = format!("--run {} --id {id} --connect {}{config}", a.run, plan.endpoint);
+    let common = format!(
+        "--run {} --id {id} --connect {}{config}",
+        a.run, plan.endpoint
+    );
     [
         format!("python -m scentswarm_agent {common} --controller {controller}"),
         format!("{} {common}", plan.agent_bin.display()),

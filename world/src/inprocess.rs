@@ -58,9 +58,7 @@ impl Boundary for InProcess {
     fn begin(&mut self, _: u64, _: f64, _: &mut Vec<Event>) {}
 
     fn deliver(&mut self, i: usize, _: u64, _: f64, m: &Measurement, arrival: &mut Arrival) {
-        arrival.command = self.controllers[i]
-            .as_mut()
-            .map(|c| self.law.command(c, m));
+        arrival.command = self.controllers[i].as_mut().map(|c| self.law.command(c, m));
     }
 
     fn collect(&mut self, _: u64, _: f64, _: &mut [Arrival], _: &mut Vec<Event>) {}

@@ -154,7 +154,11 @@ impl ControlLaw {
     /// A fresh controller of `kind` for a vehicle starting at `initial_pose_rel_goal`
     /// (its pose in a frame with the goal at the origin; only the EKF uses it);
     /// none for [`ControllerKind::External`], which no built-in code runs.
-    pub fn spawn(&self, kind: ControllerKind, initial_pose_rel_goal: Pose) -> Option<VehicleController> {
+    pub fn spawn(
+        &self,
+        kind: ControllerKind,
+        initial_pose_rel_goal: Pose,
+    ) -> Option<VehicleController> {
         Some(match kind {
             ControllerKind::Exact => VehicleController::Exact,
             ControllerKind::Fuzzy => VehicleController::Fuzzy,
