@@ -128,4 +128,58 @@ mod tests {
         assert_eq!(back.ekf_prior.x_c.to_bits(), r.ekf_prior.x_c.to_bits());
         assert!(SpawnRecord::of(&s, VehicleId(99)).is_none());
     }
+
+    /// The JSON Schema of PROTOCOL.md names every field a record has, at every
+    /// level, and every controller and AND a record can carry.
+    #[test]
+    fn the_schema_matches_the_record() {
+        use serde_json::Value;
+        let schema: Value = serde_json::from_str(include_str!("../spawn-record.schema.json"))
+            .expect("spawn-record.schema.json");
+        fn check(record: &Value, schema: &Value, at: &str) {
+            let Value::Object(fields) = record else {
+                return;
+            };
+            let mut have: Vec<&str> = fields.keys().map(String::as_str).collect();
+            let mut required: Vec<&str> = schema["required"]
+                .as_array()
+                .unwrap_or_else(|| panic!("{at}: no required list"))
+                .iter()
+                .filter_map(Value::as_str)
+                .collect();
+            let mut properties: Vec<&str> = schema["properties"]
+                .as_object()
+                .unwrap_or_else(|| panic!("{at}: no properties"))
+                .keys()
+                .map(String::as_str)
+                .collect();
+            have.sort_unstable();
+            required.sort_unstable();
+            properties.sort_unstable();
+            assert_eq!(have, required, "{at}: required fields");
+            assert_eq!(have, properties, "{at}: properties");
+            assert_eq!(schema["additionalProperties"], false, "{at}");
+            for (k, v) in fields {
+                check(v, &schema["properties"][k], &format!("{at}.{k}"));
+            }
+        }
+        let r = SpawnRecord::of(&builtin::multi(), VehicleId(3)).expect("vehicle 3");
+        check(&serde_json::to_value(&r).expect("json"), &schema, "record");
+        let names = |k: &str| -> Vec<String> {
+            schema["properties"][k]["enum"]
+                .as_array()
+                .expect("enum")
+                .iter()
+                .filter_map(|v| v.as_str().map(str::to_string))
+                .collect()
+        };
+        let mut kinds: Vec<String> = crate::controller::ControllerKind::ALL
+            .iter()
+            .map(|k| k.name().to_string())
+            .collect();
+        kinds.push(crate::controller::ControllerKind::External.name().to_string());
+        assert_eq!(names("controller"), kinds);
+        assert_eq!(names("fuzzy_and"), ["prod", "min"]);
+        assert_eq!(schema["properties"]["wire_version"]["const"], u64::from(WIRE_VERSION));
+    }
 }
