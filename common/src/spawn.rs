@@ -177,9 +177,16 @@ mod tests {
             .iter()
             .map(|k| k.name().to_string())
             .collect();
-        kinds.push(crate::controller::ControllerKind::External.name().to_string());
+        kinds.push(
+            crate::controller::ControllerKind::External
+                .name()
+                .to_string(),
+        );
         assert_eq!(names("controller"), kinds);
         assert_eq!(names("fuzzy_and"), ["prod", "min"]);
-        assert_eq!(schema["properties"]["wire_version"]["const"], u64::from(WIRE_VERSION));
+        assert_eq!(
+            schema["properties"]["wire_version"]["const"],
+            u64::from(WIRE_VERSION)
+        );
     }
 }

@@ -75,6 +75,10 @@ pub struct BenchArgs {
     /// Seed of `avr`'s random inputs.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// `distributed`: also time the Python agent (agent/python) at N = 10 and
+    /// 100 against the Rust agents, run by this Python interpreter.
+    #[arg(long)]
+    pub python: Option<PathBuf>,
     /// Directory that keeps `avr`'s artefacts (C files, firmware, inputs, outputs, report.json); a temporary one otherwise.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -260,7 +264,17 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
         } else {
             a.agents.clone()
         };
+        if let Some(python) = &a.python {
+            // Fail before the long part if the Python agent is not there.
+            crate::bench_distributed::check_python_agent(python)?;
+        }
         crate::bench_distributed::run(&sizes, a.ticks)?;
+        match &a.python {
+            Some(python) => crate::bench_distributed::run_python(python, &[10, 100], a.ticks)?,
+            None => println!(
+                "  (Python agents at N = 10 and 100: add --python PATH, an interpreter with `pip install ./agent/python`)"
+            ),
+        }
     }
     if a.target == BenchTarget::Flood {
         let n = a

@@ -17,6 +17,7 @@ use scentswarm_common::wire;
 use scentswarm_net::router::{self, Network};
 use scentswarm_net::runtime::LEAN_ZENOH_RUNTIME;
 use scentswarm_world::node::state::percentile;
+use std::path::PathBuf;
 use std::process::Child;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
@@ -38,30 +39,69 @@ pub struct Figures {
     pub rss_max_mb: f64,
 }
 
-fn spawn_agents(run: &RunName, n: u32, port: u16, echo: bool) -> anyhow::Result<Vec<Child>> {
-    let agent = procs::beside("agent")?;
+/// Who answers for the vehicles.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Agents {
+    /// Our Rust agents with the built-in controllers.
+    Rust,
+    /// Our Rust agents echoing every Sense back, with no model.
+    Echo,
+    /// The Python agent (`agent/python`), run by this interpreter.
+    Python(PathBuf),
+}
+
+fn spawn_agents(run: &RunName, n: u32, port: u16, who: &Agents) -> anyhow::Result<Vec<Child>> {
     let endpoint = format!("tcp/127.0.0.1:{port}");
+    let (program, mut base): (PathBuf, Vec<String>) = match who {
+        Agents::Python(python) => (
+            python.clone(),
+            vec![
+                "-m".into(),
+                "scentswarm_agent".into(),
+                "--controller".into(),
+                "fuzzy".into(),
+            ],
+        ),
+        _ => (procs::beside("agent")?, Vec::new()),
+    };
+    if *who == Agents::Echo {
+        base.push("--echo".into());
+    }
     (0..n)
         .map(|id| {
-            let mut args = vec![
+            let mut args = base.clone();
+            args.extend([
                 "--run".into(),
                 run.to_string(),
                 "--id".into(),
                 id.to_string(),
                 "--connect".into(),
                 endpoint.clone(),
-            ];
-            if echo {
-                args.push("--echo".into());
-            }
+            ]);
             procs::spawn(
-                &agent,
+                &program,
                 &args,
                 &[("ZENOH_RUNTIME", LEAN_ZENOH_RUNTIME)],
                 None,
             )
         })
         .collect()
+}
+
+/// Fails, saying how to install it, unless `python` can import the Python agent.
+pub fn check_python_agent(python: &std::path::Path) -> anyhow::Result<()> {
+    let ok = std::process::Command::new(python)
+        .args(["-c", "import scentswarm_agent"])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    anyhow::ensure!(
+        ok,
+        "{} cannot import scentswarm_agent: install it with `{} -m pip install ./agent/python`",
+        python.display(),
+        python.display()
+    );
+    Ok(())
 }
 
 fn sample_rss(agents: &[Child], peaks: &mut Vec<(f64, f64)>) {
@@ -135,7 +175,7 @@ pub async fn bare_echo(n: u32, ticks: u32) -> anyhow::Result<Figures> {
         })
         .await
         .map_err(|e| anyhow::anyhow!("liveliness: {e}"))?;
-    let mut agents = spawn_agents(&run, n, port, true)?;
+    let mut agents = spawn_agents(&run, n, port, &Agents::Echo)?;
     let result = async {
         let until = Instant::now() + Duration::from_secs(120);
         loop {
@@ -268,6 +308,11 @@ pub fn protocol(n: u32, ticks: u32) -> anyhow::Result<Figures> {
     protocol_with(n, ticks, None, false).map(|(f, _)| f)
 }
 
+/// [`protocol`] with these agents answering.
+pub fn protocol_by(n: u32, ticks: u32, who: &Agents) -> anyhow::Result<Figures> {
+    protocol_run(n, ticks, None, false, who).map(|(f, _, _)| f)
+}
+
 /// A `scentswarm view` of run `run` on the router at `port`, serving on
 /// `http`, and a reader of its page stream (as a browser's would be) until
 /// `stop`. Returns the viewer process and the reader's thread (frames read).
@@ -333,7 +378,7 @@ pub fn protocol_with(
     flood_per_s: Option<u32>,
     viewer: bool,
 ) -> anyhow::Result<(Figures, Option<FloodReport>)> {
-    protocol_run(n, ticks, flood_per_s, viewer).map(|(f, flood, _)| (f, flood))
+    protocol_run(n, ticks, flood_per_s, viewer, &Agents::Rust).map(|(f, flood, _)| (f, flood))
 }
 
 /// [`protocol_with`], also returning the frames a viewer's page stream carried.
@@ -342,6 +387,7 @@ fn protocol_run(
     ticks: u32,
     flood_per_s: Option<u32>,
     viewer: bool,
+    who: &Agents,
 ) -> anyhow::Result<(Figures, Option<FloodReport>, u64)> {
     let port = procs::free_port()?;
     let run: RunName = format!("bench{n}").parse().context("run name")?;
@@ -380,7 +426,7 @@ fn protocol_run(
     } else {
         None
     };
-    let mut agents = spawn_agents(&run, n, port, false)?;
+    let mut agents = spawn_agents(&run, n, port, who)?;
     let flooder = flood_per_s.map(|per_s| {
         let (stop, run) = (Arc::clone(&stop), run.clone());
         std::thread::spawn(move || -> anyhow::Result<FloodReport> {
@@ -490,7 +536,7 @@ pub fn run_view(n: u32, ticks: u32, rounds: u32) -> anyhow::Result<()> {
     );
     let (mut without, mut with) = (Vec::new(), Vec::new());
     // One warm-up run (page cache, binaries), then alternate which goes first.
-    protocol_run(n, ticks.min(100), None, false)?;
+    protocol_run(n, ticks.min(100), None, false, &Agents::Rust)?;
     for round in 1..=rounds {
         let mut pair = [0.0; 2];
         let mut seen = 0;
@@ -500,7 +546,7 @@ pub fn run_view(n: u32, ticks: u32, rounds: u32) -> anyhow::Result<()> {
             [true, false]
         };
         for viewer in order {
-            let (f, _, frames) = protocol_run(n, ticks, None, viewer)?;
+            let (f, _, frames) = protocol_run(n, ticks, None, viewer, &Agents::Rust)?;
             pair[usize::from(viewer)] = f.ticks_per_s;
             seen = seen.max(frames);
         }
@@ -533,6 +579,39 @@ pub fn run_view(n: u32, ticks: u32, rounds: u32) -> anyhow::Result<()> {
 }
 
 /// Runs the comparison for each N and prints the table.
+/// Python agents against Rust agents, one after the other at each size, in one run.
+pub fn run_python(python: &std::path::Path, sizes: &[u32], ticks: u32) -> anyhow::Result<()> {
+    check_python_agent(python)?;
+    println!(
+        "\nPython agents (agent/python, fuzzy) against Rust agents, lockstep, {ticks} ticks, loopback"
+    );
+    println!(
+        "  {:>5} | {:>22} | {:>22} | {:>10} | {:>16}",
+        "N",
+        "Rust ticks/s (p50 ms)",
+        "Python ticks/s (p50 ms)",
+        "Python ÷ Rust",
+        "Python agent RSS"
+    );
+    for &n in sizes {
+        let rust = protocol_by(n, ticks, &Agents::Rust)?;
+        let py = protocol_by(n, ticks, &Agents::Python(python.to_path_buf()))?;
+        println!(
+            "  {:>5} | {:>10.1} ({:>8.2}) | {:>10.1} ({:>9.2}) | {:>10.2} | {:>7.1} MB (max {:.1})",
+            n,
+            rust.ticks_per_s,
+            rust.p50_ms,
+            py.ticks_per_s,
+            py.p50_ms,
+            py.ticks_per_s / rust.ticks_per_s,
+            py.rss_mean_mb,
+            py.rss_max_mb
+        );
+    }
+    Ok(())
+}
+
+/// Runs the distributed benchmark at each size.
 pub fn run(agents: &[u32], ticks: u32) -> anyhow::Result<()> {
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)

@@ -23,6 +23,18 @@ pub struct SimArgs {
 /// Runs `sim`.
 pub fn run(a: &SimArgs) -> anyhow::Result<ExitCode> {
     let scenario = scenario_args::resolve(&a.scenario)?;
+    let external: Vec<String> = scenario
+        .vehicles
+        .iter()
+        .filter(|v| !v.controller.is_built_in())
+        .map(|v| v.id.to_string())
+        .collect();
+    if !external.is_empty() {
+        eprintln!(
+            "vehicles {} have an external controller: in process nobody drives them, so the failsafe keeps them where they are (run the scenario with `scentswarm up` and your own agents)",
+            external.join(", ")
+        );
+    }
     let mut recorder = RunRecorder::create(&a.out, &scenario)
         .with_context(|| format!("cannot write the run directory {}", a.out.display()))?;
     let mut sim = Simulation::new(&scenario);
