@@ -71,7 +71,7 @@ fn print_table(out: &mut impl Write, w: &WorldState, agents: &[AgentState]) -> i
     )?;
     writeln!(
         out,
-        "{:>5} {:>10} {:>9} {:>9} {:>8} {:>8} {:>6} {:>6} {:>9} {:>9} {:>9}  {}",
+        "{:>5} {:>10} {:>9} {:>9} {:>8} {:>8} {:>6} {:>6} {:>9} {:>9} {:>9}  implementation",
         "id",
         "controller",
         "x_p",
@@ -83,7 +83,6 @@ fn print_table(out: &mut impl Write, w: &WorldState, agents: &[AgentState]) -> i
         "cmd ok",
         "cmd lost",
         "agent rej",
-        "implementation"
     )?;
     for v in &w.vehicles {
         let agent = agents.iter().find(|x| x.id == v.pose.id);
