@@ -57,9 +57,11 @@ pub struct BenchArgs {
         default_value = "10,100,1000,10000,100000"
     )]
     pub agents: Vec<u32>,
-    /// Samples timed per run (after 5 warm-up samples); runs repeat until 2 million vehicle-samples are timed.
-    #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u64).range(1..))]
-    pub samples: u64,
+    /// `sim`: samples timed per run (after 5 warm-up samples, default 40); runs
+    /// repeat until 2 million vehicle-samples are timed. `mcap`: the run's
+    /// samples (default 600).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub samples: Option<u64>,
     /// Controller of the simulated vehicles.
     #[arg(long, value_enum, default_value_t = ControllerArg::Fuzzy)]
     pub controller: ControllerArg,
@@ -175,6 +177,7 @@ fn bench_controllers() {
 }
 
 fn bench_sim(a: &BenchArgs) -> anyhow::Result<()> {
+    let samples = a.samples.unwrap_or(40);
     println!(
         "\nin-process simulation, random scenario, {} controller, paper noise, one thread",
         ControllerKind::from(a.controller)
@@ -200,11 +203,11 @@ fn bench_sim(a: &BenchArgs) -> anyhow::Result<()> {
                 sim.step(&mut rec)?;
             }
             let start = Instant::now();
-            for _ in 0..a.samples {
+            for _ in 0..samples {
                 sim.step(&mut rec)?;
             }
             secs += start.elapsed().as_secs_f64();
-            work += f64::from(n) * a.samples as f64;
+            work += f64::from(n) * samples as f64;
         }
         println!(
             "  {:>8}  {:>17.3e}  {:>17.1}  {:>10.3}",
@@ -297,7 +300,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
             [n] => *n,
             _ => 1000,
         };
-        let samples = if a.samples == 40 { 600 } else { a.samples };
+        let samples = a.samples.unwrap_or(600);
         crate::bench_mcap::run(n, samples, 3, a.controller.into())?;
     }
     if a.target == BenchTarget::Avr {
