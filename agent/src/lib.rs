@@ -13,6 +13,7 @@
 //! `agent/examples/`). [`node::run`] is the whole agent given an open Zenoh
 //! session (opened with `scentswarm-net`, like every other process of the swarm).
 
+pub mod chip;
 pub mod cli;
 pub mod node;
 pub mod state;

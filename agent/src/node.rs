@@ -161,6 +161,7 @@ pub async fn run<C: Controller>(
         last_cmd: None,
         ekf: ekf_of(&controller),
         counters: Default::default(),
+        chip: controller.chip(),
     }));
     let _queryable = serve_state(&session, &o, &state).await?;
     let link = declare_link(&session, &o).await?;
@@ -175,10 +176,19 @@ pub async fn run<C: Controller>(
         };
         let bytes = sample.payload().to_bytes();
         let (reply, fresh) = match responder.receive(&bytes) {
-            Received::Fresh { sense, measurement } => {
-                let u = controller.command(&measurement);
-                (responder.answer(&sense, u).to_vec(), Some(sense))
-            }
+            Received::Fresh { sense, measurement } => match controller.try_command(&measurement) {
+                Some(u) => (responder.answer(&sense, u).to_vec(), Some(sense)),
+                None => {
+                    // No answer to vouch for: nothing is sent, the world's
+                    // failsafe acts.
+                    responder.unanswered();
+                    let mut st = state.lock().unwrap_or_else(PoisonError::into_inner);
+                    st.counters = responder.counters();
+                    st.last_sense = Some(SenseReport::from(&sense));
+                    st.chip = controller.chip();
+                    continue;
+                }
+            },
             // Asked again for the tick last answered: the same answer again.
             Received::Repeat(b) => (b.to_vec(), None),
             Received::Dropped => {
@@ -198,6 +208,7 @@ pub async fn run<C: Controller>(
             st.last_sense = Some(SenseReport::from(&sense));
             st.last_cmd = responder.last_cmd().map(CmdReport::from);
             st.ekf = ekf_of(&controller);
+            st.chip = controller.chip();
         }
     }
     tracing::info!("vehicle {} stops", o.id);

@@ -31,6 +31,7 @@ pub mod params;
 pub mod protocol;
 pub mod scenario;
 pub mod sensing;
+pub mod serial;
 pub mod spawn;
 pub mod stability;
 pub mod wire;

@@ -173,7 +173,7 @@ mod tests {
                 .filter_map(|v| v.as_str().map(str::to_string))
                 .collect()
         };
-        let mut kinds: Vec<String> = crate::controller::ControllerKind::ALL
+        let mut kinds: Vec<String> = crate::controller::ControllerKind::BUILT_IN
             .iter()
             .map(|k| k.name().to_string())
             .collect();

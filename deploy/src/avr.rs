@@ -1,14 +1,19 @@
-//! `scentswarm bench avr`: the exported fixed-point C controller on a simulated
-//! ATmega328P, checked against the floating-point controller.
+//! The exported fixed-point C controller on a simulated ATmega328P: the
+//! firmware and its simulator (`scentswarm export --format avr-firmware`), and
+//! `scentswarm bench avr`, which checks it against the floating-point controller.
 //!
-//! The bench exports the C files, builds them with `avr-gcc` for the ATmega328P at
-//! 16 MHz (with `deploy/avr/firmware.c`), runs them under libsimavr
-//! (`deploy/avr/simavr_runner.c`) on the 75 grid points, edge cases and seeded
-//! random inputs, and compares every output with `scentswarm eval --controller
-//! fuzzy` (the same code, in process) at the same quantised inputs. It also builds
-//! the files with the host's C compiler and checks all 2^24 inputs there, and that
-//! the AVR and the host agree bit for bit. Flash and RAM come from `avr-size` on
-//! the controller's object file.
+//! The firmware is the exported C with `deploy/avr/firmware.c` (a USART driver
+//! and the request/reply loop of [`scentswarm_common::serial`]), built with
+//! `avr-gcc` for the ATmega328P at 16 MHz. The simulator is
+//! `deploy/avr/simavr_bridge.c` on libsimavr, built with the host's C compiler:
+//! it wires the chip's USART0 to a pipe (`agent --avr` and this bench drive it
+//! through [`scentswarm_agent::chip::Chip`]). The bench sends the 75 grid points,
+//! edge cases and seeded random inputs over the simulated serial link, and
+//! compares every output with `scentswarm eval --controller fuzzy` (the same
+//! code, in process) at the same quantised inputs. It also builds the C for the
+//! host and checks all 2^24 inputs there, and that the AVR and the host agree
+//! bit for bit. Flash and RAM come from `avr-size` on the controller's object
+//! file and on the whole firmware.
 
 use crate::args::AndArg;
 use crate::eval::{EvalArgs, EvalController, eval_csv};
@@ -25,10 +30,10 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-/// The firmware harness, built for the ATmega328P.
+/// The firmware's main program, built for the ATmega328P.
 const FIRMWARE_C: &str = include_str!("../avr/firmware.c");
-/// The libsimavr runner, built for the host.
-const RUNNER_C: &str = include_str!("../avr/simavr_runner.c");
+/// The libsimavr bridge, built for the host.
+const BRIDGE_C: &str = include_str!("../avr/simavr_bridge.c");
 /// The exhaustive host harness.
 const HOST_ALL_C: &str = include_str!("../avr/host_all.c");
 
@@ -91,6 +96,18 @@ pub struct AvrReport {
     pub stack_frame_bytes: u64,
     /// Library routines the object calls, with their size in the linked firmware.
     pub helpers: Vec<(String, u64)>,
+    /// The whole firmware (controller, USART driver, frame loop, C runtime):
+    /// flash (text + data), bytes.
+    pub firmware_flash_bytes: u64,
+    /// The whole firmware's static RAM (data + bss), bytes.
+    pub firmware_ram_bytes: u64,
+    /// Serial round trip per call (first request byte in, last reply byte
+    /// out), µs of the chip's time: median.
+    pub uart_us_median: f64,
+    /// Simulated cycles over all calls (serial time included).
+    pub simulated_cycles: u64,
+    /// Wall-clock nanoseconds per simulated cycle (simavr's cost, pipes included).
+    pub simavr_ns_per_cycle: f64,
 }
 
 impl AvrReport {
@@ -183,7 +200,7 @@ pub fn prepare(dir: &Path) -> anyhow::Result<()> {
     write_c(&c_export()?, dir)?;
     for (name, text) in [
         ("firmware.c", FIRMWARE_C),
-        ("simavr_runner.c", RUNNER_C),
+        ("simavr_bridge.c", BRIDGE_C),
         ("host_all.c", HOST_ALL_C),
     ] {
         let path = dir.join(name);
@@ -359,36 +376,13 @@ pub struct AvrCall {
     pub u_mm_s: [i16; 2],
     /// Cycles from just before the call to just after it.
     pub cycles: u64,
+    /// Cycles of the serial round trip (first request byte in, last reply byte out).
+    pub uart_cycles: u64,
 }
 
-/// Builds the controller object and firmware for the ATmega328P; returns the
-/// object's (text, data, bss) and the firmware's path.
-fn build_avr(dir: &Path) -> anyhow::Result<((u64, u64, u64), PathBuf)> {
-    let src = path_str(dir)?;
-    let object = format!("{src}/scentswarm_fuzzy.avr.o");
-    let source = format!("{src}/scentswarm_fuzzy.c");
-    let mut args = vec![MCU, "-DF_CPU=16000000UL", "-fstack-usage"];
-    args.extend(C_FLAGS);
-    args.extend(["-c", "-o", &object, &source]);
-    tool("avr-gcc", &args, None)?;
-    let elf = dir.join("firmware.elf");
-    let harness = format!("{src}/firmware.c");
-    tool(
-        "avr-gcc",
-        &[
-            MCU,
-            "-std=c99",
-            "-Os",
-            "-I",
-            src,
-            "-o",
-            path_str(&elf)?,
-            &harness,
-            &object,
-        ],
-        None,
-    )?;
-    let size = String::from_utf8(tool("avr-size", &[&object], None)?)?;
+/// `avr-size`'s (text, data, bss) of an object or ELF file.
+fn avr_size(path: &str) -> anyhow::Result<(u64, u64, u64)> {
+    let size = String::from_utf8(tool("avr-size", &[path], None)?)?;
     let fields: Vec<u64> = size
         .lines()
         .nth(1)
@@ -399,7 +393,71 @@ fn build_avr(dir: &Path) -> anyhow::Result<((u64, u64, u64), PathBuf)> {
         .collect::<Result<_, _>>()
         .with_context(|| format!("cannot read avr-size's output: {size}"))?;
     ensure!(fields.len() == 3, "cannot read avr-size's output: {size}");
-    Ok(((fields[0], fields[1], fields[2]), elf))
+    Ok((fields[0], fields[1], fields[2]))
+}
+
+/// A built firmware and its simulator.
+#[derive(Debug, Clone)]
+pub struct Firmware {
+    /// The firmware, `firmware.elf`.
+    pub elf: PathBuf,
+    /// The simulator bridge, `scentswarm-simavr`, beside it.
+    pub simulator: PathBuf,
+    /// `avr-size` of the controller's object: (text, data, bss).
+    pub controller: (u64, u64, u64),
+    /// `avr-size` of the whole firmware: (text, data, bss).
+    pub whole: (u64, u64, u64),
+}
+
+impl Firmware {
+    /// Flash of the whole firmware (text + data), bytes.
+    pub fn flash_bytes(&self) -> u64 {
+        self.whole.0 + self.whole.1
+    }
+    /// Static RAM of the whole firmware (data + bss), bytes.
+    pub fn ram_bytes(&self) -> u64 {
+        self.whole.1 + self.whole.2
+    }
+}
+
+/// Builds the controller object and firmware for the ATmega328P and the
+/// simulator for the host, in `dir` (which [`prepare`] filled).
+fn build_avr(dir: &Path) -> anyhow::Result<Firmware> {
+    let src = path_str(dir)?;
+    let object = format!("{src}/scentswarm_fuzzy.avr.o");
+    let source = format!("{src}/scentswarm_fuzzy.c");
+    let mut args = vec![MCU, "-DF_CPU=16000000UL", "-fstack-usage"];
+    args.extend(C_FLAGS);
+    args.extend(["-c", "-o", &object, &source]);
+    tool("avr-gcc", &args, None)?;
+    let elf = dir.join("firmware.elf");
+    let harness = format!("{src}/firmware.c");
+    let mut args = vec![MCU, "-DF_CPU=16000000UL", "-I", src];
+    args.extend(C_FLAGS);
+    args.extend(["-o", path_str(&elf)?, &harness, &object]);
+    tool("avr-gcc", &args, None)?;
+    let flags = String::from_utf8(tool("pkg-config", &["--cflags", "--libs", "simavr"], None)?)?;
+    let simulator = dir.join(scentswarm_agent::chip::SIMULATOR);
+    let bridge = format!("{src}/simavr_bridge.c");
+    let mut args = vec!["-std=gnu99", "-O2", "-Wall", "-Wextra", "-Werror", "-o", path_str(&simulator)?, &bridge];
+    args.extend(flags.split_whitespace());
+    args.push("-lelf");
+    tool(&host_cc(), &args, None)?;
+    Ok(Firmware {
+        controller: avr_size(&object)?,
+        whole: avr_size(path_str(&elf)?)?,
+        elf,
+        simulator,
+    })
+}
+
+/// Exports the C files into `dir` and builds the firmware and its simulator
+/// there (`scentswarm export --format avr-firmware`, `up --avr`).
+pub fn build_firmware(dir: &Path) -> anyhow::Result<Firmware> {
+    check_tools()?;
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    prepare(dir)?;
+    build_avr(dir)
 }
 
 /// The sum of the object's stack frames from avr-gcc's `-fstack-usage` file.
@@ -451,44 +509,27 @@ fn helpers(dir: &Path, elf: &Path) -> anyhow::Result<Vec<(String, u64)>> {
         .collect()
 }
 
-/// Builds the libsimavr runner and runs the firmware on the inputs.
-fn run_avr(dir: &Path, elf: &Path, inputs: &[FixedInputs]) -> anyhow::Result<Vec<AvrCall>> {
-    let src = path_str(dir)?;
-    let flags = String::from_utf8(tool("pkg-config", &["--cflags", "--libs", "simavr"], None)?)?;
-    let runner = format!("{src}/simavr_runner");
-    let source = format!("{src}/simavr_runner.c");
-    let mut args = vec!["-std=gnu99", "-O2", "-o", &runner, &source];
-    args.extend(flags.split_whitespace());
-    args.push("-lelf");
-    tool(&host_cc(), &args, None)?;
-    let mut stdin = String::new();
-    for x in inputs {
-        let _ = writeln!(
-            stdin,
-            "{} {} {}",
-            x.goal_bearing, x.neighbour_bearing, x.neighbour_range
-        );
-    }
-    let out = String::from_utf8(tool(&runner, &[path_str(elf)?], Some(stdin.as_bytes()))?)?;
-    let calls: Vec<AvrCall> = out
-        .lines()
-        .filter(|l| !l.starts_with("Loaded"))
-        .map(|l| {
-            let f: Vec<&str> = l.split_whitespace().collect();
-            ensure!(f.len() == 3, "simavr_runner printed '{l}'");
+/// Runs the firmware on the inputs over its simulated serial link; also the
+/// wall-clock time it took, for simavr's cost per simulated cycle.
+pub fn run_avr(fw: &Firmware, inputs: &[FixedInputs]) -> anyhow::Result<(Vec<AvrCall>, std::time::Duration)> {
+    let mut chip = scentswarm_agent::chip::Chip::start(&scentswarm_agent::chip::ChipOptions {
+        firmware: fw.elf.clone(),
+        simulator: Some(fw.simulator.clone()),
+    })?;
+    let started = std::time::Instant::now();
+    let calls = inputs
+        .iter()
+        .map(|x| {
+            let (e, r) = chip.call(*x)?;
+            let u = r.with_context(|| format!("the chip's reply at {x:?}"))?;
             Ok(AvrCall {
-                u_mm_s: [f[0].parse()?, f[1].parse()?],
-                cycles: f[2].parse()?,
+                u_mm_s: u,
+                cycles: e.call_cycles,
+                uart_cycles: e.uart_cycles,
             })
         })
-        .collect::<anyhow::Result<_>>()?;
-    ensure!(
-        calls.len() == inputs.len(),
-        "simavr_runner answered {} of {} calls",
-        calls.len(),
-        inputs.len()
-    );
-    Ok(calls)
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    Ok((calls, started.elapsed()))
 }
 
 /// Runs the whole bench in `dir` (which keeps every artefact: the C files, the
@@ -497,12 +538,13 @@ fn run_avr(dir: &Path, elf: &Path, inputs: &[FixedInputs]) -> anyhow::Result<Vec
 pub fn bench(dir: &Path, random: usize, seed: u64) -> anyhow::Result<AvrReport> {
     prepare(dir)?;
     let inputs = bench_inputs(random, seed);
-    eprintln!("building for the ATmega328P with avr-gcc ...");
-    let ((text, data, bss), elf) = build_avr(dir)?;
-    let helpers = helpers(dir, &elf)?;
+    eprintln!("building for the ATmega328P with avr-gcc, and the simulator ...");
+    let fw = build_avr(dir)?;
+    let (text, data, bss) = fw.controller;
+    let helpers = helpers(dir, &fw.elf)?;
     let stack_frame_bytes = stack_frames(dir)?;
-    eprintln!("running {} calls under simavr ...", inputs.len());
-    let calls = run_avr(dir, &elf, &inputs)?;
+    eprintln!("running {} calls under simavr, over the serial link ...", inputs.len());
+    let (calls, wall) = run_avr(&fw, &inputs)?;
     let want = eval_mm_s(&inputs)?;
     eprintln!("building for the host and checking all 2^24 inputs ...");
     let host = host_outputs(dir)?;
@@ -542,7 +584,15 @@ pub fn bench(dir: &Path, random: usize, seed: u64) -> anyhow::Result<AvrReport> 
     write("avr.csv", &csv)?;
     let mut cycles: Vec<u64> = calls.iter().map(|c| c.cycles).collect();
     cycles.sort_unstable();
+    let mut uart: Vec<u64> = calls.iter().map(|c| c.uart_cycles).collect();
+    uart.sort_unstable();
+    let simulated_cycles: u64 = uart.iter().sum();
     let report = AvrReport {
+        firmware_flash_bytes: fw.flash_bytes(),
+        firmware_ram_bytes: fw.ram_bytes(),
+        uart_us_median: uart[uart.len() / 2] as f64 * 1e6 / scentswarm_common::serial::CLOCK_HZ as f64,
+        simulated_cycles,
+        simavr_ns_per_cycle: wall.as_secs_f64() * 1e9 / simulated_cycles.max(1) as f64,
         calls: inputs.len(),
         random_calls: random,
         seed,
@@ -604,6 +654,17 @@ pub fn print(r: &AvrReport, dir: &Path) {
     println!(
         "  stack (-fstack-usage, all frames) {:7} B    plus 2 B of return address per call level",
         r.stack_frame_bytes
+    );
+    println!(
+        "  whole firmware (USART driver, frame loop, C runtime): {} B of flash, {} B of static RAM",
+        r.firmware_flash_bytes, r.firmware_ram_bytes
+    );
+    println!(
+        "  serial round trip at {} baud: median {:.0} µs of the chip's time; simavr: {:.2} ns of wall clock per simulated cycle ({} cycles)",
+        scentswarm_common::serial::BAUD,
+        r.uart_us_median,
+        r.simavr_ns_per_cycle,
+        r.simulated_cycles
     );
     let helpers: Vec<String> = r
         .helpers

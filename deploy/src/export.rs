@@ -25,6 +25,10 @@ pub enum ExportFormat {
     C,
     /// A run directory's records as MCAP (Foxglove's schemas): `RUNDIR/run.mcap`, or `--out FILE`.
     Mcap,
+    /// The fixed-point controller as a complete ATmega328P program: `firmware.elf`
+    /// and its simulator `scentswarm-simavr` (for `agent --avr`) in the `--out`
+    /// directory, with the C sources (needs gcc-avr, avr-libc, libsimavr-dev).
+    AvrFirmware,
 }
 
 /// Chunk compression of an MCAP export.
@@ -115,6 +119,31 @@ fn mcap(a: &ExportArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// `export --format avr-firmware --out DIR`.
+fn avr_firmware(a: &ExportArgs) -> anyhow::Result<ExitCode> {
+    let Some(dir) = &a.out else {
+        bail!("--format avr-firmware builds into a directory: give it with --out DIR");
+    };
+    if a.and != AndArg::Prod {
+        bail!("--format avr-firmware implements product AND only (trilinear interpolation); got --and min");
+    }
+    eprintln!("building the firmware with avr-gcc and its simulator with libsimavr ...");
+    let fw = crate::avr::build_firmware(dir)?;
+    let (text, data, bss) = fw.controller;
+    eprintln!(
+        "ATmega328P at 16 MHz, USART0 at {} baud 8N1: {} B of flash (of 32 768) and {} B of static RAM (of 2 048) \
+         in all; the controller alone {} B of flash, {} B of RAM",
+        scentswarm_common::serial::BAUD,
+        fw.flash_bytes(),
+        fw.ram_bytes(),
+        text + data,
+        data + bss
+    );
+    println!("{}", fw.elf.display());
+    println!("{}", fw.simulator.display());
+    Ok(ExitCode::SUCCESS)
+}
+
 /// Runs `export`.
 pub fn run(a: &ExportArgs) -> anyhow::Result<ExitCode> {
     if a.format != ExportFormat::Mcap
@@ -132,6 +161,7 @@ pub fn run(a: &ExportArgs) -> anyhow::Result<ExitCode> {
         ExportFormat::Fis => to_fis(&fuzzy, params.v_max_m_s),
         ExportFormat::Fll => to_fll(&fuzzy, params.v_max_m_s),
         ExportFormat::Mcap => return mcap(a),
+        ExportFormat::AvrFirmware => return avr_firmware(a),
         ExportFormat::C => {
             let Some(dir) = &a.out else {
                 bail!("--format c writes two files: give the directory with --out DIR");

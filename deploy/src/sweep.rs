@@ -291,6 +291,8 @@ fn write_plots(a: &LossArgs, points: &[LossPoint]) -> anyhow::Result<()> {
             (ControllerKind::Fuzzy, BurstArg::On) => RGBColor(120, 170, 240),
             (ControllerKind::Kalman, BurstArg::Off) => RGBColor(30, 150, 60),
             (ControllerKind::Kalman, BurstArg::On) => RGBColor(130, 200, 140),
+            (ControllerKind::FuzzyFixed, BurstArg::Off) => RGBColor(130, 50, 170),
+            (ControllerKind::FuzzyFixed, BurstArg::On) => RGBColor(190, 140, 220),
             (ControllerKind::External, _) => RGBColor(120, 120, 120),
         }
     };

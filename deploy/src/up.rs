@@ -71,6 +71,12 @@ pub struct UpArgs {
     /// the others, prints how to start these, and the world waits for them.
     #[arg(long, value_delimiter = ',')]
     pub external: Vec<u32>,
+    /// Vehicles whose controller runs on a simulated ATmega328P (comma-separated
+    /// ids, or `all`): their controller becomes fuzzy-fixed, `up` builds the
+    /// firmware and its simulator into DIR/avr/ (needs gcc-avr, avr-libc,
+    /// libsimavr-dev) and starts their agents with `--avr`.
+    #[arg(long, value_delimiter = ',', value_name = "IDS|all")]
+    pub avr: Vec<String>,
     /// Longest wait for one lockstep tick's answers, ms.
     #[arg(long, default_value_t = 2000)]
     pub deadline_ms: u64,
@@ -217,6 +223,8 @@ struct Plan {
     rest_on: bool,
     world_bin: PathBuf,
     agent_bin: PathBuf,
+    /// The vehicles on chips, and the firmware they run.
+    avr: Option<(Vec<VehicleId>, crate::avr::Firmware)>,
 }
 
 /// A client of the run's router, with `who`'s credentials in a secure run.
@@ -289,6 +297,32 @@ fn external_ids(a: &UpArgs, s: &Scenario) -> anyhow::Result<Vec<VehicleId>> {
         .collect())
 }
 
+/// The vehicles `--avr` names (`all`: every vehicle); an id of no vehicle,
+/// or one also `--external`, is an error.
+fn avr_ids(a: &UpArgs, s: &Scenario) -> anyhow::Result<Vec<VehicleId>> {
+    if a.avr.iter().any(|x| x.eq_ignore_ascii_case("all")) {
+        if a.avr.len() > 1 {
+            bail!("--avr: give `all` or ids, not both");
+        }
+        return Ok(s.vehicles.iter().map(|v| v.id).collect());
+    }
+    let mut ids = Vec::new();
+    for x in &a.avr {
+        let id: u32 = x
+            .trim()
+            .parse()
+            .map_err(|_| anyhow::anyhow!("--avr '{x}': expected vehicle ids (0,3,7) or all"))?;
+        if !s.vehicles.iter().any(|v| v.id.0 == id) {
+            bail!("--avr {id}: the scenario has no vehicle {id}");
+        }
+        if a.external.contains(&id) {
+            bail!("--avr {id}: vehicle {id} is also --external; a chip's agent is started by up");
+        }
+        ids.push(VehicleId(id));
+    }
+    Ok(ids)
+}
+
 /// How to start the agent of external vehicle `id` by hand, in Python and in Rust.
 fn external_commands(a: &UpArgs, plan: &Plan, id: VehicleId) -> [String; 2] {
     let controller =
@@ -319,7 +353,16 @@ fn external_commands(a: &UpArgs, plan: &Plan, id: VehicleId) -> [String; 2] {
 /// Checks the flags, writes the run directory's scenario (and credentials),
 /// and refuses a port in use, all before any process starts.
 fn prepare(a: &UpArgs) -> anyhow::Result<Plan> {
-    let scenario = scenario_args::resolve(&a.scenario)?;
+    let mut scenario = scenario_args::resolve(&a.scenario)?;
+    let chips = avr_ids(a, &scenario)?;
+    for v in &mut scenario.vehicles {
+        if chips.contains(&v.id) {
+            v.controller = ControllerKind::FuzzyFixed;
+        }
+    }
+    scenario
+        .check_fuzzy_fixed()
+        .map_err(|e| anyhow::anyhow!("--avr: {e}"))?;
     anyhow::ensure!(
         a.speed.is_finite() && a.speed > 0.0,
         "--speed must be greater than 0, got {}",
@@ -361,7 +404,19 @@ fn prepare(a: &UpArgs) -> anyhow::Result<Plan> {
         );
     }
     let external = external_ids(a, &scenario)?;
+    let avr = if chips.is_empty() {
+        None
+    } else {
+        let dir = out.join("avr");
+        eprintln!(
+            "building the ATmega328P firmware and its simulator into {} ...",
+            dir.display()
+        );
+        let fw = crate::avr::build_firmware(&dir).context("--avr")?;
+        Some((chips, fw))
+    };
     Ok(Plan {
+        avr,
         external,
         rest_on: secure.is_none() && !a.rest.eq_ignore_ascii_case("none"),
         world_bin: procs::beside("world")?,
@@ -391,6 +446,7 @@ fn agent_spawner(a: &UpArgs, plan: &Plan) -> anyhow::Result<supervise::Spawner> 
     let (run_name, logs_dir, endpoint) =
         (a.run.to_string(), plan.logs.clone(), plan.endpoint.clone());
     let agent_bin = plan.agent_bin.clone();
+    let chips = plan.avr.clone();
     Ok(Box::new(move |id| {
         let mut args = vec![
             "--run".into(),
@@ -402,6 +458,11 @@ fn agent_spawner(a: &UpArgs, plan: &Plan) -> anyhow::Result<supervise::Spawner> 
         ];
         if let Some((_, Some(f))) = agent_files.iter().find(|(v, _)| *v == id) {
             args.extend(["--zenoh-config".into(), arg(f)?]);
+        }
+        if let Some((ids, fw)) = &chips
+            && ids.contains(&id)
+        {
+            args.extend(["--avr".into(), arg(&fw.elf)?]);
         }
         let log = logs_dir.join(format!("agent-{id}.log"));
         procs::spawn(&agent_bin, &args, &[("ZENOH_RUNTIME", &zr)], Some(&log))

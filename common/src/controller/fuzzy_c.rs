@@ -30,10 +30,10 @@ pub const RANGE_STEPS_PER_M: f64 = 16.0;
 /// Table entries per mm/s (Q4).
 const TABLE_STEPS_PER_MM_S: f64 = 16.0;
 /// Added to every table entry so all arithmetic is unsigned: 512 mm/s in Q4.
-const TABLE_BIAS: i32 = 8192;
+pub(crate) const TABLE_BIAS: i32 = 8192;
 
 /// Why the controller cannot be exported as fixed-point C.
-#[derive(Debug, Error, PartialEq)]
+#[derive(Debug, Clone, Error, PartialEq)]
 pub enum CExportError {
     /// Only product AND is trilinear interpolation; min AND is not.
     #[error("the C export implements product AND only (trilinear interpolation); got --and min")]
@@ -120,7 +120,7 @@ fn binary_angle_deg(b: u8) -> f64 {
 }
 
 /// Range peaks in range bytes (metres × 16): 24, 48, 160.
-fn range_peaks() -> [u8; 3] {
+pub(crate) fn range_peaks() -> [u8; 3] {
     RANGE_PEAKS_M.map(|m| {
         let b = m * RANGE_STEPS_PER_M;
         debug_assert!(b.fract() == 0.0 && (0.0..255.0).contains(&b));
@@ -128,49 +128,84 @@ fn range_peaks() -> [u8; 3] {
     })
 }
 
+/// The rule table as the C function holds it: each consequent in 1/16 mm/s
+/// plus [`TABLE_BIAS`], indexed `[goal term][neighbour term][range term][wheel]`
+/// over Forward1, Left, Behind, Right (Forward2 wraps to Forward1), and the Q16
+/// range weights. [`to_c`] prints it; [`super::fuzzy_fixed`] computes with it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FixedTable {
+    /// Biased Q4 consequents.
+    pub cells: [[[[u16; 2]; 3]; 4]; 4],
+    /// Q16 membership of Medium per range byte below Medium.
+    pub w_small: u32,
+    /// Q16 membership of Medium per range byte above Medium.
+    pub w_gone: u32,
+}
+
+impl FixedTable {
+    /// The table of `fuzzy`'s consequents (they do not depend on its AND
+    /// method; the C function always interpolates, which is product AND).
+    pub fn new(fuzzy: &FuzzyController) -> Result<Self, CExportError> {
+        let [small, medium, gone] = range_peaks();
+        // Q16 weight of Medium per range byte: rounded below Medium (t ≤ 23, so the
+        // product stays under 65536) and floored above it (t ≤ 112).
+        let w_small = (65536.0 / f64::from(medium - small)).round() as u32;
+        let w_gone = 65536 / u32::from(gone - medium);
+        debug_assert!(w_small * u32::from(medium - small - 1) < 65536);
+        debug_assert!(w_gone * u32::from(gone - medium) < 65536);
+        let mut all = [[[[0u16; 2]; 3]; 5]; 5];
+        for (i, plane) in all.iter_mut().enumerate() {
+            for (j, row) in plane.iter_mut().enumerate() {
+                for (l, cell) in row.iter_mut().enumerate() {
+                    let w = fuzzy.consequent(i, j, l);
+                    for (slot, u) in cell.iter_mut().zip([w.left, w.right]) {
+                        let mm_s = u * 1000.0;
+                        let q = (mm_s * TABLE_STEPS_PER_MM_S).round() as i32;
+                        if q.abs() >= TABLE_BIAS {
+                            return Err(CExportError::OutOfRange { i, j, l, mm_s });
+                        }
+                        *slot = (q + TABLE_BIAS) as u16;
+                    }
+                }
+            }
+        }
+        // Forward2 (360°) must hold Forward1's (0°) cells for the index to wrap.
+        for i in 0..5 {
+            for l in 0..3 {
+                for (a, b) in [((i, 4, l), (i, 0, l)), ((4, i, l), (0, i, l))] {
+                    if all[a.0][a.1][a.2] != all[b.0][b.1][b.2] {
+                        return Err(CExportError::NotPeriodic { i: a.0, j: a.1, l });
+                    }
+                }
+            }
+        }
+        let mut cells = [[[[0u16; 2]; 3]; 4]; 4];
+        for (i, plane) in cells.iter_mut().enumerate() {
+            for (j, row) in plane.iter_mut().enumerate() {
+                *row = all[i][j];
+            }
+        }
+        Ok(Self {
+            cells,
+            w_small,
+            w_gone,
+        })
+    }
+}
+
 /// The controller as fixed-point C99 (`v_max_m_s` is recorded in the comment).
 pub fn to_c(fuzzy: &FuzzyController, v_max_m_s: f64) -> Result<CExport, CExportError> {
     if fuzzy.and_method() == AndMethod::Min {
         return Err(CExportError::MinAnd);
     }
+    let fixed = FixedTable::new(fuzzy)?;
     let [small, medium, gone] = range_peaks();
-    // Q16 weight of Medium per range byte: rounded below Medium (t ≤ 23, so the
-    // product stays under 65536) and floored above it (t ≤ 112).
-    let w_small = (65536.0 / f64::from(medium - small)).round() as u32;
-    let w_gone = 65536 / u32::from(gone - medium);
-    debug_assert!(w_small * u32::from(medium - small - 1) < 65536);
-    debug_assert!(w_gone * u32::from(gone - medium) < 65536);
-
-    let mut cells = [[[[0u16; 2]; 3]; 5]; 5];
-    for (i, plane) in cells.iter_mut().enumerate() {
-        for (j, row) in plane.iter_mut().enumerate() {
-            for (l, cell) in row.iter_mut().enumerate() {
-                let w = fuzzy.consequent(i, j, l);
-                for (slot, u) in cell.iter_mut().zip([w.left, w.right]) {
-                    let mm_s = u * 1000.0;
-                    let q = (mm_s * TABLE_STEPS_PER_MM_S).round() as i32;
-                    if q.abs() >= TABLE_BIAS {
-                        return Err(CExportError::OutOfRange { i, j, l, mm_s });
-                    }
-                    *slot = (q + TABLE_BIAS) as u16;
-                }
-            }
-        }
-    }
-    // Forward2 (360°) must hold Forward1's (0°) cells for the index to wrap.
-    for i in 0..5 {
-        for l in 0..3 {
-            for (a, b) in [((i, 4, l), (i, 0, l)), ((4, i, l), (0, i, l))] {
-                if cells[a.0][a.1][a.2] != cells[b.0][b.1][b.2] {
-                    return Err(CExportError::NotPeriodic { i: a.0, j: a.1, l });
-                }
-            }
-        }
-    }
+    let (w_small, w_gone) = (fixed.w_small, fixed.w_gone);
+    let cells = &fixed.cells;
     let mut table = String::new();
-    for (i, plane) in cells.iter().take(4).enumerate() {
+    for (i, plane) in cells.iter().enumerate() {
         let _ = writeln!(table, "    {{ /* goal {} */", TERM_NAMES[i]);
-        for (j, row) in plane.iter().take(4).enumerate() {
+        for (j, row) in plane.iter().enumerate() {
             let _ = write!(table, "        {{");
             for (l, cell) in row.iter().enumerate() {
                 let sep = if l < 2 { ", " } else { "" };

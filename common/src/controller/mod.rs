@@ -4,6 +4,8 @@
 //! - [`exact`]: the potential-field law of §3 (eqs. 3.4–3.5) with wheel-speed scaling.
 //! - [`fuzzy`]: the 75-rule zero-order Sugeno approximation of §4.
 //! - [`kalman`]: the exact law fed by an extended Kalman filter's goal bearing (§7).
+//! - [`fuzzy_fixed`]: the fuzzy controller as the exported 8-bit C computes it,
+//!   bit for bit (the twin of a vehicle whose controller runs on a chip).
 //!
 //! [`ControlLaw`] holds what is shared by every vehicle of a run (parameters, the
 //! fuzzy rule table); [`VehicleController`] holds what each vehicle owns (the EKF
@@ -13,6 +15,7 @@ pub mod exact;
 pub mod fuzzy;
 pub mod fuzzy_c;
 pub mod fuzzy_export;
+pub mod fuzzy_fixed;
 pub mod kalman;
 
 use crate::kinematics::{Pose, WheelSpeeds};
@@ -24,6 +27,7 @@ use std::str::FromStr;
 
 pub use exact::ExactController;
 pub use fuzzy::{AndMethod, FuzzyController};
+pub use fuzzy_fixed::FuzzyFixed;
 pub use kalman::{KalmanConfig, KalmanFilter};
 
 /// Which controller a vehicle runs.
@@ -36,6 +40,11 @@ pub enum ControllerKind {
     Fuzzy,
     /// The exact controller on an EKF estimate of the goal bearing (paper §7).
     Kalman,
+    /// The fuzzy controller in fixed point, as the exported C computes it on an
+    /// 8-bit microcontroller (inputs quantised to bytes, wheel speeds in whole
+    /// mm/s); the controller of a vehicle on a simulated chip (`agent --avr`).
+    #[serde(rename = "fuzzy-fixed")]
+    FuzzyFixed,
     /// A controller of someone else's: no built-in agent runs it and it cannot
     /// run in process; an agent of the user's own drives the vehicle (the spawn
     /// record still carries the parameters). PROTOCOL.md.
@@ -43,11 +52,19 @@ pub enum ControllerKind {
 }
 
 impl ControllerKind {
-    /// The three built-in ones, in the paper's order of presentation.
-    pub const ALL: [ControllerKind; 3] = [
+    /// The paper's three, in its order of presentation.
+    pub const PAPER: [ControllerKind; 3] = [
         ControllerKind::Exact,
         ControllerKind::Fuzzy,
         ControllerKind::Kalman,
+    ];
+
+    /// Every built-in one: the paper's three and the fixed-point fuzzy.
+    pub const BUILT_IN: [ControllerKind; 4] = [
+        ControllerKind::Exact,
+        ControllerKind::Fuzzy,
+        ControllerKind::Kalman,
+        ControllerKind::FuzzyFixed,
     ];
 
     /// The lowercase name used in files and on the command line.
@@ -56,11 +73,12 @@ impl ControllerKind {
             ControllerKind::Exact => "exact",
             ControllerKind::Fuzzy => "fuzzy",
             ControllerKind::Kalman => "kalman",
+            ControllerKind::FuzzyFixed => "fuzzy-fixed",
             ControllerKind::External => "external",
         }
     }
 
-    /// Whether it is one of the three built-in controllers.
+    /// Whether it is one of the built-in controllers.
     pub fn is_built_in(self) -> bool {
         self != ControllerKind::External
     }
@@ -79,19 +97,23 @@ impl FromStr for ControllerKind {
             "exact" => Ok(ControllerKind::Exact),
             "fuzzy" => Ok(ControllerKind::Fuzzy),
             "kalman" => Ok(ControllerKind::Kalman),
+            "fuzzy-fixed" => Ok(ControllerKind::FuzzyFixed),
             "external" => Ok(ControllerKind::External),
             other => Err(format!(
-                "unknown controller '{other}' (expected exact, fuzzy, kalman or external)"
+                "unknown controller '{other}' (expected exact, fuzzy, kalman, fuzzy-fixed or external)"
             )),
         }
     }
 }
 
-/// What every vehicle of a run shares: parameters and the fuzzy rule table.
+/// What every vehicle of a run shares: parameters and the fuzzy rule tables.
 #[derive(Debug, Clone)]
 pub struct ControlLaw {
     exact: ExactController,
     fuzzy: FuzzyController,
+    /// The fixed-point table; an error when the parameters' wheel speeds do not
+    /// fit it (a scenario with such parameters cannot name `fuzzy-fixed`).
+    fuzzy_fixed: Result<FuzzyFixed, fuzzy_c::CExportError>,
     kalman: KalmanConfig,
     sample_period_s: f64,
 }
@@ -103,6 +125,8 @@ pub enum VehicleController {
     Exact,
     /// Stateless fuzzy controller.
     Fuzzy,
+    /// Stateless fixed-point fuzzy controller.
+    FuzzyFixed,
     /// Kalman controller with its filter state (boxed: most vehicles have none).
     Kalman(Box<KalmanFilter>),
 }
@@ -113,6 +137,7 @@ impl VehicleController {
         match self {
             VehicleController::Exact => ControllerKind::Exact,
             VehicleController::Fuzzy => ControllerKind::Fuzzy,
+            VehicleController::FuzzyFixed => ControllerKind::FuzzyFixed,
             VehicleController::Kalman(_) => ControllerKind::Kalman,
         }
     }
@@ -128,9 +153,11 @@ impl ControlLaw {
     ) -> Self {
         let exact = ExactController::new(params);
         let fuzzy = FuzzyController::new(&exact, and);
+        let fuzzy_fixed = FuzzyFixed::new(&fuzzy);
         Self {
             exact,
             fuzzy,
+            fuzzy_fixed,
             kalman,
             sample_period_s,
         }
@@ -144,6 +171,11 @@ impl ControlLaw {
     /// The fuzzy controller.
     pub fn fuzzy(&self) -> &FuzzyController {
         &self.fuzzy
+    }
+
+    /// The fixed-point fuzzy controller, or why these parameters have none.
+    pub fn fuzzy_fixed(&self) -> Result<&FuzzyFixed, &fuzzy_c::CExportError> {
+        self.fuzzy_fixed.as_ref()
     }
 
     /// The vehicle parameters.
@@ -162,6 +194,7 @@ impl ControlLaw {
         Some(match kind {
             ControllerKind::Exact => VehicleController::Exact,
             ControllerKind::Fuzzy => VehicleController::Fuzzy,
+            ControllerKind::FuzzyFixed => VehicleController::FuzzyFixed,
             ControllerKind::Kalman => VehicleController::Kalman(Box::new(KalmanFilter::new(
                 &self.kalman,
                 initial_pose_rel_goal,
@@ -175,6 +208,12 @@ impl ControlLaw {
         match state {
             VehicleController::Exact => self.exact.command(m.goal_bearing, m.contact),
             VehicleController::Fuzzy => self.fuzzy.command(m),
+            // Scenario validation refuses fuzzy-fixed when the table cannot be
+            // built, so the stop is never reached in a checked run.
+            VehicleController::FuzzyFixed => match &self.fuzzy_fixed {
+                Ok(f) => f.command(m),
+                Err(_) => WheelSpeeds::default(),
+            },
             VehicleController::Kalman(filter) => {
                 filter.step(&self.exact, &self.kalman, self.sample_period_s, m)
             }
@@ -190,13 +229,41 @@ pub trait Controller: Send {
     /// The wheel speeds for this sample (the world limits each wheel to ±v_max).
     fn command(&mut self, m: &Measurement) -> WheelSpeeds;
 
+    /// The wheel speeds for this sample, or none when the controller has no
+    /// answer it can vouch for (a chip whose reply failed its checks): the agent
+    /// then sends nothing and the world's failsafe acts. [`Controller::command`]
+    /// unless overridden.
+    fn try_command(&mut self, m: &Measurement) -> Option<WheelSpeeds> {
+        Some(self.command(m))
+    }
+
     /// The EKF it runs, if any (shown in the agent's state).
     fn filter(&self) -> Option<&KalmanFilter> {
         None
     }
+
+    /// The chip it runs on, if any (shown in the agent's state).
+    fn chip(&self) -> Option<crate::protocol::ChipReport> {
+        None
+    }
 }
 
-/// One of the three built-in controllers with its vehicle's own state.
+impl<C: Controller + ?Sized> Controller for Box<C> {
+    fn command(&mut self, m: &Measurement) -> WheelSpeeds {
+        (**self).command(m)
+    }
+    fn try_command(&mut self, m: &Measurement) -> Option<WheelSpeeds> {
+        (**self).try_command(m)
+    }
+    fn filter(&self) -> Option<&KalmanFilter> {
+        (**self).filter()
+    }
+    fn chip(&self) -> Option<crate::protocol::ChipReport> {
+        (**self).chip()
+    }
+}
+
+/// One of the built-in controllers with its vehicle's own state.
 #[derive(Debug, Clone)]
 pub struct BuiltIn {
     law: ControlLaw,
@@ -209,7 +276,7 @@ impl BuiltIn {
         Self { law, state }
     }
 
-    /// Which of the three it is.
+    /// Which one it is.
     pub fn kind(&self) -> ControllerKind {
         self.state.kind()
     }

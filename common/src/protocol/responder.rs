@@ -100,8 +100,10 @@ impl Responder {
             Freshness::Same => {
                 self.counters.replayed += 1;
                 match &self.last_cmd {
-                    Some((_, b)) => Received::Repeat(b),
-                    None => Received::Dropped,
+                    // Only an answer to this very tick is repeated: a tick
+                    // left unanswered stays unanswered.
+                    Some((c, b)) if c.tick == sense.tick => Received::Repeat(b),
+                    _ => Received::Dropped,
                 }
             }
             Freshness::Newer => {
@@ -109,6 +111,12 @@ impl Responder {
                 Received::Fresh { sense, measurement }
             }
         }
+    }
+
+    /// The controller had no answer to the Sense just received fresh: counted,
+    /// nothing sent.
+    pub fn unanswered(&mut self) {
+        self.counters.unanswered += 1;
     }
 
     /// The controller's answer `u` to `sense` (just received fresh): the Cmd's

@@ -404,6 +404,11 @@ pub fn parse(file: &str, text: &str, default_name: &str) -> Result<Scenario, Sce
             .map_err(|e| at(f.span(), &format!("faults[{n}].{}", e.field), e.message))?;
         s.faults.push(spec);
     }
+    if let Err(message) = s.check_fuzzy_fixed() {
+        return Err(ScenarioError::invalid_at(
+            file, text, None, "controller", message,
+        ));
+    }
     Ok(s)
 }
 

@@ -169,8 +169,30 @@ impl Scenario {
             }
         }
         next.check_timing("--duration")?;
+        next.check_fuzzy_fixed()
+            .map_err(|message| ScenarioError::Override {
+                field: "--controller".into(),
+                message,
+            })?;
         *self = next;
         Ok(())
+    }
+
+    /// A vehicle on `fuzzy-fixed` needs parameters whose wheel speeds fit the
+    /// fixed-point table (|u| < 512 mm/s).
+    pub fn check_fuzzy_fixed(&self) -> Result<(), String> {
+        use crate::controller::{ControllerKind, ExactController, FuzzyController, FuzzyFixed};
+        let Some(v) = self
+            .vehicles
+            .iter()
+            .find(|v| v.controller == ControllerKind::FuzzyFixed)
+        else {
+            return Ok(());
+        };
+        let exact = ExactController::new(self.params);
+        FuzzyFixed::new(&FuzzyController::new(&exact, self.fuzzy_and))
+            .map(|_| ())
+            .map_err(|e| format!("vehicle {} runs fuzzy-fixed, but {e}", v.id.0))
     }
 
     /// Duration and sample period fit together and within limits.

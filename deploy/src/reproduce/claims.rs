@@ -141,7 +141,7 @@ pub(super) fn metric_rows(r: &Results) -> Vec<MetricRow> {
     let mut rows = Vec::new();
     for scen in SCENARIOS {
         for (metric, unit, f) in METRICS {
-            let estimates = ControllerKind::ALL.map(|c| estimate(&r.values(scen, c, &f)));
+            let estimates = ControllerKind::PAPER.map(|c| estimate(&r.values(scen, c, &f)));
             rows.push(MetricRow {
                 scenario: scen,
                 metric,

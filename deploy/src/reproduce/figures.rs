@@ -17,12 +17,14 @@ const C_KALMAN: ControllerKind = ControllerKind::Kalman;
 const EXACT_RGB: RGBColor = RGBColor(200, 40, 40);
 const FUZZY_RGB: RGBColor = RGBColor(30, 90, 200);
 const KALMAN_RGB: RGBColor = RGBColor(20, 150, 60);
+const FIXED_RGB: RGBColor = RGBColor(130, 50, 170);
 
 fn color_of(c: ControllerKind) -> RGBColor {
     match c {
         ControllerKind::Exact => EXACT_RGB,
         ControllerKind::Fuzzy => FUZZY_RGB,
         ControllerKind::Kalman => KALMAN_RGB,
+        ControllerKind::FuzzyFixed => FIXED_RGB,
         ControllerKind::External => RGBColor(120, 120, 120),
     }
 }

@@ -57,7 +57,7 @@ fn exact_and_fuzzy_converge_without_collisions_in_multi() {
 
 #[test]
 fn every_controller_reaches_the_goal_without_noise() {
-    for controller in ControllerKind::ALL {
+    for controller in ControllerKind::PAPER {
         let mut s = builtin::single();
         s.apply(&Overrides {
             controller: Some(controller),
@@ -92,7 +92,7 @@ fn same_scenario_and_seed_replay_bit_for_bit() {
             ..Overrides::default()
         })
         .expect("valid");
-        for controller in ControllerKind::ALL {
+        for controller in ControllerKind::PAPER {
             let mut c = s.clone();
             c.apply(&Overrides {
                 controller: Some(controller),

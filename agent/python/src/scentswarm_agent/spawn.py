@@ -10,7 +10,7 @@ from dataclasses import dataclass, fields
 from .controllers import Params
 from .wire import WIRE_VERSION
 
-CONTROLLERS = ("exact", "fuzzy", "kalman", "external")
+CONTROLLERS = ("exact", "fuzzy", "kalman", "fuzzy-fixed", "external")
 _TOP = {"wire_version", "id", "controller", "params", "fuzzy_and", "kalman", "sample_period_s", "ekf_prior"}
 _KALMAN = {"measurement_var", "input_var", "initial_var", "prior_error_x_m", "prior_error_y_m", "prior_error_theta_deg"}
 _POSE = {"x_c", "y_c", "theta"}
