@@ -18,6 +18,9 @@ pub enum ControllerArg {
     Fuzzy,
     /// Exact law on an EKF estimate (paper §7).
     Kalman,
+    /// The fuzzy controller as the exported 8-bit C computes it (inputs
+    /// quantised to bytes, whole mm/s out): the twin of a vehicle on a chip.
+    FuzzyFixed,
 }
 
 impl From<ControllerArg> for ControllerKind {
@@ -26,6 +29,7 @@ impl From<ControllerArg> for ControllerKind {
             ControllerArg::Exact => ControllerKind::Exact,
             ControllerArg::Fuzzy => ControllerKind::Fuzzy,
             ControllerArg::Kalman => ControllerKind::Kalman,
+            ControllerArg::FuzzyFixed => ControllerKind::FuzzyFixed,
         }
     }
 }

@@ -7,6 +7,7 @@
 
 mod bad_input;
 mod checkpoint;
+mod chip;
 mod distributed;
 mod faults;
 mod fuzz_decoders;
