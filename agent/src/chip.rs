@@ -138,17 +138,20 @@ impl Chip {
     pub fn exchange(&mut self, frame: &[u8]) -> anyhow::Result<Exchange> {
         let hex: String = frame.iter().map(|b| format!("{b:02x}")).collect();
         writeln!(self.stdin, "{hex}").context("writing to the chip simulator")?;
-        self.stdin.flush().context("writing to the chip simulator")?;
+        self.stdin
+            .flush()
+            .context("writing to the chip simulator")?;
         let line = self.read_line()?;
-        parse_exchange(&line)
-            .with_context(|| format!("the chip simulator answered '{line}'"))
+        parse_exchange(&line).with_context(|| format!("the chip simulator answered '{line}'"))
     }
 
     /// From now on, the bridge flips bit `bit` of byte `byte` of every reply on
     /// its way from the chip (tests: a corrupted wire).
     pub fn corrupt_replies(&mut self, byte: u8, bit: u8) -> anyhow::Result<()> {
         writeln!(self.stdin, "flip {byte} {bit}").context("writing to the chip simulator")?;
-        self.stdin.flush().context("writing to the chip simulator")?;
+        self.stdin
+            .flush()
+            .context("writing to the chip simulator")?;
         match self.read_line()?.as_str() {
             "ok" => Ok(()),
             other => bail!("the chip simulator refused to flip bits: {other}"),
@@ -156,7 +159,10 @@ impl Chip {
     }
 
     /// One controller call: the request frame out, the reply checked.
-    pub fn call(&mut self, x: FixedInputs) -> anyhow::Result<(Exchange, Result<[i16; 2], CallError>)> {
+    pub fn call(
+        &mut self,
+        x: FixedInputs,
+    ) -> anyhow::Result<(Exchange, Result<[i16; 2], CallError>)> {
         self.seq = self.seq.wrapping_add(1);
         let e = self.exchange(&serial::request(self.seq, x))?;
         let r = if e.timed_out {
@@ -371,7 +377,9 @@ impl Controller for ChipController {
                 tracing::error!("{e:#}");
             }
             self.corrupt_from = None;
-            tracing::warn!("the chip's replies are corrupted from Sense {from} on (a test's wire fault)");
+            tracing::warn!(
+                "the chip's replies are corrupted from Sense {from} on (a test's wire fault)"
+            );
         }
         let x = FixedInputs::quantise(m);
         let first = self.attempt(x);
@@ -398,7 +406,10 @@ mod tests {
     fn bridge_lines_parse() {
         let e = parse_exchange("reply 5a0000c1ff2500bd 1338 41089").expect("parses");
         assert_eq!(e.reply.len(), 8);
-        assert_eq!((e.call_cycles, e.uart_cycles, e.timed_out), (1338, 41089, false));
+        assert_eq!(
+            (e.call_cycles, e.uart_cycles, e.timed_out),
+            (1338, 41089, false)
+        );
         let t = parse_exchange("timeout - 200000").expect("parses");
         assert!(t.timed_out && t.reply.is_empty());
         assert!(parse_exchange("reply zz 1 2").is_err());

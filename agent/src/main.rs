@@ -76,7 +76,11 @@ fn main() -> ExitCode {
             Mode::Drive(move |spawn: &_| ChipController::start(&o, spawn, corrupt)),
         )
     } else {
-        cli::run(&args.agent, &node::built_in_implementation(), Mode::Drive(node::built_in))
+        cli::run(
+            &args.agent,
+            &node::built_in_implementation(),
+            Mode::Drive(node::built_in),
+        )
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

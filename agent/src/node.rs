@@ -211,6 +211,20 @@ pub async fn run<C: Controller>(
             st.chip = controller.chip();
         }
     }
+    if let Some(c) = controller.chip() {
+        tracing::info!(
+            "vehicle {}'s chip: {} answers, {} frame errors, {} timeouts, {} retries; {}–{} cycles a call; \
+             the serial link at most {:.0} µs",
+            o.id,
+            c.answers,
+            c.frame_errors,
+            c.timeouts,
+            c.retries,
+            c.cycles_min,
+            c.cycles_max,
+            c.uart_us_max
+        );
+    }
     tracing::info!("vehicle {} stops", o.id);
     Ok(())
 }

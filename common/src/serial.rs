@@ -117,7 +117,10 @@ pub fn decode_reply(f: &[u8], seq: u8) -> Result<[i16; 2], FrameError> {
         });
     }
     if f[1] != seq {
-        return Err(FrameError::Sequence { want: seq, got: f[1] });
+        return Err(FrameError::Sequence {
+            want: seq,
+            got: f[1],
+        });
     }
     if f[2] != STATUS_OK {
         return Err(FrameError::Status(f[2]));
@@ -137,7 +140,11 @@ mod tests {
         bytes.iter().fold(0u8, |crc, &b| {
             let mut d = crc ^ b;
             for _ in 0..8 {
-                d = if d & 0x80 != 0 { (d << 1) ^ 0x07 } else { d << 1 };
+                d = if d & 0x80 != 0 {
+                    (d << 1) ^ 0x07
+                } else {
+                    d << 1
+                };
             }
             d
         })

@@ -439,7 +439,16 @@ fn build_avr(dir: &Path) -> anyhow::Result<Firmware> {
     let flags = String::from_utf8(tool("pkg-config", &["--cflags", "--libs", "simavr"], None)?)?;
     let simulator = dir.join(scentswarm_agent::chip::SIMULATOR);
     let bridge = format!("{src}/simavr_bridge.c");
-    let mut args = vec!["-std=gnu99", "-O2", "-Wall", "-Wextra", "-Werror", "-o", path_str(&simulator)?, &bridge];
+    let mut args = vec![
+        "-std=gnu99",
+        "-O2",
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        "-o",
+        path_str(&simulator)?,
+        &bridge,
+    ];
     args.extend(flags.split_whitespace());
     args.push("-lelf");
     tool(&host_cc(), &args, None)?;
@@ -511,7 +520,10 @@ fn helpers(dir: &Path, elf: &Path) -> anyhow::Result<Vec<(String, u64)>> {
 
 /// Runs the firmware on the inputs over its simulated serial link; also the
 /// wall-clock time it took, for simavr's cost per simulated cycle.
-pub fn run_avr(fw: &Firmware, inputs: &[FixedInputs]) -> anyhow::Result<(Vec<AvrCall>, std::time::Duration)> {
+pub fn run_avr(
+    fw: &Firmware,
+    inputs: &[FixedInputs],
+) -> anyhow::Result<(Vec<AvrCall>, std::time::Duration)> {
     let mut chip = scentswarm_agent::chip::Chip::start(&scentswarm_agent::chip::ChipOptions {
         firmware: fw.elf.clone(),
         simulator: Some(fw.simulator.clone()),
@@ -543,7 +555,10 @@ pub fn bench(dir: &Path, random: usize, seed: u64) -> anyhow::Result<AvrReport> 
     let (text, data, bss) = fw.controller;
     let helpers = helpers(dir, &fw.elf)?;
     let stack_frame_bytes = stack_frames(dir)?;
-    eprintln!("running {} calls under simavr, over the serial link ...", inputs.len());
+    eprintln!(
+        "running {} calls under simavr, over the serial link ...",
+        inputs.len()
+    );
     let (calls, wall) = run_avr(&fw, &inputs)?;
     let want = eval_mm_s(&inputs)?;
     eprintln!("building for the host and checking all 2^24 inputs ...");
@@ -590,7 +605,8 @@ pub fn bench(dir: &Path, random: usize, seed: u64) -> anyhow::Result<AvrReport> 
     let report = AvrReport {
         firmware_flash_bytes: fw.flash_bytes(),
         firmware_ram_bytes: fw.ram_bytes(),
-        uart_us_median: uart[uart.len() / 2] as f64 * 1e6 / scentswarm_common::serial::CLOCK_HZ as f64,
+        uart_us_median: uart[uart.len() / 2] as f64 * 1e6
+            / scentswarm_common::serial::CLOCK_HZ as f64,
         simulated_cycles,
         simavr_ns_per_cycle: wall.as_secs_f64() * 1e9 / simulated_cycles.max(1) as f64,
         calls: inputs.len(),

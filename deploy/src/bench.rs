@@ -81,6 +81,11 @@ pub struct BenchArgs {
     /// 100 against the Rust agents, run by this Python interpreter.
     #[arg(long)]
     pub python: Option<PathBuf>,
+    /// `distributed`: also time ten agents whose controller runs on a simulated
+    /// ATmega328P (`agent --avr`) against ten Rust agents on its twin
+    /// (needs gcc-avr, avr-libc, libsimavr-dev).
+    #[arg(long)]
+    pub avr: bool,
     /// Directory that keeps `avr`'s artefacts (C files, firmware, inputs, outputs, report.json); a temporary one otherwise.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -271,12 +276,20 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
             // Fail before the long part if the Python agent is not there.
             crate::bench_distributed::check_python_agent(python)?;
         }
+        if a.avr {
+            crate::avr::check_tools()?;
+        }
         crate::bench_distributed::run(&sizes, a.ticks)?;
         match &a.python {
             Some(python) => crate::bench_distributed::run_python(python, &[10, 100], a.ticks)?,
             None => println!(
                 "  (Python agents at N = 10 and 100: add --python PATH, an interpreter with `pip install ./agent/python`)"
             ),
+        }
+        if a.avr {
+            crate::bench_distributed::run_chips(&[10], a.ticks)?;
+        } else {
+            println!("  (ten agents on simulated ATmega328P chips: add --avr)");
         }
     }
     if a.target == BenchTarget::Flood {

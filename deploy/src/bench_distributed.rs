@@ -48,6 +48,20 @@ pub enum Agents {
     Echo,
     /// The Python agent (`agent/python`), run by this interpreter.
     Python(PathBuf),
+    /// Our Rust agents on the fixed-point fuzzy controller (the chips' twin).
+    Twin,
+    /// Our Rust agents with this firmware on a simulated ATmega328P (`--avr`).
+    Chip(PathBuf),
+}
+
+impl Agents {
+    /// The controller the scenario gives every vehicle.
+    fn controller(&self) -> &'static str {
+        match self {
+            Agents::Twin | Agents::Chip(_) => "fuzzy-fixed",
+            _ => "fuzzy",
+        }
+    }
 }
 
 fn spawn_agents(run: &RunName, n: u32, port: u16, who: &Agents) -> anyhow::Result<Vec<Child>> {
@@ -66,6 +80,9 @@ fn spawn_agents(run: &RunName, n: u32, port: u16, who: &Agents) -> anyhow::Resul
     };
     if *who == Agents::Echo {
         base.push("--echo".into());
+    }
+    if let Agents::Chip(elf) = who {
+        base.extend(["--avr".into(), elf.to_str().context("utf-8 path")?.into()]);
     }
     (0..n)
         .map(|id| {
@@ -400,7 +417,7 @@ fn protocol_run(
         "--agents",
         &n.to_string(),
         "--controller",
-        "fuzzy",
+        who.controller(),
         "--duration",
         &ticks.to_string(),
         "--clock",
@@ -606,6 +623,50 @@ pub fn run_python(python: &std::path::Path, sizes: &[u32], ticks: u32) -> anyhow
             py.ticks_per_s / rust.ticks_per_s,
             py.rss_mean_mb,
             py.rss_max_mb
+        );
+    }
+    Ok(())
+}
+
+/// Chip agents (ATmega328P under simavr) against Rust agents on their twin,
+/// one after the other at each size, in one run; and simavr's cost per
+/// simulated cycle on this machine, from a batch of calls.
+pub fn run_chips(sizes: &[u32], ticks: u32) -> anyhow::Result<()> {
+    let dir = tempfile::tempdir().context("temporary firmware directory")?;
+    eprintln!("building the ATmega328P firmware and its simulator ...");
+    let fw = crate::avr::build_firmware(dir.path())?;
+    let inputs = crate::avr::bench_inputs(2000, 1);
+    let (calls, wall) = crate::avr::run_avr(&fw, &inputs)?;
+    let cycles: u64 = calls.iter().map(|c| c.uart_cycles).sum();
+    println!(
+        "\nChip agents (fuzzy-fixed on a simulated ATmega328P at 16 MHz, serial link at {} baud) against \
+         Rust agents (fuzzy-fixed), lockstep, {ticks} ticks, loopback",
+        scentswarm_common::serial::BAUD
+    );
+    println!(
+        "  simavr: {:.2} ns of wall clock per simulated cycle ({} calls, {:.0} µs of chip time each, {:.0} µs of wall clock)",
+        wall.as_secs_f64() * 1e9 / cycles.max(1) as f64,
+        calls.len(),
+        cycles as f64 / calls.len() as f64 / 16.0,
+        wall.as_secs_f64() * 1e6 / calls.len() as f64
+    );
+    println!(
+        "  {:>5} | {:>22} | {:>22} | {:>10} | {:>16}",
+        "N", "Rust ticks/s (p50 ms)", "chip ticks/s (p50 ms)", "chip ÷ Rust", "chip agent RSS"
+    );
+    for &n in sizes {
+        let rust = protocol_by(n, ticks, &Agents::Twin)?;
+        let chip = protocol_by(n, ticks, &Agents::Chip(fw.elf.clone()))?;
+        println!(
+            "  {:>5} | {:>10.1} ({:>8.2}) | {:>10.1} ({:>9.2}) | {:>10.2} | {:>7.1} MB (max {:.1}), simulator not included",
+            n,
+            rust.ticks_per_s,
+            rust.p50_ms,
+            chip.ticks_per_s,
+            chip.p50_ms,
+            chip.ticks_per_s / rust.ticks_per_s,
+            chip.rss_mean_mb,
+            chip.rss_max_mb
         );
     }
     Ok(())

@@ -125,7 +125,9 @@ fn avr_firmware(a: &ExportArgs) -> anyhow::Result<ExitCode> {
         bail!("--format avr-firmware builds into a directory: give it with --out DIR");
     };
     if a.and != AndArg::Prod {
-        bail!("--format avr-firmware implements product AND only (trilinear interpolation); got --and min");
+        bail!(
+            "--format avr-firmware implements product AND only (trilinear interpolation); got --and min"
+        );
     }
     eprintln!("building the firmware with avr-gcc and its simulator with libsimavr ...");
     let fw = crate::avr::build_firmware(dir)?;

@@ -71,7 +71,7 @@ fn print_table(out: &mut impl Write, w: &WorldState, agents: &[AgentState]) -> i
     )?;
     writeln!(
         out,
-        "{:>5} {:>10} {:>9} {:>9} {:>8} {:>8} {:>6} {:>6} {:>9} {:>9} {:>9}  implementation",
+        "{:>5} {:>11} {:>9} {:>9} {:>8} {:>8} {:>6} {:>6} {:>9} {:>9} {:>9}  implementation",
         "id",
         "controller",
         "x_p",
@@ -88,7 +88,7 @@ fn print_table(out: &mut impl Write, w: &WorldState, agents: &[AgentState]) -> i
         let agent = agents.iter().find(|x| x.id == v.pose.id);
         writeln!(
             out,
-            "{:>5} {:>10} {:>9.2} {:>9.2} {:>8.3} {:>8.3} {:>6} {:>6} {:>9} {:>9} {:>9}  {}",
+            "{:>5} {:>11} {:>9.2} {:>9.2} {:>8.3} {:>8.3} {:>6} {:>6} {:>9} {:>9} {:>9}  {}{}",
             v.pose.id,
             agent.map_or("—", |x| x.controller.name()),
             v.pose.x_p,
@@ -104,6 +104,10 @@ fn print_table(out: &mut impl Write, w: &WorldState, agents: &[AgentState]) -> i
                 "" => "(not reported)",
                 i => i,
             }),
+            agent.and_then(|x| x.chip.as_ref()).map_or(String::new(), |c| format!(
+                " [chip: {} answers, {} frame errors, {} timeouts, {}–{} cycles a call, {:.0} µs on the serial link]",
+                c.answers, c.frame_errors, c.timeouts, c.cycles_min, c.cycles_max, c.uart_us_last
+            )),
         )?;
     }
     Ok(())

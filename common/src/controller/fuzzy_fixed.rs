@@ -189,7 +189,10 @@ mod tests {
             }),
         };
         let x = FixedInputs::quantise(&m);
-        assert_eq!((x.goal_bearing, x.neighbour_bearing, x.neighbour_range), (0, 64, 48));
+        assert_eq!(
+            (x.goal_bearing, x.neighbour_bearing, x.neighbour_range),
+            (0, 64, 48)
+        );
         let far = Measurement {
             contact: Some(NeighbourContact {
                 range_m: 40.0,

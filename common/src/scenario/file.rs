@@ -406,7 +406,11 @@ pub fn parse(file: &str, text: &str, default_name: &str) -> Result<Scenario, Sce
     }
     if let Err(message) = s.check_fuzzy_fixed() {
         return Err(ScenarioError::invalid_at(
-            file, text, None, "controller", message,
+            file,
+            text,
+            None,
+            "controller",
+            message,
         ));
     }
     Ok(s)

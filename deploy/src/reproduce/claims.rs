@@ -67,6 +67,7 @@ fn fmt_interval(e: &Estimate) -> String {
 const C_EXACT: ControllerKind = ControllerKind::Exact;
 const C_FUZZY: ControllerKind = ControllerKind::Fuzzy;
 const C_KALMAN: ControllerKind = ControllerKind::Kalman;
+const C_FIXED: ControllerKind = ControllerKind::FuzzyFixed;
 
 fn du(s: &Summary) -> Option<f64> {
     Some(s.mean_abs_du_m_s)
@@ -118,12 +119,14 @@ pub(super) struct MetricRow {
     fuzzy_ci95: f64,
     kalman_mean: f64,
     kalman_ci95: f64,
+    fuzzy_fixed_mean: f64,
+    fuzzy_fixed_ci95: f64,
     #[serde(skip)]
-    estimates: [Estimate; 3],
+    estimates: [Estimate; 4],
 }
 
 impl Row for MetricRow {
-    const TITLES: &'static [&'static str] = &["metric", "exact", "fuzzy", "kalman"];
+    const TITLES: &'static [&'static str] = &["metric", "exact", "fuzzy", "kalman", "fuzzy-fixed"];
     fn cells(&self) -> Vec<String> {
         let label = if self.unit.is_empty() {
             self.metric.to_string()
@@ -141,7 +144,7 @@ pub(super) fn metric_rows(r: &Results) -> Vec<MetricRow> {
     let mut rows = Vec::new();
     for scen in SCENARIOS {
         for (metric, unit, f) in METRICS {
-            let estimates = ControllerKind::PAPER.map(|c| estimate(&r.values(scen, c, &f)));
+            let estimates = ControllerKind::BUILT_IN.map(|c| estimate(&r.values(scen, c, &f)));
             rows.push(MetricRow {
                 scenario: scen,
                 metric,
@@ -153,6 +156,8 @@ pub(super) fn metric_rows(r: &Results) -> Vec<MetricRow> {
                 fuzzy_ci95: estimates[1].half_width,
                 kalman_mean: estimates[2].mean,
                 kalman_ci95: estimates[2].half_width,
+                fuzzy_fixed_mean: estimates[3].mean,
+                fuzzy_fixed_ci95: estimates[3].half_width,
                 estimates,
             });
         }
@@ -194,7 +199,7 @@ pub(super) fn report_text(r: &Results, figures: &[(&str, &str)]) -> (String, Vec
         let _ = writeln!(o, "## {title}\n\n{}", markdown(&mine));
     }
     let _ = writeln!(o, "## The paper's claims\n");
-    let mut verdicts = vec![claim1(r, &mut o)];
+    let mut verdicts = vec![claim1(r, &mut o, C_FUZZY, "1")];
     let _ = writeln!(
         o,
         "Smoothness is measured two ways: over the whole run (the spec's metrics), and over the \
@@ -202,10 +207,11 @@ pub(super) fn report_text(r: &Results, figures: &[(&str, &str)]) -> (String, Vec
          there, every controller dithers around the goal under ±90° noise, and that phase fills \
          most of the run, so the whole-run figures mostly measure the dithering.\n"
     );
-    verdicts.extend(claim2(r, &mut o));
+    verdicts.extend(claim2(r, &mut o, C_FUZZY, "2"));
     verdicts.extend(claim3(r, &mut o));
-    verdicts.push(claim4(r, &mut o));
+    verdicts.push(claim4(r, &mut o, C_FUZZY, "4"));
     verdicts.push(claim5(r, &mut o));
+    verdicts.extend(quantised(r, &mut o, &verdicts));
     let _ = writeln!(o, "## Figures\n");
     for (file, caption) in figures {
         let _ = writeln!(
@@ -222,8 +228,52 @@ fn verdict_into(o: &mut String, v: Verdict) -> Verdict {
     v
 }
 
+/// Claims 1, 2 and 4 again with `fuzzy-fixed` (the exported 8-bit C, inputs
+/// quantised to bytes) in place of `fuzzy`, and whether any verdict changes.
+fn quantised(r: &Results, o: &mut String, paper: &[Verdict]) -> Vec<Verdict> {
+    let _ = writeln!(
+        o,
+        "## The claims on the 8-bit controller\n\n\
+         Claims 1, 2 and 4 again, with `fuzzy-fixed` in place of `fuzzy`: the exported \
+         fixed-point C (what a vehicle on a simulated ATmega328P runs, `scentswarm up --avr`), \
+         with the bearings quantised to 1.4° and the range to 1/16 m, and wheel speeds in whole \
+         mm/s. Per-seed difference fuzzy-fixed − fuzzy on `multi`, mean [95% CI]: mean |Δu| {} m/s, \
+         turn per metre {} rad/m; approach: mean |Δu| {} m/s, turn per metre {} rad/m.\n",
+        fmt_interval(&r.paired("multi", C_FIXED, C_FUZZY, &du)),
+        fmt_interval(&r.paired("multi", C_FIXED, C_FUZZY, &turn)),
+        fmt_interval(&r.paired("multi", C_FIXED, C_FUZZY, &approach_du)),
+        fmt_interval(&r.paired("multi", C_FIXED, C_FUZZY, &approach_turn)),
+    );
+    let mut v = vec![claim1(r, o, C_FIXED, "1 (fuzzy-fixed)")];
+    v.extend(claim2(r, o, C_FIXED, "2 (fuzzy-fixed)"));
+    v.push(claim4(r, o, C_FIXED, "4 (fuzzy-fixed)"));
+    let changed: Vec<String> = v
+        .iter()
+        .filter_map(|q| {
+            let id = q.claim.replace(" (fuzzy-fixed)", "");
+            let p = paper.iter().find(|p| p.claim == id)?;
+            (p.holds != q.holds).then(|| format!("claim {id}"))
+        })
+        .collect();
+    let _ = writeln!(
+        o,
+        "{}
+",
+        if changed.is_empty() {
+            "Quantisation changes no verdict.".to_string()
+        } else {
+            format!(
+                "Quantisation changes the verdict of {}: see the intervals above, against the \
+                 paper's controller's in its section.",
+                changed.join(", ")
+            )
+        }
+    );
+    v
+}
+
 /// Claim 1: both controllers converge without collisions.
-fn claim1(r: &Results, o: &mut String) -> Verdict {
+fn claim1(r: &Results, o: &mut String, fuzzy: ControllerKind, id: &str) -> Verdict {
     let n = r.seeds;
     let count = |scen: &str, c, f: &dyn Fn(&Summary) -> f64| {
         r.values(scen, c, &|s: &Summary| Some(f(s)))
@@ -234,10 +284,10 @@ fn claim1(r: &Results, o: &mut String) -> Verdict {
     let collisions = |scen: &str, c| count(scen, c, &|s| s.collisions as f64);
     let _ = writeln!(
         o,
-        "### 1. Both the exact and the fuzzy controller converge without collisions under the paper's noise and a 1 s hold\n"
+        "### {id}. Both the exact and the {fuzzy} controller converge without collisions under the paper's noise and a 1 s hold\n"
     );
     for scen in SCENARIOS {
-        for c in [C_EXACT, C_FUZZY] {
+        for c in [C_EXACT, fuzzy] {
             let fin = estimate(&r.values(scen, c, &|s: &Summary| Some(s.mean_final_distance_m)));
             let init = estimate(&r.values(scen, c, &|s: &Summary| Some(s.mean_initial_distance_m)));
             let _ = writeln!(
@@ -253,28 +303,28 @@ fn claim1(r: &Results, o: &mut String) -> Verdict {
         }
     }
     let _ = writeln!(o);
-    let holds = [C_EXACT, C_FUZZY]
+    let holds = [C_EXACT, fuzzy]
         .iter()
         .all(|&c| success("multi", c) == n && success("single", c) == n);
-    verdict_into(o, Verdict::new("1", holds, ""))
+    verdict_into(o, Verdict::new(id, holds, ""))
 }
 
 /// Claim 2: fuzzy paths are smoother than exact ones (judged on `multi`).
-fn claim2(r: &Results, o: &mut String) -> [Verdict; 2] {
+fn claim2(r: &Results, o: &mut String, fuzzy: ControllerKind, id: &str) -> [Verdict; 2] {
     let _ = writeln!(
         o,
-        "### 2. The fuzzy controller's paths are smoother than the exact controller's\n\n\
-         Per-seed difference fuzzy − exact (negative = fuzzy smoother), mean [95% CI]:\n"
+        "### {id}. The {fuzzy} controller's paths are smoother than the exact controller's\n\n\
+         Per-seed difference {fuzzy} − exact (negative = {fuzzy} smoother), mean [95% CI]:\n"
     );
     let mut judged = None;
     for scen in SCENARIOS {
         let run = [
-            r.paired(scen, C_FUZZY, C_EXACT, &du),
-            r.paired(scen, C_FUZZY, C_EXACT, &turn),
+            r.paired(scen, fuzzy, C_EXACT, &du),
+            r.paired(scen, fuzzy, C_EXACT, &turn),
         ];
         let app = [
-            r.paired(scen, C_FUZZY, C_EXACT, &approach_du),
-            r.paired(scen, C_FUZZY, C_EXACT, &approach_turn),
+            r.paired(scen, fuzzy, C_EXACT, &approach_du),
+            r.paired(scen, fuzzy, C_EXACT, &approach_turn),
         ];
         let _ = writeln!(
             o,
@@ -296,7 +346,7 @@ fn claim2(r: &Results, o: &mut String) -> [Verdict; 2] {
     let Some((run, app)) = judged else {
         unreachable!("multi is one of the scenarios")
     };
-    smoother(o, "2", "fuzzy", &run, &app)
+    smoother(o, id, fuzzy.name(), &run, &app)
 }
 
 /// The verdicts of a smoothness claim (whole run, approach): holds where both
@@ -347,17 +397,17 @@ fn claim3(r: &Results, o: &mut String) -> [Verdict; 2] {
 }
 
 /// Claim 4: the Kalman controller overshoots, the fuzzy one does not or less.
-fn claim4(r: &Results, o: &mut String) -> Verdict {
+fn claim4(r: &Results, o: &mut String, fuzzy: ControllerKind, id: &str) -> Verdict {
     let ov_k = estimate(&r.values("single", C_KALMAN, &overshoot));
-    let ov_f = estimate(&r.values("single", C_FUZZY, &overshoot));
+    let ov_f = estimate(&r.values("single", fuzzy, &overshoot));
     let ov_e = estimate(&r.values("single", C_EXACT, &overshoot));
-    let d_fk = r.paired("single", C_FUZZY, C_KALMAN, &overshoot);
+    let d_fk = r.paired("single", fuzzy, C_KALMAN, &overshoot);
     let _ = writeln!(
         o,
-        "### 4. The Kalman controller overshoots the goal; the fuzzy one does not, or less\n\n\
+        "### {id}. The Kalman controller overshoots the goal; the {fuzzy} one does not, or less\n\n\
          Overshoot = max over t of (P(t) − g)·d̂₀, d̂₀ the unit vector from P(0) to the goal \
          (positive: P went past the goal along its line of approach). On `single`: kalman {} m, \
-         fuzzy {} m, exact {} m; per-seed fuzzy − kalman {} m. The claim needs the Kalman \
+         {fuzzy} {} m, exact {} m; per-seed {fuzzy} − kalman {} m. The claim needs the Kalman \
          overshoot's interval above zero and the difference's below zero.\n",
         fmt_est(&ov_k),
         fmt_est(&ov_f),
@@ -366,7 +416,7 @@ fn claim4(r: &Results, o: &mut String) -> Verdict {
     );
     verdict_into(
         o,
-        Verdict::new("4", ov_k.low() > 0.0 && d_fk.high() < 0.0, ""),
+        Verdict::new(id, ov_k.low() > 0.0 && d_fk.high() < 0.0, ""),
     )
 }
 

@@ -122,7 +122,7 @@ pub fn run(a: &ReproduceArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("cannot create the report directory {}", a.out.display()))?;
     let mut jobs = Vec::new();
     for scen in SCENARIOS {
-        for c in ControllerKind::PAPER {
+        for c in ControllerKind::BUILT_IN {
             for seed in 1..=u64::from(a.seeds) {
                 jobs.push(Job::Run(scen, c, seed));
             }

@@ -91,3 +91,45 @@ fn avr_outputs_match_scentswarm_eval_within_bars() {
     assert!(report["ram_bytes"].as_u64().expect("number") <= MAX_RAM_BYTES);
     assert_eq!(report["avr_equals_host"], true);
 }
+
+/// `fuzzy-fixed` (the Rust twin the in-process simulation runs for chip
+/// vehicles) computes what the exported C computes, bit for bit, on all 2^24
+/// inputs: the C built for the host (`host_all.c`) against the twin.
+#[test]
+#[ignore = "needs a host C compiler and the AVR tools' C sources (installed by .ci/run)"]
+fn fuzzy_fixed_equals_the_exported_c_on_every_input() {
+    use scentswarm_common::VehicleParams;
+    use scentswarm_common::controller::fuzzy_c::FixedInputs;
+    use scentswarm_common::controller::{AndMethod, ExactController, FuzzyController, FuzzyFixed};
+    let dir = tempfile::tempdir().expect("temp dir");
+    scentswarm_deploy::avr::prepare(dir.path()).expect("the C files");
+    let c = scentswarm_deploy::avr::host_outputs(dir.path()).expect("the host C runs");
+    let twin = FuzzyFixed::new(&FuzzyController::new(
+        &ExactController::new(VehicleParams::default()),
+        AndMethod::Prod,
+    ))
+    .expect("the table");
+    let mut differ = Vec::new();
+    for g in 0..=255u8 {
+        for n in 0..=255u8 {
+            for r in 0..=255u8 {
+                let x = FixedInputs {
+                    goal_bearing: g,
+                    neighbour_bearing: n,
+                    neighbour_range: r,
+                };
+                let want = c[scentswarm_deploy::avr::host_index(x)];
+                let got = twin.evaluate(x);
+                if got != want && differ.len() < 10 {
+                    differ.push(format!("{x:?}: C {want:?}, twin {got:?}"));
+                }
+            }
+        }
+    }
+    assert!(
+        differ.is_empty(),
+        "fuzzy-fixed differs from the C:\n{}",
+        differ.join("\n")
+    );
+    println!("fuzzy-fixed = the exported C on all {} inputs", 1u32 << 24);
+}

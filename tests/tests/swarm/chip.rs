@@ -81,7 +81,10 @@ fn a_lockstep_run_with_one_chip_equals_sim_with_vehicle_9_on_fuzzy_fixed() {
         "vehicle 9 on the chip: trajectory.csv differs from sim with vehicle 9 on fuzzy-fixed"
     );
     // The chip's quantisation shows: the same run on the float controller differs.
-    assert!(got != sim_with_chips(&[]), "the chip's run equals the float fuzzy run");
+    assert!(
+        got != sim_with_chips(&[]),
+        "the chip's run equals the float fuzzy run"
+    );
     let scenario = std::fs::read_to_string(out.join("scenario.toml")).expect("scenario.toml");
     assert_eq!(scenario.matches("\"fuzzy-fixed\"").count(), 1, "{scenario}");
     let log = std::fs::read_to_string(out.join("logs/agent-9.log")).expect("agent-9.log");
@@ -203,7 +206,16 @@ fn a_corrupted_reply_is_caught_and_the_failsafe_stops_the_vehicle() {
     let _agents: Vec<Proc> = (0..10u32)
         .map(|id| {
             let ids = id.to_string();
-            let mut args = vec!["--run", &run, "--id", &ids, "--connect", &listen, "--avr", elf_s];
+            let mut args = vec![
+                "--run",
+                &run,
+                "--id",
+                &ids,
+                "--connect",
+                &listen,
+                "--avr",
+                elf_s,
+            ];
             if id == 9 {
                 args.extend(["--avr-corrupt-from", "10:4:2"]);
             }
@@ -236,17 +248,28 @@ fn a_corrupted_reply_is_caught_and_the_failsafe_stops_the_vehicle() {
                 chip["frame_errors"].as_u64().expect("frame_errors") >= 20,
                 "vehicle 9: {chip}"
             );
-            assert_eq!(chip["answers"], 9, "vehicle 9 answered only its first 9 Senses: {chip}");
+            assert_eq!(
+                chip["answers"], 9,
+                "vehicle 9 answered only its first 9 Senses: {chip}"
+            );
             assert!(
-                chip["last_error"].as_str().expect("an error").contains("CRC"),
+                chip["last_error"]
+                    .as_str()
+                    .expect("an error")
+                    .contains("CRC"),
                 "{chip}"
             );
-            assert!(state["counters"]["unanswered"].as_u64().expect("n") >= 10, "{state}");
+            assert!(
+                state["counters"]["unanswered"].as_u64().expect("n") >= 10,
+                "{state}"
+            );
         } else {
             assert_eq!(chip["frame_errors"], 0, "vehicle {id}: {chip}");
             assert!(chip["answers"].as_u64().expect("answers") >= 30, "{chip}");
         }
-        println!("vehicle {id}: {lo}..{hi} cycles per call live; the bench: {bench_min}..{bench_max}");
+        println!(
+            "vehicle {id}: {lo}..{hi} cycles per call live; the bench: {bench_min}..{bench_max}"
+        );
         assert!(
             bench_min <= lo && hi <= bench_max,
             "vehicle {id}: {lo}..{hi} cycles live, outside the bench's {bench_min}..{bench_max}"
