@@ -17,13 +17,12 @@
 
 use crate::args::AndArg;
 use crate::eval::{EvalArgs, EvalController, eval_csv};
-use crate::export::{c_export, write_c};
 use anyhow::{Context, bail, ensure};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use scentswarm_common::VehicleParams;
 use scentswarm_common::controller::fuzzy::RANGE_PEAKS_M;
-use scentswarm_common::controller::fuzzy_c::{FixedInputs, RANGE_STEPS_PER_M};
+use scentswarm_common::controller::fuzzy_c::{self, CExport, FixedInputs, RANGE_STEPS_PER_M};
 use scentswarm_common::controller::{AndMethod, ExactController, FuzzyController};
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -143,6 +142,25 @@ impl AvrReport {
         }
         f
     }
+}
+
+/// The default controller as fixed-point C.
+pub fn c_export() -> anyhow::Result<CExport> {
+    let params = VehicleParams::default();
+    let fuzzy = FuzzyController::new(&ExactController::new(params), AndMethod::Prod);
+    Ok(fuzzy_c::to_c(&fuzzy, params.v_max_m_s)?)
+}
+
+/// Writes the C header and source into `dir` (created if missing); returns their paths.
+pub fn write_c(c: &CExport, dir: &Path) -> anyhow::Result<[PathBuf; 2]> {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create the directory {}", dir.display()))?;
+    let header = dir.join(fuzzy_c::HEADER_FILE);
+    let source = dir.join(fuzzy_c::SOURCE_FILE);
+    for (path, text) in [(&header, &c.header), (&source, &c.source)] {
+        std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok([header, source])
 }
 
 /// Runs a tool, failing with a sentence that names it (and how to install it) if it

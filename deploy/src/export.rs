@@ -3,15 +3,16 @@
 //! MCAP for Foxglove, Lichtblick and Rerun.
 
 use crate::args::AndArg;
+use crate::avr::write_c;
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use scentswarm_common::VehicleParams;
-use scentswarm_common::controller::fuzzy_c::{self, CExport};
+use scentswarm_common::controller::fuzzy_c;
 use scentswarm_common::controller::fuzzy_export::{to_fis, to_fll};
 use scentswarm_common::controller::{AndMethod, ExactController, FuzzyController};
 use scentswarm_world::mcap::{Compression, MCAP_FILE, export as export_mcap};
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Export formats.
@@ -79,24 +80,6 @@ fn controller(and: AndMethod) -> (FuzzyController, VehicleParams) {
         FuzzyController::new(&ExactController::new(params), and),
         params,
     )
-}
-
-/// The default controller as fixed-point C.
-pub fn c_export() -> anyhow::Result<CExport> {
-    let (fuzzy, params) = controller(AndMethod::Prod);
-    Ok(fuzzy_c::to_c(&fuzzy, params.v_max_m_s)?)
-}
-
-/// Writes the C header and source into `dir` (created if missing); returns their paths.
-pub fn write_c(c: &CExport, dir: &Path) -> anyhow::Result<[PathBuf; 2]> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create the directory {}", dir.display()))?;
-    let header = dir.join(fuzzy_c::HEADER_FILE);
-    let source = dir.join(fuzzy_c::SOURCE_FILE);
-    for (path, text) in [(&header, &c.header), (&source, &c.source)] {
-        std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
-    }
-    Ok([header, source])
 }
 
 /// `export --format mcap RUNDIR`.

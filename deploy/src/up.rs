@@ -493,6 +493,18 @@ fn header(a: &UpArgs, plan: &Plan, agents: usize) {
             f.client_config(Identity::Operator).display()
         );
     }
+    if let Some((ids, fw)) = &plan.avr {
+        let ids: Vec<String> = ids.iter().map(ToString::to_string).collect();
+        eprintln!(
+            "on simulated ATmega328P chips (fuzzy-fixed, serial link at {} baud): vehicles {}; firmware {} \
+             ({} B of flash, {} B of RAM)",
+            scentswarm_common::serial::BAUD,
+            ids.join(", "),
+            fw.elf.display(),
+            fw.flash_bytes(),
+            fw.ram_bytes()
+        );
+    }
 }
 
 /// Watches the run until the world exits or the shutdown signal comes: restarts

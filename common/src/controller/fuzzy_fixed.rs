@@ -172,8 +172,10 @@ mod tests {
                     };
                     let w = fuzzy.consequent(usize::from(i), usize::from(j), l);
                     let u = f.evaluate(x);
-                    assert!((f64::from(u[0]) - w.left * 1000.0).abs() <= 0.5 + 1e-9);
-                    assert!((f64::from(u[1]) - w.right * 1000.0).abs() <= 0.5 + 1e-9);
+                    // The table's 1/16 mm/s, then whole mm/s out.
+                    let bound = 0.5 + 1.0 / 32.0 + 1e-9;
+                    assert!((f64::from(u[0]) - w.left * 1000.0).abs() <= bound, "{x:?}");
+                    assert!((f64::from(u[1]) - w.right * 1000.0).abs() <= bound, "{x:?}");
                 }
             }
         }

@@ -221,6 +221,41 @@ impl ControlLaw {
     }
 }
 
+/// A simulated microcontroller's link and timing, as its agent counts them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ChipReport {
+    /// The part, such as `atmega328p`.
+    pub mcu: String,
+    /// Its clock, Hz.
+    pub clock_hz: u64,
+    /// Its serial link's baud rate.
+    pub baud: u32,
+    /// The firmware it runs (path of the ELF file).
+    pub firmware: String,
+    /// Replies that passed every check (start byte, CRC, sequence, status).
+    pub answers: u64,
+    /// Replies that failed one: corrupted or refused frames.
+    pub frame_errors: u64,
+    /// Requests the chip did not answer in time (200 000 cycles).
+    pub timeouts: u64,
+    /// Requests sent again after a frame error or a timeout.
+    pub retries: u64,
+    /// The controller call's cycles in the last good answer (the firmware's
+    /// marks around `ss_fuzzy`, as `scentswarm bench avr` counts them).
+    pub cycles_last: u64,
+    /// Fewest cycles of a call so far.
+    pub cycles_min: u64,
+    /// Most cycles of a call so far.
+    pub cycles_max: u64,
+    /// The last round trip on the serial link: first request byte in to the
+    /// last reply byte out, µs of the chip's time.
+    pub uart_us_last: f64,
+    /// The longest round trip so far, µs.
+    pub uart_us_max: f64,
+    /// What was wrong with the last bad reply, if any.
+    pub last_error: Option<String>,
+}
+
 /// A vehicle's controller as an agent runs it: this sample's measurement in,
 /// wheel speeds (m/s) out, keeping whatever state it needs from one sample to
 /// the next. The three built-in controllers are [`BuiltIn`]; a user's own is
@@ -243,7 +278,7 @@ pub trait Controller: Send {
     }
 
     /// The chip it runs on, if any (shown in the agent's state).
-    fn chip(&self) -> Option<crate::protocol::ChipReport> {
+    fn chip(&self) -> Option<ChipReport> {
         None
     }
 }
@@ -258,7 +293,7 @@ impl<C: Controller + ?Sized> Controller for Box<C> {
     fn filter(&self) -> Option<&KalmanFilter> {
         (**self).filter()
     }
-    fn chip(&self) -> Option<crate::protocol::ChipReport> {
+    fn chip(&self) -> Option<ChipReport> {
         (**self).chip()
     }
 }

@@ -15,8 +15,9 @@ mod gate;
 mod responder;
 mod world;
 
+pub use crate::controller::ChipReport;
 pub use crate::spawn::SpawnRecord;
-pub use agent::{AgentCounters, AgentState, ChipReport, CmdReport, EkfState, SenseReport};
+pub use agent::{AgentCounters, AgentState, CmdReport, EkfState, SenseReport};
 pub use faults::{FaultEntry, FaultList, FaultProfile, ProfileError};
 pub use frame::{Close, Frame, FrameMetrics, FrameVehicle, Scene, VehicleStatus, near_miss_m};
 pub use gate::{Freshness, TickGate};
