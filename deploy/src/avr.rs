@@ -292,20 +292,11 @@ pub fn reference_mm_s(fuzzy: &FuzzyController, x: FixedInputs) -> [f64; 2] {
 pub fn host_max_error(outputs: &[[i16; 2]]) -> f64 {
     let fuzzy = float_controller();
     let mut worst = 0.0f64;
-    for g in 0..=255u8 {
-        for n in 0..=255u8 {
-            for r in 0..=255u8 {
-                let x = FixedInputs {
-                    goal_bearing: g,
-                    neighbour_bearing: n,
-                    neighbour_range: r,
-                };
-                let want = reference_mm_s(&fuzzy, x);
-                let got = outputs[host_index(x)];
-                for w in 0..2 {
-                    worst = worst.max((f64::from(got[w]) - want[w]).abs());
-                }
-            }
+    for x in FixedInputs::all() {
+        let want = reference_mm_s(&fuzzy, x);
+        let got = outputs[host_index(x)];
+        for w in 0..2 {
+            worst = worst.max((f64::from(got[w]) - want[w]).abs());
         }
     }
     worst

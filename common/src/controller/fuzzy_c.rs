@@ -90,6 +90,16 @@ pub struct FixedInputs {
 }
 
 impl FixedInputs {
+    /// All 2^24 inputs: goal bearing, then neighbour bearing, then range
+    /// (fastest), each 0..=255; the order of the host harness's output.
+    pub fn all() -> impl Iterator<Item = FixedInputs> {
+        (0..1u32 << 24).map(|k| FixedInputs {
+            goal_bearing: (k >> 16) as u8,
+            neighbour_bearing: (k >> 8) as u8,
+            neighbour_range: k as u8,
+        })
+    }
+
     /// Goal bearing in degrees.
     pub fn goal_bearing_deg(&self) -> f64 {
         binary_angle_deg(self.goal_bearing)

@@ -36,6 +36,13 @@ impl FuzzyFixed {
         })
     }
 
+    /// The controller for these vehicle parameters (the C export's, with the
+    /// defaults).
+    pub fn for_params(params: crate::params::VehicleParams) -> Result<Self, CExportError> {
+        let exact = super::ExactController::new(params);
+        Self::new(&FuzzyController::new(&exact, super::AndMethod::Prod))
+    }
+
     /// The table it computes with (the one the C export prints).
     pub fn table(&self) -> &FixedTable {
         &self.table
@@ -148,11 +155,7 @@ mod tests {
     use crate::sensing::NeighbourContact;
 
     fn twin() -> FuzzyFixed {
-        let fuzzy = FuzzyController::new(
-            &ExactController::new(VehicleParams::default()),
-            AndMethod::Prod,
-        );
-        FuzzyFixed::new(&fuzzy).expect("the default table fits")
+        FuzzyFixed::for_params(VehicleParams::default()).expect("the default table fits")
     }
 
     #[test]

@@ -99,31 +99,18 @@ fn avr_outputs_match_scentswarm_eval_within_bars() {
 #[ignore = "needs a host C compiler and the AVR tools' C sources (installed by .ci/run)"]
 fn fuzzy_fixed_equals_the_exported_c_on_every_input() {
     use scentswarm_common::VehicleParams;
+    use scentswarm_common::controller::FuzzyFixed;
     use scentswarm_common::controller::fuzzy_c::FixedInputs;
-    use scentswarm_common::controller::{AndMethod, ExactController, FuzzyController, FuzzyFixed};
     let dir = tempfile::tempdir().expect("temp dir");
     scentswarm_deploy::avr::prepare(dir.path()).expect("the C files");
     let c = scentswarm_deploy::avr::host_outputs(dir.path()).expect("the host C runs");
-    let twin = FuzzyFixed::new(&FuzzyController::new(
-        &ExactController::new(VehicleParams::default()),
-        AndMethod::Prod,
-    ))
-    .expect("the table");
+    let twin = FuzzyFixed::for_params(VehicleParams::default()).expect("the table");
     let mut differ = Vec::new();
-    for g in 0..=255u8 {
-        for n in 0..=255u8 {
-            for r in 0..=255u8 {
-                let x = FixedInputs {
-                    goal_bearing: g,
-                    neighbour_bearing: n,
-                    neighbour_range: r,
-                };
-                let want = c[scentswarm_deploy::avr::host_index(x)];
-                let got = twin.evaluate(x);
-                if got != want && differ.len() < 10 {
-                    differ.push(format!("{x:?}: C {want:?}, twin {got:?}"));
-                }
-            }
+    for x in FixedInputs::all() {
+        let want = c[scentswarm_deploy::avr::host_index(x)];
+        let got = twin.evaluate(x);
+        if got != want && differ.len() < 10 {
+            differ.push(format!("{x:?}: C {want:?}, twin {got:?}"));
         }
     }
     assert!(

@@ -7,9 +7,7 @@
 
 use crate::support::{Proc, bin, free_port, run_name, wait_for};
 use scentswarm_common::controller::fuzzy_c::FixedInputs;
-use scentswarm_common::controller::{
-    AndMethod, ControllerKind, ExactController, FuzzyController, FuzzyFixed,
-};
+use scentswarm_common::controller::{ControllerKind, FuzzyFixed};
 use scentswarm_common::scenario::builtin;
 use scentswarm_common::{Measurement, NeighbourContact, VehicleParams};
 use scentswarm_world::Simulation;
@@ -279,11 +277,7 @@ fn a_corrupted_reply_is_caught_and_the_failsafe_stops_the_vehicle() {
     assert!(st.success(), "world: {st}");
 
     let csv = std::fs::read_to_string(out.join("trajectory.csv")).expect("trajectory.csv");
-    let twin = FuzzyFixed::new(&FuzzyController::new(
-        &ExactController::new(VehicleParams::default()),
-        AndMethod::Prod,
-    ))
-    .expect("the table");
+    let twin = FuzzyFixed::for_params(VehicleParams::default()).expect("the table");
     let mut last = [0.0; 2];
     let mut lost_in_a_row = 0;
     let mut stopped = false;
