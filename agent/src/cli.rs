@@ -83,19 +83,44 @@ pub fn run<C: Controller>(
             open_timeout: (args.connect_timeout_s > 0)
                 .then(|| std::time::Duration::from_secs(args.connect_timeout_s)),
         };
-        let session = session::open_client(&opts).await?;
+        let mut session = session::open_client(&opts).await?;
         let o = AgentOptions {
             run: args.run.clone(),
             id: VehicleId(args.id),
             implementation: implementation.to_string(),
         };
         let r = match mode {
-            Mode::Drive(make) => node::run(o, session.clone(), shutdown_signal(), make).await,
+            Mode::Drive(make) => drive(o, &mut session, &opts, make).await,
             Mode::Echo => node::echo(o, session.clone(), shutdown_signal()).await,
         };
         let _ = session.close().await;
         r
     })
+}
+
+/// Drives the vehicle until shutdown; a session gone deaf (the world ticks on,
+/// nothing reaches the agent) is closed and a new one opened, keeping the
+/// controller and its state.
+async fn drive<C: Controller>(
+    o: AgentOptions,
+    session: &mut zenoh::Session,
+    opts: &ClientOptions,
+    make: impl FnOnce(&SpawnRecord) -> anyhow::Result<C>,
+) -> anyhow::Result<()> {
+    let shutdown = shutdown_signal();
+    tokio::pin!(shutdown);
+    let Some(mut agent) = node::Agent::start(o, session, &mut shutdown, make).await? else {
+        return Ok(());
+    };
+    while agent.drive(session, &mut shutdown).await? == node::Ended::Deaf {
+        let _ = session.close().await;
+        *session = tokio::select! {
+            s = session::open_client(opts) => s?,
+            () = &mut shutdown => break,
+        };
+    }
+    agent.stop();
+    Ok(())
 }
 
 /// The whole `main` of a user's agent binary: parses [`AgentArgs`], drives the

@@ -6,7 +6,9 @@
 use crate::state::ekf_of;
 use scentswarm_common::controller::{BuiltIn, Controller};
 use scentswarm_common::keys::{self, RunName};
-use scentswarm_common::protocol::{AgentState, CmdReport, Received, Responder, SenseReport};
+use scentswarm_common::protocol::{
+    AgentState, CmdReport, Phase, Received, Responder, SenseReport, WorldState,
+};
 use scentswarm_common::scenario::VehicleId;
 use scentswarm_common::spawn::SpawnRecord;
 use std::future::Future;
@@ -132,8 +134,257 @@ async fn serve_state(
         .map_err(|e| anyhow::anyhow!("declare {key}: {e}"))
 }
 
+/// How long an agent that has heard a Sense may hear none before it asks the
+/// world whether it is still being spoken to.
+const DEAF_AFTER: Duration = Duration::from_secs(5);
+/// Senses the world may publish to the vehicle, unheard, over one second of
+/// questions, before the agent counts itself deaf.
+const DEAF_TICKS: u64 = 3;
+
+/// Why [`Agent::drive`] returned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ended {
+    /// Shutdown.
+    Stopped,
+    /// The world goes on publishing Senses to the vehicle (or nothing answers
+    /// over a connected router) but none has reached this agent for
+    /// [`DEAF_AFTER`]: its session no longer delivers, and the caller should
+    /// open a new one.
+    Deaf,
+}
+
+/// A running agent: its controller and state, kept across sessions.
+pub struct Agent<C> {
+    o: AgentOptions,
+    controller: C,
+    state: Arc<Mutex<AgentState>>,
+    responder: Responder,
+}
+
+/// Whether the agent's session still delivers: after [`DEAF_AFTER`] without a
+/// Sense, it asks the world each second how many Senses it has published to
+/// this vehicle. Senses the world's own fault layer drops are not published,
+/// so a partition set with `scentswarm fault` never counts; a world that goes
+/// on publishing [`DEAF_TICKS`] more that never arrive, or two questions in a
+/// row unanswered over a connected router, mean the session has gone deaf.
+#[derive(Debug, Default)]
+struct DeafWatch {
+    heard: Option<(std::time::Instant, u64)>,
+    sent_then: Option<u64>,
+    unanswered: u32,
+}
+
+impl DeafWatch {
+    fn heard(&mut self, tick: u64) {
+        *self = Self {
+            heard: Some((std::time::Instant::now(), tick)),
+            ..Self::default()
+        };
+    }
+
+    /// True when the session has gone deaf.
+    async fn check(&mut self, session: &zenoh::Session, o: &AgentOptions) -> bool {
+        let Some((at, _)) = self.heard else {
+            return false; // nothing heard yet: the run has not started
+        };
+        if at.elapsed() < DEAF_AFTER {
+            return false;
+        }
+        let key = keys::world_state(&o.run);
+        let answer =
+            scentswarm_net::query::get_one::<WorldState>(session, &key, Duration::from_secs(2))
+                .await
+                .ok()
+                .flatten()
+                .map(|w| {
+                    let sent = w
+                        .vehicles
+                        .iter()
+                        .find(|v| v.pose.id == o.id.0)
+                        .map(|v| v.link.sense_sent);
+                    (w.phase, sent)
+                });
+        let routers = if answer.is_none() {
+            session.info().routers_zid().await.count()
+        } else {
+            0
+        };
+        self.judge(answer, routers)
+    }
+
+    /// The decision, given the world's answer (its phase and the Senses it
+    /// published to this vehicle) or none, and the routers connected.
+    fn judge(&mut self, answer: Option<(Phase, Option<u64>)>, routers: usize) -> bool {
+        match answer {
+            Some((phase, sent)) => {
+                self.unanswered = 0;
+                match (phase, sent, self.sent_then) {
+                    (Phase::Running, Some(now), Some(then)) => now >= then + DEAF_TICKS,
+                    (Phase::Running, Some(now), None) => {
+                        self.sent_then = Some(now);
+                        false
+                    }
+                    _ => false,
+                }
+            }
+            None => {
+                // No answer: deaf if a router is there to answer through.
+                self.unanswered = if routers > 0 { self.unanswered + 1 } else { 0 };
+                self.unanswered >= 2
+            }
+        }
+    }
+}
+
+impl<C: Controller> Agent<C> {
+    /// Fetches the spawn record and builds the controller; `None` if `shutdown`
+    /// comes first.
+    pub async fn start(
+        o: AgentOptions,
+        session: &zenoh::Session,
+        shutdown: &mut std::pin::Pin<&mut impl Future<Output = ()>>,
+        make: impl FnOnce(&SpawnRecord) -> anyhow::Result<C>,
+    ) -> anyhow::Result<Option<Self>> {
+        let spawn = tokio::select! {
+            r = fetch_spawn(session, &o) => r?,
+            () = shutdown.as_mut() => return Ok(None),
+        };
+        let controller = make(&spawn)?;
+        tracing::info!(
+            "vehicle {} runs {} (the spawn record's controller: {})",
+            o.id,
+            o.implementation,
+            spawn.controller
+        );
+        let state = Arc::new(Mutex::new(AgentState {
+            run: o.run.to_string(),
+            id: o.id.0,
+            controller: spawn.controller,
+            implementation: o.implementation.clone(),
+            last_sense: None,
+            last_cmd: None,
+            ekf: ekf_of(&controller),
+            counters: Default::default(),
+            chip: controller.chip(),
+        }));
+        let responder = Responder::new(o.id);
+        Ok(Some(Self {
+            o,
+            controller,
+            state,
+            responder,
+        }))
+    }
+
+    /// Serves the vehicle on `session` until `shutdown`, or until the session
+    /// has gone deaf ([`Ended::Deaf`]).
+    pub async fn drive(
+        &mut self,
+        session: &zenoh::Session,
+        shutdown: &mut std::pin::Pin<&mut impl Future<Output = ()>>,
+    ) -> anyhow::Result<Ended> {
+        let _queryable = serve_state(session, &self.o, &self.state).await?;
+        let link = declare_link(session, &self.o).await?;
+        let mut watch = tokio::time::interval(Duration::from_secs(1));
+        let mut deaf = DeafWatch::default();
+        loop {
+            let sample = tokio::select! {
+                s = link.subscriber.recv_async() => match s {
+                    Ok(s) => s,
+                    Err(_) => return Ok(Ended::Stopped),
+                },
+                () = shutdown.as_mut() => return Ok(Ended::Stopped),
+                _ = watch.tick() => {
+                    if deaf.check(session, &self.o).await {
+                        let (at, tick) = deaf.heard.unwrap_or((std::time::Instant::now(), 0));
+                        tracing::warn!(
+                            "vehicle {}: no Sense for {:.0} s since tick {tick}, while the world goes on \
+                             publishing them: its session delivers nothing, so it opens a new one",
+                            self.o.id,
+                            at.elapsed().as_secs_f64()
+                        );
+                        return Ok(Ended::Deaf);
+                    }
+                    continue;
+                }
+            };
+            let bytes = sample.payload().to_bytes();
+            if let Some(reply) = self.take(&bytes) {
+                deaf.heard(reply.1);
+                if let Some(b) = reply.0
+                    && let Err(e) = link.publisher.put(b).await
+                {
+                    tracing::warn!("publish {}: {e}", link.cmd_key);
+                }
+            }
+        }
+    }
+
+    /// One Sense's bytes: what to send (if anything) and its tick, or `None`
+    /// for a message dropped unread.
+    fn take(&mut self, bytes: &[u8]) -> Option<(Option<Vec<u8>>, u64)> {
+        let (reply, fresh) = match self.responder.receive(bytes) {
+            Received::Fresh { sense, measurement } => {
+                match self.controller.try_command(&measurement) {
+                    Some(u) => (Some(self.responder.answer(&sense, u).to_vec()), sense),
+                    None => {
+                        // No answer to vouch for: nothing is sent, the world's
+                        // failsafe acts.
+                        self.responder.unanswered();
+                        (None, sense)
+                    }
+                }
+            }
+            // Asked again for the tick last answered: the same answer again.
+            Received::Repeat(b) => {
+                let b = b.to_vec();
+                self.state
+                    .lock()
+                    .unwrap_or_else(PoisonError::into_inner)
+                    .counters = self.responder.counters();
+                let tick = self.responder.last_cmd().map_or(0, |c| c.tick);
+                return Some((Some(b), tick));
+            }
+            Received::Dropped => {
+                self.state
+                    .lock()
+                    .unwrap_or_else(PoisonError::into_inner)
+                    .counters = self.responder.counters();
+                return None;
+            }
+        };
+        let mut st = self.state.lock().unwrap_or_else(PoisonError::into_inner);
+        st.counters = self.responder.counters();
+        st.last_sense = Some(SenseReport::from(&fresh));
+        st.last_cmd = self.responder.last_cmd().map(CmdReport::from);
+        st.ekf = ekf_of(&self.controller);
+        st.chip = self.controller.chip();
+        Some((reply, fresh.tick))
+    }
+
+    /// Logs what the chip counted, if there is one; then that the vehicle stops.
+    pub fn stop(&self) {
+        if let Some(c) = self.controller.chip() {
+            tracing::info!(
+                "vehicle {}'s chip: {} answers, {} frame errors, {} timeouts, {} retries; {}–{} cycles a call; \
+                 the serial link at most {:.0} µs",
+                self.o.id,
+                c.answers,
+                c.frame_errors,
+                c.timeouts,
+                c.retries,
+                c.cycles_min,
+                c.cycles_max,
+                c.uart_us_max
+            );
+        }
+        tracing::info!("vehicle {} stops", self.o.id);
+    }
+}
+
 /// Runs the agent with the controller `make` builds from the spawn record,
-/// until `shutdown` resolves.
+/// until `shutdown` resolves. A session gone deaf is given its declarations
+/// again (the `agent` binary opens a new session instead: [`crate::cli::run`]).
 pub async fn run<C: Controller>(
     o: AgentOptions,
     session: zenoh::Session,
@@ -141,91 +392,11 @@ pub async fn run<C: Controller>(
     make: impl FnOnce(&SpawnRecord) -> anyhow::Result<C>,
 ) -> anyhow::Result<()> {
     tokio::pin!(shutdown);
-    let spawn = tokio::select! {
-        r = fetch_spawn(&session, &o) => r?,
-        () = &mut shutdown => return Ok(()),
+    let Some(mut agent) = Agent::start(o, &session, &mut shutdown, make).await? else {
+        return Ok(());
     };
-    let mut controller = make(&spawn)?;
-    tracing::info!(
-        "vehicle {} runs {} (the spawn record's controller: {})",
-        o.id,
-        o.implementation,
-        spawn.controller
-    );
-    let state = Arc::new(Mutex::new(AgentState {
-        run: o.run.to_string(),
-        id: o.id.0,
-        controller: spawn.controller,
-        implementation: o.implementation.clone(),
-        last_sense: None,
-        last_cmd: None,
-        ekf: ekf_of(&controller),
-        counters: Default::default(),
-        chip: controller.chip(),
-    }));
-    let _queryable = serve_state(&session, &o, &state).await?;
-    let link = declare_link(&session, &o).await?;
-    let mut responder = Responder::new(o.id);
-    loop {
-        let sample = tokio::select! {
-            s = link.subscriber.recv_async() => match s {
-                Ok(s) => s,
-                Err(_) => break,
-            },
-            () = &mut shutdown => break,
-        };
-        let bytes = sample.payload().to_bytes();
-        let (reply, fresh) = match responder.receive(&bytes) {
-            Received::Fresh { sense, measurement } => match controller.try_command(&measurement) {
-                Some(u) => (responder.answer(&sense, u).to_vec(), Some(sense)),
-                None => {
-                    // No answer to vouch for: nothing is sent, the world's
-                    // failsafe acts.
-                    responder.unanswered();
-                    let mut st = state.lock().unwrap_or_else(PoisonError::into_inner);
-                    st.counters = responder.counters();
-                    st.last_sense = Some(SenseReport::from(&sense));
-                    st.chip = controller.chip();
-                    continue;
-                }
-            },
-            // Asked again for the tick last answered: the same answer again.
-            Received::Repeat(b) => (b.to_vec(), None),
-            Received::Dropped => {
-                state
-                    .lock()
-                    .unwrap_or_else(PoisonError::into_inner)
-                    .counters = responder.counters();
-                continue;
-            }
-        };
-        if let Err(e) = link.publisher.put(reply).await {
-            tracing::warn!("publish {}: {e}", link.cmd_key);
-        }
-        let mut st = state.lock().unwrap_or_else(PoisonError::into_inner);
-        st.counters = responder.counters();
-        if let Some(sense) = fresh {
-            st.last_sense = Some(SenseReport::from(&sense));
-            st.last_cmd = responder.last_cmd().map(CmdReport::from);
-            st.ekf = ekf_of(&controller);
-            st.chip = controller.chip();
-        }
-    }
-    if let Some(c) = controller.chip() {
-        tracing::info!(
-            "vehicle {}'s chip: {} answers, {} frame errors, {} timeouts, {} retries; {}–{} cycles a call; \
-             the serial link at most {:.0} µs",
-            o.id,
-            c.answers,
-            c.frame_errors,
-            c.timeouts,
-            c.retries,
-            c.cycles_min,
-            c.cycles_max,
-            c.uart_us_max
-        );
-    }
-    tracing::info!("vehicle {} stops", o.id);
+    while agent.drive(&session, &mut shutdown).await? == Ended::Deaf {}
+    agent.stop();
     Ok(())
 }
 
@@ -253,4 +424,34 @@ pub async fn echo(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn deaf_only_when_the_world_publishes_what_never_arrives() {
+        let mut w = DeafWatch::default();
+        w.heard(7);
+        // The world publishes nothing to it (a partition, a pause): never deaf.
+        for _ in 0..10 {
+            assert!(!w.judge(Some((Phase::Running, Some(8))), 1));
+        }
+        // It publishes two more, then a third: deaf.
+        assert!(!w.judge(Some((Phase::Running, Some(10))), 1));
+        assert!(w.judge(Some((Phase::Running, Some(11))), 1));
+        // A finished or waiting world is not talking to it.
+        let mut w = DeafWatch::default();
+        assert!(!w.judge(Some((Phase::Finished, Some(8))), 1));
+        assert!(!w.judge(Some((Phase::Finished, Some(80))), 1));
+        // No answer: deaf on the second one if a router is connected, never without.
+        let mut w = DeafWatch::default();
+        assert!(!w.judge(None, 0) && !w.judge(None, 0) && !w.judge(None, 0));
+        assert!(!w.judge(None, 1));
+        assert!(w.judge(None, 1));
+        // Hearing anything starts over.
+        w.heard(9);
+        assert!(!w.judge(None, 1));
+    }
 }
