@@ -297,9 +297,14 @@ impl<C: Controller> Agent<C> {
                 _ = watch.tick() => {
                     if deaf.check(session, &self.o).await {
                         let (at, tick) = deaf.heard.unwrap_or((std::time::Instant::now(), 0));
+                        let why = if deaf.unanswered > 0 {
+                            "nothing answers its questions to the world, though a router is connected"
+                        } else {
+                            "the world goes on publishing them"
+                        };
                         tracing::warn!(
-                            "vehicle {}: no Sense for {:.0} s since tick {tick}, while the world goes on \
-                             publishing them: its session delivers nothing, so it opens a new one",
+                            "vehicle {}: no Sense for {:.0} s since tick {tick}, and {why}: its session \
+                             delivers nothing, so it opens a new one",
                             self.o.id,
                             at.elapsed().as_secs_f64()
                         );

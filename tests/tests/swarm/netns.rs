@@ -112,6 +112,59 @@ impl Drop for Namespaces {
     }
 }
 
+/// The test's directory: removed when the test passes; kept when it fails,
+/// with its path and the tail of every log in `netns/` printed (the world's and
+/// each agent's, from every `netns*` state directory), so a failure in CI can
+/// be read afterwards.
+struct Kept(Option<tempfile::TempDir>);
+
+impl Kept {
+    fn new() -> Self {
+        Self(Some(tempfile::tempdir().expect("tmp")))
+    }
+
+    fn path(&self) -> &Path {
+        self.0.as_ref().expect("the directory").path()
+    }
+}
+
+impl Drop for Kept {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            return;
+        }
+        let Some(dir) = self.0.take() else { return };
+        let path = dir.keep();
+        eprintln!(
+            "the test failed; its logs and run directory are kept in {}",
+            path.display()
+        );
+        let entries = |d: &Path| -> Vec<PathBuf> {
+            std::fs::read_dir(d)
+                .map(|d| d.filter_map(|e| e.ok().map(|e| e.path())).collect())
+                .unwrap_or_default()
+        };
+        let mut logs: Vec<PathBuf> = entries(&path)
+            .into_iter()
+            .filter(|d| {
+                d.file_name()
+                    .is_some_and(|n| n.to_string_lossy().starts_with("netns"))
+            })
+            .flat_map(|d| entries(&d))
+            .filter(|p| p.extension().is_some_and(|e| e == "log"))
+            .collect();
+        logs.sort();
+        for log in logs {
+            let text = std::fs::read_to_string(&log).unwrap_or_default();
+            let tail: Vec<&str> = text.lines().rev().take(15).collect();
+            eprintln!("--- {} (last {} lines)", log.display(), tail.len());
+            for l in tail.iter().rev() {
+                eprintln!("{l}");
+            }
+        }
+    }
+}
+
 fn sleep_s(s: f64) {
     std::thread::sleep(Duration::from_secs_f64(s));
 }
@@ -119,7 +172,7 @@ fn sleep_s(s: f64) {
 #[test]
 #[ignore = "needs root, iproute2, nftables and release binaries (run by .ci/run)"]
 fn a_swarm_across_namespaces_survives_loss_and_a_cut() {
-    let dir = tempfile::tempdir().expect("tmp");
+    let dir = Kept::new();
     let state = dir.path().join("netns");
     let out = dir.path().join("run");
     let run = run_name("ns");
@@ -182,7 +235,7 @@ fn a_swarm_across_namespaces_survives_loss_and_a_cut() {
 #[test]
 #[ignore = "needs root, iproute2, nftables and release binaries (run by .ci/run)"]
 fn tcp_turns_loss_into_latency_and_udp_keeps_it_loss() {
-    let dir = tempfile::tempdir().expect("tmp");
+    let dir = Kept::new();
     println!(
         "20% of packets dropped each way on every link; lockstep, 80 samples, deadline 500 ms, 4 agents"
     );
