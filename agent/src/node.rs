@@ -148,7 +148,7 @@ pub enum Ended {
     Stopped,
     /// The world goes on publishing Senses to the vehicle (or nothing answers
     /// over a connected router) but none has reached this agent for
-    /// [`DEAF_AFTER`]: its session no longer delivers, and the caller should
+    /// 5 s: its session no longer delivers, and the caller should
     /// open a new one.
     Deaf,
 }

@@ -139,7 +139,7 @@ pub(crate) fn range_peaks() -> [u8; 3] {
 }
 
 /// The rule table as the C function holds it: each consequent in 1/16 mm/s
-/// plus [`TABLE_BIAS`], indexed `[goal term][neighbour term][range term][wheel]`
+/// plus a bias of 8192 (512 mm/s), indexed `[goal term][neighbour term][range term][wheel]`
 /// over Forward1, Left, Behind, Right (Forward2 wraps to Forward1), and the Q16
 /// range weights. [`to_c`] prints it; [`super::fuzzy_fixed`] computes with it.
 #[derive(Debug, Clone, PartialEq, Eq)]
