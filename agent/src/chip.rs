@@ -302,16 +302,7 @@ impl ChipController {
             clock_hz: CLOCK_HZ,
             baud: BAUD,
             firmware: o.firmware.display().to_string(),
-            answers: 0,
-            frame_errors: 0,
-            timeouts: 0,
-            retries: 0,
-            cycles_last: 0,
-            cycles_min: 0,
-            cycles_max: 0,
-            uart_us_last: 0.0,
-            uart_us_max: 0.0,
-            last_error: None,
+            ..ChipReport::default()
         };
         Ok(Self {
             chip,

@@ -326,45 +326,38 @@ impl<C: Controller> Agent<C> {
     }
 
     /// One Sense's bytes: what to send (if anything) and its tick, or `None`
-    /// for a message dropped unread.
+    /// for a message dropped unread. The agent's state is kept up to date.
     fn take(&mut self, bytes: &[u8]) -> Option<(Option<Vec<u8>>, u64)> {
-        let (reply, fresh) = match self.responder.receive(bytes) {
+        let (out, fresh) = match self.responder.receive(bytes) {
             Received::Fresh { sense, measurement } => {
-                match self.controller.try_command(&measurement) {
-                    Some(u) => (Some(self.responder.answer(&sense, u).to_vec()), sense),
+                let reply = match self.controller.try_command(&measurement) {
+                    Some(u) => Some(self.responder.answer(&sense, u).to_vec()),
+                    // No answer to vouch for: nothing is sent, the world's
+                    // failsafe acts.
                     None => {
-                        // No answer to vouch for: nothing is sent, the world's
-                        // failsafe acts.
                         self.responder.unanswered();
-                        (None, sense)
+                        None
                     }
-                }
+                };
+                (Some((reply, sense.tick)), Some(sense))
             }
             // Asked again for the tick last answered: the same answer again.
             Received::Repeat(b) => {
                 let b = b.to_vec();
-                self.state
-                    .lock()
-                    .unwrap_or_else(PoisonError::into_inner)
-                    .counters = self.responder.counters();
                 let tick = self.responder.last_cmd().map_or(0, |c| c.tick);
-                return Some((Some(b), tick));
+                (Some((Some(b), tick)), None)
             }
-            Received::Dropped => {
-                self.state
-                    .lock()
-                    .unwrap_or_else(PoisonError::into_inner)
-                    .counters = self.responder.counters();
-                return None;
-            }
+            Received::Dropped => (None, None),
         };
         let mut st = self.state.lock().unwrap_or_else(PoisonError::into_inner);
         st.counters = self.responder.counters();
-        st.last_sense = Some(SenseReport::from(&fresh));
-        st.last_cmd = self.responder.last_cmd().map(CmdReport::from);
-        st.ekf = ekf_of(&self.controller);
-        st.chip = self.controller.chip();
-        Some((reply, fresh.tick))
+        if let Some(sense) = fresh {
+            st.last_sense = Some(SenseReport::from(&sense));
+            st.last_cmd = self.responder.last_cmd().map(CmdReport::from);
+            st.ekf = ekf_of(&self.controller);
+            st.chip = self.controller.chip();
+        }
+        out
     }
 
     /// Logs what the chip counted, if there is one; then that the vehicle stops.

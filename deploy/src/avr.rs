@@ -146,9 +146,10 @@ impl AvrReport {
 
 /// The default controller as fixed-point C.
 pub fn c_export() -> anyhow::Result<CExport> {
-    let params = VehicleParams::default();
-    let fuzzy = FuzzyController::new(&ExactController::new(params), AndMethod::Prod);
-    Ok(fuzzy_c::to_c(&fuzzy, params.v_max_m_s)?)
+    Ok(fuzzy_c::to_c(
+        &float_controller(),
+        VehicleParams::default().v_max_m_s,
+    )?)
 }
 
 /// Writes the C header and source into `dir` (created if missing); returns their paths.

@@ -222,7 +222,7 @@ impl ControlLaw {
 }
 
 /// A simulated microcontroller's link and timing, as its agent counts them.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct ChipReport {
     /// The part, such as `atmega328p`.
     pub mcu: String,

@@ -181,7 +181,7 @@ impl Scenario {
     /// A vehicle on `fuzzy-fixed` needs parameters whose wheel speeds fit the
     /// fixed-point table (|u| < 512 mm/s).
     pub fn check_fuzzy_fixed(&self) -> Result<(), String> {
-        use crate::controller::{ControllerKind, ExactController, FuzzyController, FuzzyFixed};
+        use crate::controller::{ControllerKind, FuzzyFixed};
         let Some(v) = self
             .vehicles
             .iter()
@@ -189,8 +189,7 @@ impl Scenario {
         else {
             return Ok(());
         };
-        let exact = ExactController::new(self.params);
-        FuzzyFixed::new(&FuzzyController::new(&exact, self.fuzzy_and))
+        FuzzyFixed::for_params(self.params)
             .map(|_| ())
             .map_err(|e| format!("vehicle {} runs fuzzy-fixed, but {e}", v.id.0))
     }
