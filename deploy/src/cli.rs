@@ -38,6 +38,8 @@ pub enum Command {
     Secure(crate::secure::SecureArgs),
     /// Measure controller and simulation speed.
     Bench(crate::bench::BenchArgs),
+    /// Judge a run directory's history: every sample once, exact transitions, every collision reported, counters, faults.
+    Check(crate::check::CheckArgs),
     /// Check a scenario file and print what it resolves to.
     Validate(scentswarm_world::scenario_args::ValidateArgs),
 }

@@ -6,6 +6,7 @@ pub mod avr;
 pub mod bench;
 pub mod bench_distributed;
 pub mod bench_mcap;
+pub mod check;
 pub mod cli;
 pub mod eval;
 pub mod export;
@@ -23,6 +24,7 @@ pub mod sweep;
 pub mod ui;
 pub mod up;
 pub mod view;
+pub mod world_proc;
 
 use std::process::ExitCode;
 
@@ -30,6 +32,7 @@ use std::process::ExitCode;
 pub fn run(cli: cli::Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         cli::Command::Sim(a) => sim::run(&a),
+        cli::Command::Check(a) => check::run(&a),
         cli::Command::Reproduce(a) => reproduce::run(&a),
         cli::Command::Eval(a) => eval::run(&a),
         cli::Command::Export(a) => export::run(&a),

@@ -8,6 +8,7 @@ use crate::procs;
 use crate::secure::{self, SecureFiles};
 use crate::supervise::{self, Chaos, RestartPolicy, Supervisor};
 use crate::ui::{progress_bar, summary_text};
+use crate::world_proc::{SupervisedWorld, WorldPoll, WorldSpawner};
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use scentswarm_common::access::Identity;
@@ -88,9 +89,12 @@ pub struct UpArgs {
     /// When to restart an agent that exits.
     #[arg(long, value_enum, default_value_t = RestartPolicy::OnFailure)]
     pub restart: RestartPolicy,
-    /// A nemesis: `kill-agents` kills --count random agents with SIGKILL every --every.
-    #[arg(long, value_enum)]
-    pub chaos: Option<ChaosArg>,
+    /// Nemeses, comma-separated: `kill-agents` kills --count random agents
+    /// with SIGKILL every --every; `kill-world` kills the world with SIGKILL
+    /// every --every (it is resumed from its checkpoint) until the run's last
+    /// simulated minute.
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub chaos: Vec<ChaosArg>,
     /// Period of the nemesis (wall time), e.g. 30s.
     #[arg(long, default_value = "30s", value_parser = supervise::parse_duration)]
     pub every: Duration,
@@ -107,6 +111,8 @@ pub struct UpArgs {
 pub enum ChaosArg {
     /// Kill random agents with SIGKILL.
     KillAgents,
+    /// Kill the world with SIGKILL (`up` resumes it from its checkpoint).
+    KillWorld,
 }
 
 /// Path as a flag value.
@@ -116,25 +122,33 @@ fn arg(p: &Path) -> anyhow::Result<String> {
         .with_context(|| format!("the path {} is not UTF-8", p.display()))
 }
 
-fn world_args(a: &UpArgs, plan: &Plan) -> anyhow::Result<Vec<String>> {
+/// The world's flags: a fresh run, or (`resume`) the same run going on from
+/// its checkpoint in the run directory.
+fn world_args(a: &UpArgs, plan: &Plan, resume: bool) -> anyhow::Result<Vec<String>> {
     let (scenario_file, out, secure) = (&plan.scenario_file, &plan.out, plan.secure.as_ref());
-    let mut v: Vec<String> = vec![
-        "--scenario".into(),
-        scenario_file
-            .to_str()
+    let utf8 = |p: &Path| -> anyhow::Result<String> {
+        Ok(p.to_str()
             .context("the run directory's path is not UTF-8")?
-            .into(),
-        "--run".into(),
-        a.run.to_string(),
-        "--out".into(),
-        out.to_str()
-            .context("the run directory's path is not UTF-8")?
-            .into(),
+            .into())
+    };
+    let mut v: Vec<String> = if resume {
+        vec!["--resume".into(), utf8(out)?]
+    } else {
+        vec![
+            "--scenario".into(),
+            utf8(scenario_file)?,
+            "--run".into(),
+            a.run.to_string(),
+            "--out".into(),
+            utf8(out)?,
+        ]
+    };
+    v.extend([
         "--listen".into(),
         format!("tcp/127.0.0.1:{}", a.port),
         "--deadline-ms".into(),
         a.deadline_ms.to_string(),
-    ];
+    ]);
     if !plan.external.is_empty() {
         // Agents started by hand may take a while: the world waits up to a day.
         v.extend(["--join-timeout-s".into(), "86400".into()]);
@@ -430,6 +444,16 @@ fn prepare(a: &UpArgs) -> anyhow::Result<Plan> {
     })
 }
 
+/// How to start the world again from its checkpoint (its log goes on in world.log).
+fn world_spawner(a: &UpArgs, plan: &Plan) -> anyhow::Result<WorldSpawner> {
+    let (fresh, resumed) = (world_args(a, plan, false)?, world_args(a, plan, true)?);
+    let (bin, log) = (plan.world_bin.clone(), plan.logs.join("world.log"));
+    Ok(Box::new(move |resume| {
+        let args = if resume { &resumed } else { &fresh };
+        procs::spawn(&bin, args, &[], Some(&log))
+    }))
+}
+
 /// How to start (and restart) the agent of a vehicle.
 fn agent_spawner(a: &UpArgs, plan: &Plan) -> anyhow::Result<supervise::Spawner> {
     let zr = std::env::var("ZENOH_RUNTIME").unwrap_or_else(|_| LEAN_ZENOH_RUNTIME.to_string());
@@ -507,37 +531,56 @@ fn header(a: &UpArgs, plan: &Plan, agents: usize) {
     }
 }
 
-/// Watches the run until the world exits or the shutdown signal comes: restarts
-/// agents, runs the nemesis, logs what the supervisor did, shows progress.
-/// Returns the world's exit status and whether the run was interrupted.
-async fn watch(
-    a: &UpArgs,
-    plan: &Plan,
-    world: &mut Child,
-    agents: &mut Supervisor,
-) -> anyhow::Result<(ExitStatus, bool)> {
-    let mut chaos = a
-        .chaos
-        .map(|ChaosArg::KillAgents| Chaos::new(a.every, a.count as usize, a.chaos_seed));
-    let supervisor_log = plan.logs.join("supervisor.log");
-    let observer = session::open_client(&client_of(plan, Identity::Observer)).await;
-    let bar = progress_bar(plan.scenario.sample_count() + 1, "samples");
-    let stop = scentswarm_net::shutdown_signal();
-    tokio::pin!(stop);
-    let ended = loop {
-        if let Some(st) = world.try_wait()? {
-            break (st, false);
+/// Appends `line` to logs/supervisor.log.
+fn log_line(path: &Path, line: &str) {
+    let _ = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .and_then(|mut f| std::io::Write::write_all(&mut f, format!("{line}\n").as_bytes()));
+}
+
+/// How a watched run ended.
+struct Ended {
+    status: ExitStatus,
+    interrupted: bool,
+    /// Why the supervisor gave up on the world, if it did.
+    gave_up: Option<String>,
+}
+
+/// The nemesis of `--chaos`: agents killed by the supervisor's schedule, the
+/// world killed on its own (never in the run's last simulated minute).
+struct Nemesis {
+    agents: Option<Chaos>,
+    world: Option<(Duration, Instant)>,
+    quiet_from_tick: u64,
+}
+
+impl Nemesis {
+    fn new(a: &UpArgs, scenario: &Scenario) -> Self {
+        let last_minute = (60.0 / scenario.sample_period_s).round() as u64;
+        Self {
+            agents: a
+                .chaos
+                .contains(&ChaosArg::KillAgents)
+                .then(|| Chaos::new(a.every, a.count as usize, a.chaos_seed)),
+            world: a
+                .chaos
+                .contains(&ChaosArg::KillWorld)
+                .then(|| (a.every, Instant::now() + a.every)),
+            quiet_from_tick: scenario.sample_count().saturating_sub(last_minute),
         }
-        tokio::select! {
-            () = &mut stop => {
-                bar.set_message("stopping");
-                let st = procs::stop(world, Duration::from_secs(15));
-                break (st.unwrap_or_default(), true);
-            }
-            () = tokio::time::sleep(Duration::from_millis(250)) => {}
-        }
-        let mut said = agents.poll();
-        if let Some(c) = &mut chaos {
+    }
+
+    /// Strikes when due; what it did, one sentence each.
+    fn tick(
+        &mut self,
+        tick: u64,
+        world: &mut SupervisedWorld,
+        agents: &mut Supervisor,
+    ) -> Vec<String> {
+        let mut said = Vec::new();
+        if let Some(c) = &mut self.agents {
             let victims = c.tick(agents);
             if !victims.is_empty() {
                 let list: Vec<String> = victims.iter().map(ToString::to_string).collect();
@@ -547,23 +590,70 @@ async fn watch(
                 ));
             }
         }
-        for line in said {
-            bar.println(&line);
-            let _ = std::fs::OpenOptions::new()
-                .create(true)
-                .append(true)
-                .open(&supervisor_log)
-                .and_then(|mut f| {
-                    std::io::Write::write_all(&mut f, format!("{line}\n").as_bytes())
-                });
+        if let Some((every, next)) = &mut self.world
+            && Instant::now() >= *next
+        {
+            *next = Instant::now() + *every;
+            if tick < self.quiet_from_tick && world.kill() {
+                said.push(format!(
+                    "chaos: killed the world with SIGKILL near sample {tick}"
+                ));
+            }
         }
+        said
+    }
+}
+
+/// Watches the run until the world ends or the shutdown signal comes: resumes
+/// a world that died, restarts agents, runs the nemesis, logs what the
+/// supervisor did, shows progress.
+async fn watch(
+    a: &UpArgs,
+    plan: &Plan,
+    world: &mut SupervisedWorld,
+    agents: &mut Supervisor,
+) -> anyhow::Result<Ended> {
+    let mut nemesis = Nemesis::new(a, &plan.scenario);
+    let supervisor_log = plan.logs.join("supervisor.log");
+    let observer = session::open_client(&client_of(plan, Identity::Observer)).await;
+    let bar = progress_bar(plan.scenario.sample_count() + 1, "samples");
+    let stop = scentswarm_net::shutdown_signal();
+    tokio::pin!(stop);
+    let mut tick = 0;
+    let ended = loop {
+        let mut said = match world.poll()? {
+            WorldPoll::Ended(status, gave_up) => {
+                break Ended {
+                    status,
+                    interrupted: false,
+                    gave_up,
+                };
+            }
+            WorldPoll::Running(said) => said,
+        };
+        tokio::select! {
+            () = &mut stop => {
+                bar.set_message("stopping");
+                let status = world.stop(Duration::from_secs(15)).unwrap_or_default();
+                break Ended { status, interrupted: true, gave_up: None };
+            }
+            () = tokio::time::sleep(Duration::from_millis(250)) => {}
+        }
+        said.extend(agents.poll());
+        said.extend(nemesis.tick(tick, world, agents));
         if let Ok(s) = &observer
             && let Ok(Some(state)) =
                 get_one::<WorldState>(s, &keys::world_state(&a.run), Duration::from_millis(500))
                     .await
         {
+            tick = state.tick;
+            said.extend(world.answered());
             bar.set_position(state.tick);
             bar.set_message(progress_line(&state));
+        }
+        for line in said {
+            bar.println(&line);
+            log_line(&supervisor_log, &line);
         }
     };
     bar.finish_and_clear();
@@ -574,7 +664,8 @@ async fn watch(
 }
 
 /// The summary and the exit code, from the world's records and exit status.
-fn conclude(plan: &Plan, status: ExitStatus, interrupted: bool) -> anyhow::Result<ExitCode> {
+fn conclude(plan: &Plan, ended: &Ended, restarts: u32) -> anyhow::Result<ExitCode> {
+    let (status, interrupted) = (ended.status, ended.interrupted);
     let metrics: Option<RunMetrics> = std::fs::read_to_string(plan.out.join("metrics.json"))
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok());
@@ -588,9 +679,31 @@ fn conclude(plan: &Plan, status: ExitStatus, interrupted: bool) -> anyhow::Resul
         return Ok(ExitCode::from(130));
     }
     if !status.success() {
+        let why = ended
+            .gave_up
+            .as_ref()
+            .map_or(String::new(), |w| format!("; not resumed: {w}"));
         bail!(
-            "the world failed ({status}):\n{}",
+            "the world failed ({status}){why}:\n{}",
             tail(&plan.logs.join("world.log"), 10)
+        );
+    }
+    if restarts > 0 {
+        println!(
+            "the world was resumed {restarts} times from its checkpoint (logs/supervisor.log)"
+        );
+    }
+    // Judge the run's records as `scentswarm check` does.
+    let verdict = scentswarm_world::check::check(&plan.out)?;
+    for line in verdict.lines() {
+        eprintln!("{line}");
+    }
+    println!("{}", crate::check::summary(&plan.out, &verdict));
+    if !verdict.passed() {
+        bail!(
+            "the run's records break {} of check's rules (listed above; scentswarm check {} repeats them)",
+            verdict.violations.len(),
+            plan.out.display()
         );
     }
     Ok(ExitCode::SUCCESS)
@@ -626,7 +739,7 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
         let world_log = plan.logs.join("world.log");
         let mut world = procs::spawn(
             &plan.world_bin,
-            &world_args(a, &plan)?,
+            &world_args(a, &plan, false)?,
             &[],
             Some(&world_log),
         )?;
@@ -663,12 +776,18 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
             let [python, rust] = external_commands(a, &plan, id);
             eprintln!("waiting for vehicle {id}'s agent; start it with\n  {python}\n  or {rust}");
         }
-        let (status, interrupted) = watch(a, &plan, &mut world, &mut agents).await?;
+        let mut world =
+            SupervisedWorld::new(a.restart, world, world_spawner(a, &plan)?, plan.out.clone());
+        let ended = watch(a, &plan, &mut world, &mut agents).await;
         agents.stop_all(Duration::from_secs(5));
+        if ended.is_err() {
+            world.stop(Duration::from_secs(5));
+        }
+        let ended = ended?;
         let _ = stop_view.send(());
         if let Some(v) = view {
             let _ = tokio::time::timeout(Duration::from_secs(3), v).await;
         }
-        conclude(&plan, status, interrupted)
+        conclude(&plan, &ended, world.restarts())
     })
 }

@@ -110,9 +110,26 @@ impl FaultyLinks {
         }
     }
 
-    /// Replaces the faults (a put on `ctl/faults`); messages in flight stay in flight.
-    pub fn replace(&mut self, specs: Vec<FaultSpec>, period_s: f64, epoch: u64) {
-        self.injector = FaultInjector::new(&specs, &self.ids, period_s, self.seed ^ epoch);
+    /// Replaces the faults (a put on `ctl/faults`) before sample `tick` (at
+    /// time `t`); messages in flight stay in flight. A fault in force that the
+    /// new list drops or changes ends now, and one of the new list already in
+    /// force starts now, so every start in events.jsonl has its end.
+    pub fn replace(&mut self, specs: Vec<FaultSpec>, period_s: f64, epoch: u64, tick: u64, t: f64) {
+        let injector = FaultInjector::new(&specs, &self.ids, period_s, self.seed ^ epoch);
+        let (before, after) = (
+            self.injector.running_before(tick),
+            injector.running_before(tick),
+        );
+        let same = |k: usize| self.specs.get(k) == specs.get(k);
+        for &fault in before.iter().filter(|&&k| !(after.contains(&k) && same(k))) {
+            let kind = self.specs[fault].effect.kind();
+            self.events.push(Event::FaultEnded { t, fault, kind });
+        }
+        for &fault in after.iter().filter(|&&k| !(before.contains(&k) && same(k))) {
+            let kind = specs[fault].effect.kind();
+            self.events.push(Event::FaultStarted { t, fault, kind });
+        }
+        self.injector = injector;
         self.specs = specs;
     }
 
@@ -242,5 +259,61 @@ impl FaultyLinks {
             .into_iter()
             .map(|(_, b)| b)
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use scentswarm_common::faults::FaultKind;
+    use scentswarm_common::scenario::file;
+
+    fn specs(faults: &str) -> Vec<FaultSpec> {
+        let text = format!(
+            "name = \"f\"\nseed = 1\nduration_s = 100\n[layout]\nkind = \"ring\"\ncount = 2\nradius_m = 5\n{faults}"
+        );
+        file::parse("f.toml", &text, "f")
+            .expect("a scenario")
+            .faults
+    }
+
+    /// (started?, fault, kind) of each start and end, in order.
+    fn transitions(links: &mut FaultyLinks) -> Vec<(bool, usize, FaultKind)> {
+        links
+            .take_events()
+            .into_iter()
+            .filter_map(|e| match e {
+                Event::FaultStarted { fault, kind, .. } => Some((true, fault, kind)),
+                Event::FaultEnded { fault, kind, .. } => Some((false, fault, kind)),
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_replaced_list_ends_what_it_drops_and_starts_what_is_already_in_force() {
+        let partition = "[[faults]]\nkind = \"partition\"\nids = [0]\n";
+        let loss = "[[faults]]\nkind = \"loss\"\nprobability = 0.5\n";
+        let mut links = FaultyLinks::new(specs(&format!("{partition}{loss}")), &[0, 1], 1.0, 7);
+        for k in 0..5 {
+            links.begin_tick(k, k as f64);
+        }
+        use FaultKind::{Loss, Partition};
+        assert_eq!(
+            transitions(&mut links),
+            [(true, 0, Partition), (true, 1, Loss)]
+        );
+        // The same list again (what `fault add` puts, plus its new fault) changes nothing.
+        links.replace(specs(&format!("{partition}{loss}")), 1.0, 1, 5, 5.0);
+        assert_eq!(transitions(&mut links), []);
+        // The loss alone: the partition ends, and the loss, now fault 0, starts.
+        links.replace(specs(loss), 1.0, 2, 6, 6.0);
+        assert_eq!(
+            transitions(&mut links),
+            [(false, 0, Partition), (false, 1, Loss), (true, 0, Loss)]
+        );
+        // Cleared: the loss ends.
+        links.replace(Vec::new(), 1.0, 3, 7, 7.0);
+        assert_eq!(transitions(&mut links), [(false, 0, Loss)]);
     }
 }

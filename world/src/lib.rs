@@ -9,6 +9,7 @@
 //! or over Zenoh ([`node`], the world process).
 
 pub mod channels;
+pub mod check;
 pub mod engine;
 pub mod error;
 pub mod events;

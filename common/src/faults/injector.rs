@@ -144,6 +144,18 @@ impl FaultInjector {
         v
     }
 
+    /// Indices of the faults that began before sample `tick` and had not yet
+    /// ended by it: those whose start, and not yet whose end, sample `tick`'s
+    /// transitions follow.
+    pub fn running_before(&self, tick: u64) -> Vec<usize> {
+        (0..self.faults.len())
+            .filter(|&k| {
+                let f = &self.faults[k];
+                f.start_tick < tick && f.end_tick.is_none_or(|e| e >= tick)
+            })
+            .collect()
+    }
+
     /// Indices of the faults in force at sample `tick`.
     pub fn active(&self, tick: u64) -> Vec<usize> {
         (0..self.faults.len())

@@ -726,6 +726,71 @@ fn killed_agents_are_restarted_and_their_vehicles_stop_then_resume() {
 }
 
 #[test]
+fn up_resumes_a_world_killed_again_and_again_and_the_run_is_the_uninterrupted_one() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("run");
+    let port = free_port().to_string();
+    let duration = "2000";
+    let st = std::process::Command::new(bin("scentswarm"))
+        .args(["up", "--scenario", "multi", "--clock", "lockstep"])
+        .args(["--duration", duration, "--port", &port, "--rest", "none"])
+        .args(["--view", "none", "--run", &run_name("worldkill")])
+        .args(["--chaos", "kill-world", "--every", "1s"])
+        .args(["--out", out.to_str().expect("utf-8")])
+        .env("ZENOH_RUNTIME", LEAN)
+        .output()
+        .expect("scentswarm up");
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&st.stdout),
+        String::from_utf8_lossy(&st.stderr),
+    );
+    assert!(st.status.success(), "{stdout}\n{stderr}");
+    // up ran the checker on the records.
+    assert!(stdout.contains("every check passed"), "{stdout}");
+    let log = std::fs::read_to_string(out.join("logs/supervisor.log")).expect("supervisor.log");
+    let resumed = events(&out)
+        .iter()
+        .filter(|e| e["event"] == "run_resumed")
+        .count();
+    assert!(
+        resumed >= 3,
+        "the world was resumed {resumed} times:\n{log}"
+    );
+    // A world killed again before its first sample leaves no run_resumed (its
+    // records are cut back to the checkpoint): the log has at least as many.
+    assert!(
+        log.matches("resuming it from its checkpoint").count() >= resumed
+            && log.contains("s without a world"),
+        "{log}"
+    );
+    // The very trajectory of an uninterrupted run (lockstep without faults = sim).
+    let mut s = builtin::multi();
+    s.apply(&scentswarm_common::scenario::Overrides {
+        duration_s: Some(duration.parse().expect("a number")),
+        ..Default::default()
+    })
+    .expect("overrides");
+    let mut csv = TrajectoryCsv::new(Vec::new()).expect("header");
+    Simulation::new(&s)
+        .run(&mut csv, &mut |_, _| {})
+        .expect("in memory");
+    let got = std::fs::read(out.join("trajectory.csv")).expect("trajectory.csv");
+    assert!(
+        got == csv.into_inner().expect("bytes"),
+        "the resumed trajectory differs from the uninterrupted one:\n{log}"
+    );
+    let check = std::process::Command::new(bin("scentswarm"))
+        .args(["check", out.to_str().expect("utf-8")])
+        .output()
+        .expect("scentswarm check");
+    assert!(
+        check.status.success(),
+        "{}",
+        String::from_utf8_lossy(&check.stdout)
+    );
+}
+
+#[test]
 fn a_world_killed_with_sigkill_and_resumed_leaves_a_whole_trajectory() {
     let dir = tempfile::tempdir().expect("tmp");
     let out = dir.path().join("run");

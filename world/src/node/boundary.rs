@@ -62,21 +62,22 @@ impl ZenohBoundary {
     }
 
     /// Installs a fault list put on `ctl/faults` since the last sample.
-    fn install_fault_put(&self, faults: &mut Option<FaultyLinks>, t: f64) -> bool {
+    fn install_fault_put(&self, faults: &mut Option<FaultyLinks>, k: u64, t: f64) -> bool {
         let Some(list) = lock(&self.shared.fault_puts).take() else {
             return false;
         };
         let epoch = self.shared.fault_profiles.fetch_add(1, Ordering::Relaxed) + 1;
         tracing::info!("ctl/faults: {} faults from t = {t} s", list.len());
         match faults.as_mut() {
-            Some(links) => links.replace(list, self.period_s, epoch),
+            Some(links) => links.replace(list, self.period_s, epoch, k, t),
             None => {
-                *faults = Some(FaultyLinks::new(
-                    list,
-                    &self.ids,
-                    self.period_s,
-                    self.seed ^ epoch,
-                ));
+                // No faults so far: the list goes into an empty one, so those
+                // of its faults already in force start now (epoch 0 keeps the
+                // seed as it is).
+                let mut links =
+                    FaultyLinks::new(Vec::new(), &self.ids, self.period_s, self.seed ^ epoch);
+                links.replace(list, self.period_s, 0, k, t);
+                *faults = Some(links);
             }
         }
         true
@@ -102,7 +103,7 @@ impl Boundary for ZenohBoundary {
     fn begin(&mut self, k: u64, t: f64, events: &mut Vec<Event>) {
         self.liveliness_events(t, events);
         let mut faults = lock(&self.shared.faults);
-        let installed = self.install_fault_put(&mut faults, t);
+        let installed = self.install_fault_put(&mut faults, k, t);
         let mut intake = lock(&self.shared.intake);
         if installed {
             intake.under_faults();
