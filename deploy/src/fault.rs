@@ -116,7 +116,7 @@ impl AddArgs {
 const ASK: Duration = Duration::from_secs(3);
 
 /// The world's fault list, or an error that names the run.
-async fn current(session: &zenoh::Session, run: &RunName) -> anyhow::Result<FaultList> {
+pub(crate) async fn current(session: &zenoh::Session, run: &RunName) -> anyhow::Result<FaultList> {
     let key = keys::ctl_faults(run);
     get_one(session, &key, ASK)
         .await?
@@ -138,7 +138,11 @@ pub fn run(a: &FaultArgs) -> anyhow::Result<ExitCode> {
 }
 
 /// Puts `faults` as run `run`'s whole fault list (a put on `ctl/faults`).
-async fn put(session: &zenoh::Session, run: &RunName, faults: &[FaultSpec]) -> anyhow::Result<()> {
+pub(crate) async fn put(
+    session: &zenoh::Session,
+    run: &RunName,
+    faults: &[FaultSpec],
+) -> anyhow::Result<()> {
     let key = keys::ctl_faults(run);
     let body = serde_json::to_vec(&FaultProfile::of(faults))?;
     session

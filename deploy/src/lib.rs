@@ -11,6 +11,7 @@ pub mod cli;
 pub mod eval;
 pub mod export;
 pub mod fault;
+pub mod nemesis;
 pub mod procs;
 pub mod report;
 pub mod reproduce;

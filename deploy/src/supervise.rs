@@ -175,6 +175,30 @@ impl Supervisor {
         victims
     }
 
+    /// Kills the running agents of `ids` with SIGKILL, or (no ids) `count`
+    /// random running ones; returns their ids.
+    pub fn kill(
+        &mut self,
+        ids: Option<&[u32]>,
+        count: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> Vec<VehicleId> {
+        let Some(ids) = ids else {
+            return self.kill_random(rng, count);
+        };
+        let mut victims = Vec::new();
+        for a in &self.agents {
+            if ids.contains(&a.id.0)
+                && let Some(c) = &a.child
+                && let Ok(pid) = i32::try_from(c.id())
+                && kill(Pid::from_raw(pid), Signal::SIGKILL).is_ok()
+            {
+                victims.push(a.id);
+            }
+        }
+        victims
+    }
+
     /// Stops every agent (SIGTERM, then SIGKILL after `grace`), restarting none.
     pub fn stop_all(&mut self, grace: Duration) {
         let mut children: Vec<Child> = self

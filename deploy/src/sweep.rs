@@ -12,7 +12,7 @@ use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
 use scentswarm_common::controller::ControllerKind;
 use scentswarm_common::faults::FaultSpec;
-use scentswarm_common::scenario::{Overrides, Scenario};
+use scentswarm_common::scenario::{FailsafePolicy, Overrides, Scenario};
 use scentswarm_world::Simulation;
 use scentswarm_world::metrics::Summary;
 use scentswarm_world::plot::{Chart, Mark, Series, write_chart};
@@ -21,6 +21,12 @@ use scentswarm_world::scenario_args::{ControllerArg, load};
 use serde::Serialize;
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+/// One run of the sweep: controller, failsafe, loss model, loss level, seed offset.
+type Job = (ControllerKind, FailsafePolicy, BurstArg, f64, u64);
+
+/// `max_hold_samples` of the clearance failsafe when the scenario does not use it.
+const DEFAULT_MAX_HOLD_SAMPLES: u32 = 10;
 
 /// Mean length of a bad burst, in messages, of the `--burst on` model (1/r).
 const BURST_MEAN_LENGTH: f64 = 4.0;
@@ -65,9 +71,32 @@ pub struct LossArgs {
     /// Samples without a command before the world stops a vehicle (default: the scenario's, 3).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub cmd_timeout: Option<u32>,
+    /// Failsafes to compare: `hold-then-stop` (spec §5: hold, stop after
+    /// --cmd-timeout) and `clearance` (hold only as far as the vehicle's own
+    /// range measurement leaves room; stop after --max-hold).
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "hold-then-stop,clearance"
+    )]
+    pub failsafe: Vec<FailsafeArg>,
+    /// Samples without a command before the clearance failsafe stops a vehicle
+    /// (default: the scenario's, 10).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub max_hold: Option<u32>,
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
+}
+
+/// A failsafe policy.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FailsafeArg {
+    /// Spec §5: hold the last command, stop after --cmd-timeout samples.
+    HoldThenStop,
+    /// Hold only as far as the vehicle's range sensor leaves room.
+    Clearance,
 }
 
 /// Loss model.
@@ -83,6 +112,7 @@ pub enum BurstArg {
 #[derive(Debug, Clone)]
 struct LossPoint {
     controller: ControllerKind,
+    failsafe: FailsafePolicy,
     burst: BurstArg,
     level: f64,
     runs: Vec<Summary>,
@@ -115,6 +145,7 @@ impl LossPoint {
             .collect();
         SweepRow {
             controller: self.controller.name(),
+            failsafe: self.failsafe.name(),
             loss_model: burst_name(self.burst),
             loss: self.level,
             success_pct: self.success_rate(),
@@ -142,6 +173,7 @@ impl LossPoint {
 #[derive(Debug, Clone, Serialize)]
 struct SweepRow {
     controller: &'static str,
+    failsafe: &'static str,
     loss_model: &'static str,
     loss: f64,
     success_pct: f64,
@@ -156,6 +188,7 @@ struct SweepRow {
 impl Row for SweepRow {
     const TITLES: &'static [&'static str] = &[
         "controller",
+        "failsafe",
         "loss model",
         "loss",
         "success",
@@ -168,6 +201,7 @@ impl Row for SweepRow {
     fn cells(&self) -> Vec<String> {
         vec![
             self.controller.to_string(),
+            self.failsafe.to_string(),
             self.loss_model.to_string(),
             format!("{:.0}%", 100.0 * self.loss),
             format!("{:.0}%", self.success_pct),
@@ -197,14 +231,9 @@ fn fault(burst: BurstArg, level: f64) -> anyhow::Result<Vec<FaultSpec>> {
     ])
 }
 
-fn scenario_for(
-    base: &Scenario,
-    c: ControllerKind,
-    burst: BurstArg,
-    level: f64,
-    k: u64,
-) -> anyhow::Result<Scenario> {
+fn scenario_for(base: &Scenario, (c, failsafe, burst, level, k): Job) -> anyhow::Result<Scenario> {
     let mut s = base.clone();
+    s.failsafe = failsafe;
     s.apply(&Overrides {
         controller: Some(c),
         seed: Some(base.seed.wrapping_add(k)),
@@ -233,20 +262,31 @@ pub fn run(a: &SweepArgs) -> anyhow::Result<ExitCode> {
     if let Some(t) = a.cmd_timeout {
         base.cmd_timeout_samples = t;
     }
+    let max_hold_samples = match (a.max_hold, base.failsafe) {
+        (Some(n), _) => n,
+        (None, FailsafePolicy::Clearance { max_hold_samples }) => max_hold_samples,
+        (None, FailsafePolicy::HoldThenStop) => DEFAULT_MAX_HOLD_SAMPLES,
+    };
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("cannot create the directory {}", a.out.display()))?;
-    let mut jobs = Vec::new();
+    let mut jobs: Vec<Job> = Vec::new();
     for &c in &a.controller {
-        for &b in &a.burst {
-            for &l in &a.levels {
-                for k in 0..a.seeds {
-                    jobs.push((ControllerKind::from(c), b, l, k));
+        for &f in &a.failsafe {
+            let f = match f {
+                FailsafeArg::HoldThenStop => FailsafePolicy::HoldThenStop,
+                FailsafeArg::Clearance => FailsafePolicy::Clearance { max_hold_samples },
+            };
+            for &b in &a.burst {
+                for &l in &a.levels {
+                    for k in 0..a.seeds {
+                        jobs.push((ControllerKind::from(c), f, b, l, k));
+                    }
                 }
             }
         }
     }
-    let summaries = run_jobs(&jobs, "runs", |&(controller, burst, level, k)| {
-        let s = scenario_for(&base, controller, burst, level, k)?;
+    let summaries = run_jobs(&jobs, "runs", |&job| {
+        let s = scenario_for(&base, job)?;
         let m = Simulation::new(&s)
             .run(&mut NullRecorder, &mut |_, _| {})
             .context("in-process run")?;
@@ -257,8 +297,9 @@ pub fn run(a: &SweepArgs) -> anyhow::Result<ExitCode> {
         .zip(summaries.chunks(a.seeds as usize))
         .map(|(j, runs)| LossPoint {
             controller: j[0].0,
-            burst: j[0].1,
-            level: j[0].2,
+            failsafe: j[0].1,
+            burst: j[0].2,
+            level: j[0].3,
             runs: runs.to_vec(),
         })
         .collect();
@@ -317,27 +358,38 @@ fn write_plots(a: &LossArgs, points: &[LossPoint]) -> anyhow::Result<()> {
         ),
     ] {
         let mut chart = Chart::new(title, "loss per message, each direction (%)", y);
-        for &c in &a.controller {
-            for &b in &a.burst {
-                let c = ControllerKind::from(c);
-                let pts: Vec<(f64, f64)> = points
-                    .iter()
-                    .filter(|p| p.controller == c && p.burst == b)
-                    .map(|p| (100.0 * p.level, f(p)))
-                    .collect();
-                chart.series.push(Series {
-                    label: Some(format!("{c}, {}", burst_name(b))),
-                    points: pts.clone(),
-                    color: palette(c, b),
-                    mark: Mark::Line,
-                });
-                chart.series.push(Series {
-                    label: None,
-                    points: pts,
-                    color: palette(c, b),
-                    mark: Mark::Dot(3),
-                });
+        let mut lines: Vec<(ControllerKind, FailsafePolicy, BurstArg)> = Vec::new();
+        for p in points {
+            if !lines.contains(&(p.controller, p.failsafe, p.burst)) {
+                lines.push((p.controller, p.failsafe, p.burst));
             }
+        }
+        for (c, failsafe, b) in lines {
+            let pts: Vec<(f64, f64)> = points
+                .iter()
+                .filter(|p| p.controller == c && p.burst == b && p.failsafe == failsafe)
+                .map(|p| (100.0 * p.level, f(p)))
+                .collect();
+            // The clearance failsafe's lines are darker, with bigger dots.
+            let (color, dot) = match failsafe {
+                FailsafePolicy::HoldThenStop => (palette(c, b), 3),
+                FailsafePolicy::Clearance { .. } => {
+                    let plotters::style::RGBColor(r, g, bl) = palette(c, b);
+                    (plotters::style::RGBColor(r / 2, g / 2, bl / 2), 5)
+                }
+            };
+            chart.series.push(Series {
+                label: Some(format!("{c}, {}, {}", burst_name(b), failsafe.name())),
+                points: pts.clone(),
+                color,
+                mark: Mark::Line,
+            });
+            chart.series.push(Series {
+                label: None,
+                points: pts,
+                color,
+                mark: Mark::Dot(dot),
+            });
         }
         chart.fit();
         write_chart(&a.out.join(name), &chart)?;

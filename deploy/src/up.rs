@@ -4,9 +4,10 @@
 //! cleanly on Ctrl-C (SIGINT or SIGTERM) or at the scenario's end, and prints the
 //! summary. Logs go to `DIR/logs/`.
 
+use crate::nemesis::{ChaosArg, Nemesis};
 use crate::procs;
 use crate::secure::{self, SecureFiles};
-use crate::supervise::{self, Chaos, RestartPolicy, Supervisor};
+use crate::supervise::{self, RestartPolicy, Supervisor};
 use crate::ui::{progress_bar, summary_text};
 use crate::world_proc::{SupervisedWorld, WorldPoll, WorldSpawner};
 use anyhow::{Context, bail};
@@ -89,12 +90,19 @@ pub struct UpArgs {
     /// When to restart an agent that exits.
     #[arg(long, value_enum, default_value_t = RestartPolicy::OnFailure)]
     pub restart: RestartPolicy,
-    /// Nemeses, comma-separated: `kill-agents` kills --count random agents
-    /// with SIGKILL every --every; `kill-world` kills the world with SIGKILL
-    /// every --every (it is resumed from its checkpoint) until the run's last
-    /// simulated minute.
-    #[arg(long, value_enum, value_delimiter = ',')]
+    /// Nemeses, comma-separated, each KIND or KIND=PERIOD (default period
+    /// --every): `kill-agents` (--count random agents, SIGKILL), `kill-world`
+    /// (SIGKILL; resumed from its checkpoint), `partition` (a random third or
+    /// less of the vehicles cut off), `loss` (50–95% loss on such a subset),
+    /// `delay` (1–3 samples); network faults last 5–30 simulated seconds.
+    /// Nothing strikes in the run's last simulated minute.
+    #[arg(long, value_delimiter = ',', value_parser = crate::nemesis::parse_chaos)]
     pub chaos: Vec<ChaosArg>,
+    /// A nemesis schedule written by hand: TOML `[[step]]`s with `at_s`
+    /// (simulated), `kind`, and `ids`, `count`, `duration_s`, `probability`,
+    /// `samples` as the kind needs.
+    #[arg(long, value_name = "FILE")]
+    pub chaos_plan: Option<PathBuf>,
     /// Period of the nemesis (wall time), e.g. 30s.
     #[arg(long, default_value = "30s", value_parser = supervise::parse_duration)]
     pub every: Duration,
@@ -104,15 +112,6 @@ pub struct UpArgs {
     /// Seed of the nemesis's choices.
     #[arg(long, default_value_t = 1)]
     pub chaos_seed: u64,
-}
-
-/// Nemeses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum ChaosArg {
-    /// Kill random agents with SIGKILL.
-    KillAgents,
-    /// Kill the world with SIGKILL (`up` resumes it from its checkpoint).
-    KillWorld,
 }
 
 /// Path as a flag value.
@@ -548,62 +547,6 @@ struct Ended {
     gave_up: Option<String>,
 }
 
-/// The nemesis of `--chaos`: agents killed by the supervisor's schedule, the
-/// world killed on its own (never in the run's last simulated minute).
-struct Nemesis {
-    agents: Option<Chaos>,
-    world: Option<(Duration, Instant)>,
-    quiet_from_tick: u64,
-}
-
-impl Nemesis {
-    fn new(a: &UpArgs, scenario: &Scenario) -> Self {
-        let last_minute = (60.0 / scenario.sample_period_s).round() as u64;
-        Self {
-            agents: a
-                .chaos
-                .contains(&ChaosArg::KillAgents)
-                .then(|| Chaos::new(a.every, a.count as usize, a.chaos_seed)),
-            world: a
-                .chaos
-                .contains(&ChaosArg::KillWorld)
-                .then(|| (a.every, Instant::now() + a.every)),
-            quiet_from_tick: scenario.sample_count().saturating_sub(last_minute),
-        }
-    }
-
-    /// Strikes when due; what it did, one sentence each.
-    fn tick(
-        &mut self,
-        tick: u64,
-        world: &mut SupervisedWorld,
-        agents: &mut Supervisor,
-    ) -> Vec<String> {
-        let mut said = Vec::new();
-        if let Some(c) = &mut self.agents {
-            let victims = c.tick(agents);
-            if !victims.is_empty() {
-                let list: Vec<String> = victims.iter().map(ToString::to_string).collect();
-                said.push(format!(
-                    "chaos: killed agents {} with SIGKILL",
-                    list.join(", ")
-                ));
-            }
-        }
-        if let Some((every, next)) = &mut self.world
-            && Instant::now() >= *next
-        {
-            *next = Instant::now() + *every;
-            if tick < self.quiet_from_tick && world.kill() {
-                said.push(format!(
-                    "chaos: killed the world with SIGKILL near sample {tick}"
-                ));
-            }
-        }
-        said
-    }
-}
-
 /// Watches the run until the world ends or the shutdown signal comes: resumes
 /// a world that died, restarts agents, runs the nemesis, logs what the
 /// supervisor did, shows progress.
@@ -613,9 +556,26 @@ async fn watch(
     world: &mut SupervisedWorld,
     agents: &mut Supervisor,
 ) -> anyhow::Result<Ended> {
-    let mut nemesis = Nemesis::new(a, &plan.scenario);
+    let steps = match &a.chaos_plan {
+        Some(f) => crate::nemesis::read_plan(f)?,
+        None => Vec::new(),
+    };
+    let mut nemesis = Nemesis::new(
+        &a.chaos,
+        a.every,
+        a.count as usize,
+        a.chaos_seed,
+        steps,
+        &plan.scenario,
+    );
     let supervisor_log = plan.logs.join("supervisor.log");
     let observer = session::open_client(&client_of(plan, Identity::Observer)).await;
+    // The nemesis changes faults as the operator does.
+    let operator = if nemesis.needs_faults() {
+        Some(session::open_client(&client_of(plan, Identity::Operator)).await?)
+    } else {
+        None
+    };
     let bar = progress_bar(plan.scenario.sample_count() + 1, "samples");
     let stop = scentswarm_net::shutdown_signal();
     tokio::pin!(stop);
@@ -640,7 +600,10 @@ async fn watch(
             () = tokio::time::sleep(Duration::from_millis(250)) => {}
         }
         said.extend(agents.poll());
-        said.extend(nemesis.tick(tick, world, agents));
+        if nemesis.is_active() {
+            let faults = operator.as_ref().map(|s| (s, &a.run));
+            said.extend(nemesis.tick(tick, world, agents, faults).await);
+        }
         if let Ok(s) = &observer
             && let Ok(Some(state)) =
                 get_one::<WorldState>(s, &keys::world_state(&a.run), Duration::from_millis(500))
@@ -658,6 +621,9 @@ async fn watch(
     };
     bar.finish_and_clear();
     if let Ok(s) = observer {
+        let _ = s.close().await;
+    }
+    if let Some(s) = operator {
         let _ = s.close().await;
     }
     Ok(ended)

@@ -11,7 +11,7 @@
 //! through [`crate::stepper`]'s boundaries.
 
 use crate::events::Event;
-use crate::failsafe::{Arrival, Failsafe};
+use crate::failsafe::{Arrival, Failsafe, Miss};
 use crate::grid::SpatialGrid;
 use crate::metrics::MetricsAccumulator;
 use scentswarm_common::kinematics::Heading;
@@ -110,7 +110,7 @@ impl World {
                 .collect(),
             measurements: Vec::with_capacity(n),
             neighbours: Vec::with_capacity(n),
-            failsafe: Failsafe::new(n, s.cmd_timeout_samples),
+            failsafe: Failsafe::for_scenario(s),
             grid: SpatialGrid::default(),
             close_pairs: Vec::new(),
             overlapping: HashSet::new(),
@@ -320,7 +320,7 @@ impl World {
             });
             let m = self.noise[i].corrupt(&self.noise_model, &truth);
             if let Some(a) = answer(i, &m) {
-                self.apply_one(i, &a, on_event);
+                self.apply_one(i, &a, &m, on_event);
             }
             self.measurements.push(m);
         }
@@ -335,31 +335,42 @@ impl World {
     /// are counted in the metrics.
     pub fn apply(&mut self, arrivals: &[Arrival], on_event: &mut dyn FnMut(Event)) {
         for (i, a) in arrivals.iter().enumerate() {
-            self.apply_one(i, a, on_event);
+            let m = self.measurements[i];
+            self.apply_one(i, a, &m, on_event);
         }
     }
 
-    /// [`World::apply`] for vehicle `i` alone.
+    /// [`World::apply`] for vehicle `i` alone, whose sensors measured `m` this
+    /// sample (what the clearance failsafe goes by).
     #[inline]
-    fn apply_one(&mut self, i: usize, a: &Arrival, on_event: &mut dyn FnMut(Event)) {
+    fn apply_one(
+        &mut self,
+        i: usize,
+        a: &Arrival,
+        m: &Measurement,
+        on_event: &mut dyn FnMut(Event),
+    ) {
         let (t, id) = (self.time_s(), self.ids[i]);
         let mut stopped_now = false;
         match a.command {
             Some(u) => {
-                if self.failsafe.heard(i) {
-                    on_event(Event::Resumed { t, id });
-                }
                 // Whoever sent it, no wheel turns faster than v_max (the
                 // world process's intake has clamped and counted it already).
-                self.held[i] = u.clamped(self.params.v_max_m_s).unwrap_or(u);
+                let u = u.clamped(self.params.v_max_m_s).unwrap_or(u);
+                if self.failsafe.heard(i, u) {
+                    on_event(Event::Resumed { t, id });
+                }
+                self.held[i] = if a.late { self.failsafe.late(u, m) } else { u };
             }
-            None => {
-                if self.failsafe.missed(i) {
+            None => match self.failsafe.missed(i, m) {
+                Miss::Hold => {}
+                Miss::Stop => {
                     stopped_now = true;
                     self.held[i] = WheelSpeeds::STOP;
                     on_event(Event::StaleStop { t, id });
                 }
-            }
+                Miss::Limit(u) => self.held[i] = u,
+            },
         }
         let loss = LinkLoss {
             sample: a.sense_lost,

@@ -143,7 +143,8 @@ impl Boundary for Faulty {
             .zip(self.intake.take())
             .zip(&self.sense_late)
         {
-            a.command = c;
+            a.command = c.map(|(u, _)| u);
+            a.late = c.is_some_and(|(_, late)| late);
             a.sense_lost = *late;
         }
         events.extend(self.links.take_events());

@@ -47,7 +47,9 @@ pub struct CommandIntake {
     v_max: f64,
     accept_late: bool,
     tick: u64,
-    pending: Vec<Option<WheelSpeeds>>,
+    /// Each vehicle's newest accepted command, and whether it was for an
+    /// earlier sample than the one it arrived in.
+    pending: Vec<Option<(WheelSpeeds, bool)>>,
     fresh: Vec<bool>,
     /// Under faults: answers each vehicle's agent owes this tick, and answers in hand.
     expected: Vec<u32>,
@@ -150,8 +152,9 @@ impl CommandIntake {
         })
     }
 
-    /// Takes each vehicle's command accepted since the last call.
-    pub fn take(&mut self) -> Vec<Option<WheelSpeeds>> {
+    /// Takes each vehicle's command accepted since the last call, with whether
+    /// it came late (was computed for an earlier sample).
+    pub fn take(&mut self) -> Vec<Option<(WheelSpeeds, bool)>> {
         std::mem::replace(&mut self.pending, vec![None; self.fresh.len()])
     }
 
@@ -234,7 +237,7 @@ impl CommandIntake {
         }
         c.cmd_accepted += 1;
         self.record.gates[i].offer(cmd.tick);
-        self.pending[i] = Some(u);
+        self.pending[i] = Some((u, !fresh));
         if fresh {
             self.fresh[i] = true;
             Verdict::Fresh
@@ -302,10 +305,10 @@ mod tests {
         );
         assert_eq!(b.offer("swarm/r/cmd/9", &cmd(9, 3, 7.0)), Verdict::Fresh);
         let taken = b.take();
-        assert_eq!(taken[0], Some(WheelSpeeds::new(0.2, 0.1)));
+        assert_eq!(taken[0], Some((WheelSpeeds::new(0.2, 0.1), false)));
         assert_eq!(
             taken[1],
-            Some(WheelSpeeds::new(0.45, 0.1)),
+            Some((WheelSpeeds::new(0.45, 0.1), false)),
             "clamped to v_max"
         );
         assert_eq!(b.record.counters[1].cmd_clamped, 1);
@@ -327,6 +330,14 @@ mod tests {
         assert!(
             b.all_alive_answered(),
             "vehicle 9 has no agent, so it is not waited for"
+        );
+        assert_eq!(b.take()[0], Some((WheelSpeeds::new(0.1, 0.1), false)));
+        b.begin_tick(7);
+        assert_eq!(b.offer("swarm/r/cmd/4", &cmd(4, 6, 0.2)), Verdict::Accepted);
+        assert_eq!(
+            b.take()[0],
+            Some((WheelSpeeds::new(0.2, 0.1), true)),
+            "a command for an earlier sample is marked late"
         );
     }
 }

@@ -16,7 +16,7 @@
 use crate::channels::Channels;
 use crate::engine::World;
 use crate::events::Event;
-use crate::records::{Item, RunRecords, Timeline};
+use crate::records::{Item, RunStream, Timeline};
 use anyhow::{Context as _, anyhow, bail};
 use foxglove::{Context, McapCompression, McapWriteOptions, McapWriterHandle};
 use scentswarm_common::protocol::{Frame, Scene, VehicleStatus};
@@ -187,7 +187,7 @@ pub fn part_path(path: &Path) -> PathBuf {
 /// Writes the run.mcap of run directory `dir` into `out` from its records; on
 /// any error nothing is left under `out`'s name (it is written beside it first).
 pub fn export(dir: &Path, out: &Path, compression: Compression) -> anyhow::Result<u64> {
-    let records = RunRecords::read(dir)?;
+    let records = RunStream::open(dir)?;
     let start = start_ns(dir)?;
     let part = part_path(out);
     let result = (|| {
@@ -198,8 +198,9 @@ pub fn export(dir: &Path, out: &Path, compression: Compression) -> anyhow::Resul
             start,
             compression,
         )?;
-        let samples = records.frames.len() as u64;
-        records.replay(&mut |item| log.item(&item));
+        let mut timeline = Timeline::new(records.scene.sample_period_s);
+        let samples = records.feed(&mut timeline, &mut |item| log.item(&item))?;
+        timeline.finish(&mut |item| log.item(&item));
         log.close(&part)?;
         std::fs::rename(&part, out)
             .with_context(|| format!("cannot move {} to {}", part.display(), out.display()))?;
@@ -223,8 +224,9 @@ enum Start {
         scene: Scene,
         compression: Compression,
     },
-    /// Read the run directory's records first (a resumed world).
-    Resume,
+    /// Read the run directory's records first (a resumed world): the first
+    /// bytes of trajectory.csv and events.jsonl, as many as the checkpoint kept.
+    Resume { csv_len: u64, events_len: u64 },
 }
 
 /// Writes run.mcap while a run goes: hands each sample and event to a thread
@@ -255,9 +257,16 @@ impl McapRecorder {
     }
 
     /// Starts run.mcap of a run going on from its checkpoint: the records in
-    /// `dir` (already cut back to it) first.
-    pub fn resume(dir: &Path) -> Self {
-        Self::start(dir, Start::Resume)
+    /// `dir` (already cut back to it: `csv_len` bytes of trajectory.csv and
+    /// `events_len` of events.jsonl, all it reads while the world appends) first.
+    pub fn resume(dir: &Path, csv_len: u64, events_len: u64) -> Self {
+        Self::start(
+            dir,
+            Start::Resume {
+                csv_len,
+                events_len,
+            },
+        )
     }
 
     fn start(dir: &Path, start: Start) -> Self {
@@ -324,8 +333,11 @@ fn write(dir: &Path, start: Start, rx: &Receiver<Msg>) -> anyhow::Result<()> {
             let log = McapLog::create(&part, &toml, &scene, start_ns, compression)?;
             (log, Timeline::new(scene.sample_period_s))
         }
-        Start::Resume => {
-            let records = RunRecords::read(dir)?;
+        Start::Resume {
+            csv_len,
+            events_len,
+        } => {
+            let records = RunStream::open_upto(dir, csv_len, events_len)?;
             let mut log = McapLog::create(
                 &part,
                 &records.scenario_toml,
@@ -334,7 +346,7 @@ fn write(dir: &Path, start: Start, rx: &Receiver<Msg>) -> anyhow::Result<()> {
                 DEFAULT_COMPRESSION,
             )?;
             let mut timeline = Timeline::new(records.scene.sample_period_s);
-            records.feed(&mut timeline, &mut |item| log.item(&item));
+            records.feed(&mut timeline, &mut |item| log.item(&item))?;
             (log, timeline)
         }
     };

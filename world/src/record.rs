@@ -131,11 +131,21 @@ impl<W: Write> Recorder for TrajectoryCsv<W> {
     }
 }
 
+/// Most points a drawn path keeps: beyond, every other one goes and the path
+/// keeps every second sample from then on (and so on), so that a run of a
+/// week draws in bounded memory; the newest point is always kept.
+pub const MAX_POINTS_PER_PATH: usize = 8192;
+
 /// The controlled-point paths of (a subset of) the vehicles, for plots.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct PathHistory {
     stride: usize,
     total: usize,
+    /// Samples seen, and every how many samples a point is kept (a power of two).
+    samples: usize,
+    keep_every: usize,
+    /// Whether each path's last point is the newest sample's, kept only until the next.
+    provisional: bool,
     /// Vehicle ids drawn, with their paths.
     pub paths: Vec<(u32, Vec<Point>)>,
     /// Where discs began to overlap.
@@ -158,9 +168,12 @@ impl PathHistory {
         let csv_path = dir.join("trajectory.csv");
         let mut rows = csv::Reader::from_path(&csv_path).map_err(|e| csv_error(&csv_path, e))?;
         let mut h = Self::new(max_vehicles);
-        // The first sample's rows name every vehicle, in scenario order.
-        let (mut ids, mut points): (Vec<u32>, Vec<(u32, Point)>) = (Vec::new(), Vec::new());
-        let mut first_t: Option<String> = None;
+        // The first sample's rows name every vehicle, in scenario order; the
+        // rows are taken a sample at a time, so memory stays bounded.
+        let mut first: Vec<(u32, Point)> = Vec::new();
+        let mut slot: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+        let mut sample: Vec<Point> = Vec::new();
+        let mut t: Option<String> = None;
         for row in rows.records() {
             let row = row.map_err(|e| csv_error(&csv_path, e))?;
             let field = |k: usize| row.get(k).unwrap_or_default();
@@ -173,30 +186,20 @@ impl PathHistory {
                 field(5).parse().map_err(|_| bad())?,
                 field(6).parse().map_err(|_| bad())?,
             );
-            if first_t.get_or_insert_with(|| field(0).to_string()) == field(0) {
-                ids.push(id);
-            }
-            points.push((id, p));
-        }
-        if !ids.is_empty() {
-            h.total = ids.len();
-            h.stride = h.total.div_ceil(h.stride).max(1);
-            h.paths = ids
-                .iter()
-                .step_by(h.stride)
-                .map(|&id| (id, Vec::new()))
-                .collect();
-            let slot: std::collections::HashMap<u32, usize> = h
-                .paths
-                .iter()
-                .enumerate()
-                .map(|(k, (id, _))| (*id, k))
-                .collect();
-            for (id, p) in points {
-                if let Some(&k) = slot.get(&id) {
-                    h.paths[k].1.push(p);
+            if t.as_deref() != Some(field(0)) {
+                if t.is_some() {
+                    h.take_sample(&mut first, &mut slot, &mut sample);
                 }
+                t = Some(field(0).to_string());
             }
+            if h.paths.is_empty() {
+                first.push((id, p));
+            } else if let Some(&k) = slot.get(&id) {
+                sample[k] = p;
+            }
+        }
+        if t.is_some() {
+            h.take_sample(&mut first, &mut slot, &mut sample);
         }
         let events_path = dir.join("events.jsonl");
         let text = fs::read_to_string(&events_path).map_err(io_at(&events_path))?;
@@ -206,6 +209,50 @@ impl PathHistory {
             }
         }
         Ok(h)
+    }
+
+    /// Chooses the paths to keep among vehicles `ids` (scenario order).
+    fn choose(&mut self, ids: impl Iterator<Item = u32>) {
+        let ids: Vec<u32> = ids.collect();
+        self.total = ids.len();
+        self.stride = self.total.div_ceil(self.stride).max(1);
+        self.paths = ids
+            .iter()
+            .step_by(self.stride)
+            .map(|&id| (id, Vec::new()))
+            .collect();
+        self.keep_every = 1;
+    }
+
+    /// Takes one sample's points of the kept paths (`point(k)` for path k).
+    fn push(&mut self, point: impl Fn(usize) -> Point) {
+        self.keep_every = self.keep_every.max(1);
+        let keep = self.samples.is_multiple_of(self.keep_every);
+        self.samples += 1;
+        let provisional = self.provisional;
+        for (k, (_, path)) in self.paths.iter_mut().enumerate() {
+            if provisional {
+                path.pop();
+            }
+            path.push(point(k));
+        }
+        self.provisional = !keep;
+        if self
+            .paths
+            .first()
+            .is_some_and(|(_, p)| p.len() > MAX_POINTS_PER_PATH)
+        {
+            for (_, path) in &mut self.paths {
+                let newest = self.provisional.then(|| path.pop()).flatten();
+                let mut n = 0;
+                path.retain(|_| {
+                    n += 1;
+                    n % 2 == 1
+                });
+                path.extend(newest);
+            }
+            self.keep_every *= 2;
+        }
     }
 
     /// The paths as a plot input.
@@ -219,22 +266,43 @@ impl PathHistory {
     }
 }
 
+impl PathHistory {
+    /// [`PathHistory::replay`]'s end of one sample: the first sample chooses the
+    /// paths (from its rows in `first`); each sample's points go in.
+    fn take_sample(
+        &mut self,
+        first: &mut Vec<(u32, Point)>,
+        slot: &mut std::collections::HashMap<u32, usize>,
+        sample: &mut Vec<Point>,
+    ) {
+        if self.paths.is_empty() {
+            self.choose(first.iter().map(|(id, _)| *id));
+            *slot = self
+                .paths
+                .iter()
+                .enumerate()
+                .map(|(k, (id, _))| (*id, k))
+                .collect();
+            *sample = vec![Point::new(0.0, 0.0); self.paths.len()];
+            for (id, p) in first.drain(..) {
+                if let Some(&k) = slot.get(&id) {
+                    sample[k] = p;
+                }
+            }
+        }
+        let points = std::mem::take(sample);
+        self.push(|k| points[k]);
+        *sample = points;
+    }
+}
+
 impl Recorder for PathHistory {
     fn sample(&mut self, w: &World) -> io::Result<()> {
         if self.paths.is_empty() {
-            self.total = w.ids().len();
-            let step = self.total.div_ceil(self.stride).max(1);
-            self.paths = w
-                .ids()
-                .iter()
-                .step_by(step)
-                .map(|id| (id.0, Vec::new()))
-                .collect();
-            self.stride = step;
+            self.choose(w.ids().iter().map(|id| id.0));
         }
-        for (k, (_, path)) in self.paths.iter_mut().enumerate() {
-            path.push(w.points()[k * self.stride]);
-        }
+        let stride = self.stride;
+        self.push(|k| w.points()[k * stride]);
         Ok(())
     }
     fn event(&mut self, e: &Event) -> io::Result<()> {
@@ -322,7 +390,7 @@ impl RunRecorder {
             csv,
             events,
             paths: PathHistory::replay(dir, MAX_PLOTTED_VEHICLES)?,
-            mcap: Some(McapRecorder::resume(dir)),
+            mcap: Some(McapRecorder::resume(dir, csv_len, events_len)),
         })
     }
 
@@ -369,5 +437,37 @@ impl Recorder for RunRecorder {
         }
         let line = serde_json::to_string(e).map_err(io::Error::other)?;
         writeln!(self.events, "{line}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_long_path_stays_bounded_keeps_its_ends_and_thins_evenly() {
+        let mut h = PathHistory::new(10);
+        h.choose([7, 8].into_iter());
+        let n = 5 * MAX_POINTS_PER_PATH + 3;
+        for i in 0..n {
+            h.push(|k| Point::new(i as f64, k as f64));
+        }
+        let path = &h.paths[0].1;
+        assert!(path.len() <= MAX_POINTS_PER_PATH + 1, "{}", path.len());
+        assert!(path.len() > MAX_POINTS_PER_PATH / 2, "{}", path.len());
+        assert_eq!(path[0], Point::new(0.0, 0.0), "the start");
+        assert_eq!(
+            *path.last().expect("points"),
+            Point::new((n - 1) as f64, 0.0),
+            "the newest"
+        );
+        // Every kept point but the newest is a multiple of one stride apart.
+        let step = path[1].x - path[0].x;
+        assert!(
+            path[..path.len() - 1]
+                .windows(2)
+                .all(|w| w[1].x - w[0].x == step)
+        );
+        assert_eq!(h.paths[1].1.len(), path.len());
     }
 }

@@ -155,9 +155,26 @@ pub struct RunRecords {
     pub events: Vec<Event>,
 }
 
-impl RunRecords {
-    /// Reads run directory `dir`; the error names what is missing or malformed.
-    pub fn read(dir: &Path) -> anyhow::Result<Self> {
+/// A run directory's scenario, with its samples read as they are needed: a
+/// week-long run is streamed through a [`Timeline`] in the memory of one
+/// sample (and its events).
+#[derive(Debug, Clone)]
+pub struct RunStream {
+    /// The resolved scenario.
+    pub scenario: Scenario,
+    /// scenario.toml as it is on disk.
+    pub scenario_toml: String,
+    /// What a viewer needs to draw the run.
+    pub scene: Scene,
+    dir: std::path::PathBuf,
+    /// Bytes of trajectory.csv and events.jsonl to read (a resumed run reads
+    /// what its checkpoint kept, not what the world appends meanwhile).
+    lengths: Option<(u64, u64)>,
+}
+
+impl RunStream {
+    /// Opens run directory `dir`; the error names what is missing or malformed.
+    pub fn open(dir: &Path) -> anyhow::Result<Self> {
         if !dir.is_dir() {
             bail!("{}: no such run directory", dir.display());
         }
@@ -175,12 +192,55 @@ impl RunRecords {
         let scenario = file::load(&scenario_path)
             .with_context(|| format!("cannot read {}", scenario_path.display()))?;
         let scene = Scene::of(&scenario);
-        let frames = read_trajectory(dir, &scene)?;
-        let events = read_events(dir)?;
         Ok(Self {
             scenario,
             scenario_toml,
             scene,
+            dir: dir.to_path_buf(),
+            lengths: None,
+        })
+    }
+
+    /// [`RunStream::open`], reading only the first `csv_len` bytes of
+    /// trajectory.csv and `events_len` of events.jsonl.
+    pub fn open_upto(dir: &Path, csv_len: u64, events_len: u64) -> anyhow::Result<Self> {
+        Ok(Self {
+            lengths: Some((csv_len, events_len)),
+            ..Self::open(dir)?
+        })
+    }
+
+    /// Feeds every sample and event into `timeline` as [`RunRecords::feed`]
+    /// does, one sample at a time; returns the samples fed.
+    pub fn feed(&self, timeline: &mut Timeline, out: &mut impl FnMut(Item)) -> anyhow::Result<u64> {
+        let (csv_len, events_len) = self.lengths.unwrap_or((u64::MAX, u64::MAX));
+        let mut events = read_events(&self.dir, events_len)?.into_iter().peekable();
+        let mut samples = 0;
+        for_each_frame(&self.dir, &self.scene, csv_len, |f| {
+            while let Some(e) = events.next_if(|e| e.t() <= f.t) {
+                timeline.event(e);
+            }
+            samples += 1;
+            timeline.frame(f, out);
+        })?;
+        for e in events {
+            timeline.event(e);
+        }
+        Ok(samples)
+    }
+}
+
+impl RunRecords {
+    /// Reads run directory `dir`; the error names what is missing or malformed.
+    pub fn read(dir: &Path) -> anyhow::Result<Self> {
+        let head = RunStream::open(dir)?;
+        let mut frames = Vec::new();
+        for_each_frame(dir, &head.scene, u64::MAX, |f| frames.push(f))?;
+        let events = read_events(dir, u64::MAX)?;
+        Ok(Self {
+            scenario: head.scenario,
+            scenario_toml: head.scenario_toml,
+            scene: head.scene,
             frames,
             events,
         })
@@ -210,12 +270,18 @@ impl RunRecords {
     }
 }
 
-/// The events of `dir` (none when it has no events.jsonl).
-fn read_events(dir: &Path) -> anyhow::Result<Vec<Event>> {
+/// The events of `dir` in the first `len` bytes of events.jsonl (none when it
+/// has no events.jsonl).
+fn read_events(dir: &Path, len: u64) -> anyhow::Result<Vec<Event>> {
+    use std::io::Read;
     let path = dir.join("events.jsonl");
-    let Ok(text) = std::fs::read_to_string(&path) else {
+    let mut text = String::new();
+    let Ok(file) = std::fs::File::open(&path) else {
         return Ok(Vec::new());
     };
+    file.take(len)
+        .read_to_string(&mut text)
+        .with_context(|| format!("cannot read {}", path.display()))?;
     let count = text.lines().count();
     let mut events = Vec::new();
     for (n, line) in text.lines().enumerate() {
@@ -279,11 +345,19 @@ fn vehicle_row(rec: &csv::StringRecord, row: usize) -> anyhow::Result<(f64, Fram
     Ok((num(rec, 0, row)?, v))
 }
 
-/// The whole samples of trajectory.csv, each vehicle's sensed neighbour found.
-fn read_trajectory(dir: &Path, scene: &Scene) -> anyhow::Result<Vec<Frame>> {
-    let path = dir.join("trajectory.csv");
-    let mut reader =
-        csv::Reader::from_path(&path).with_context(|| format!("cannot read {}", path.display()))?;
+/// A reader of trajectory.csv at `path` past its header, which it checks;
+/// `flexible` lets rows have any number of fields (for a checker to judge).
+pub(crate) fn open_trajectory(
+    path: &Path,
+    flexible: bool,
+    len: u64,
+) -> anyhow::Result<csv::Reader<std::io::Take<std::fs::File>>> {
+    use std::io::Read;
+    let file =
+        std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut reader = csv::ReaderBuilder::new()
+        .flexible(flexible)
+        .from_reader(file.take(len));
     let header = reader
         .headers()
         .with_context(|| format!("cannot read {}", path.display()))?;
@@ -293,9 +367,29 @@ fn read_trajectory(dir: &Path, scene: &Scene) -> anyhow::Result<Vec<Frame>> {
             path.display()
         );
     }
-    let mut frames: Vec<Frame> = Vec::new();
+    Ok(reader)
+}
+
+/// Hands on the whole samples of trajectory.csv in order, each vehicle's
+/// sensed neighbour found, holding one sample at a time.
+fn for_each_frame(
+    dir: &Path,
+    scene: &Scene,
+    len: u64,
+    mut each: impl FnMut(Frame),
+) -> anyhow::Result<()> {
+    let path = dir.join("trajectory.csv");
+    let mut reader = open_trajectory(&path, false, len)?;
+    let n = scene.ids.len();
+    let mut current: Option<Frame> = None;
+    let mut whole = 0u64;
     let mut rec = csv::StringRecord::new();
     let mut row = 1;
+    let mut emit = |mut f: Frame, each: &mut dyn FnMut(Frame)| {
+        set_neighbours(&mut f);
+        whole += 1;
+        each(f);
+    };
     // An interrupted run's last row may be cut short: stop there.
     while let Ok(true) = reader.read_record(&mut rec) {
         row += 1;
@@ -303,33 +397,31 @@ fn read_trajectory(dir: &Path, scene: &Scene) -> anyhow::Result<Vec<Frame>> {
             break;
         }
         let (t, v) = vehicle_row(&rec, row)?;
-        match frames.last_mut() {
+        match &mut current {
             Some(f) if f.t == t => f.vehicles.push(v),
-            _ => frames.push(Frame {
-                tick: (t / scene.sample_period_s).round() as u64,
-                t,
-                vehicles: vec![v],
-            }),
+            _ => {
+                let next = Frame {
+                    tick: (t / scene.sample_period_s).round() as u64,
+                    t,
+                    vehicles: vec![v],
+                };
+                if let Some(done) = current.replace(next) {
+                    emit(done, &mut each);
+                }
+            }
         }
     }
-    if frames.is_empty() {
-        bail!("{} holds no samples", path.display());
-    }
     // A sample cut short at the end of an interrupted run is left out.
-    let n = scene.ids.len();
-    while frames.last().is_some_and(|f| f.vehicles.len() != n) {
-        frames.pop();
+    if let Some(last) = current.filter(|f| f.vehicles.len() == n) {
+        emit(last, &mut each);
     }
-    if frames.is_empty() {
+    if whole == 0 {
         bail!(
             "{} holds no whole sample of the scenario's {n} vehicles",
             path.display()
         );
     }
-    for f in &mut frames {
-        set_neighbours(f);
-    }
-    Ok(frames)
+    Ok(())
 }
 
 /// The neighbour each vehicle sensed: the nearest controlled point (lowest id

@@ -38,6 +38,7 @@ fn base(name: &str, duration_s: f64) -> Scenario {
         noise: NoiseModel::PAPER,
         kalman: KalmanConfig::default(),
         cmd_timeout_samples: 3,
+        failsafe: super::FailsafePolicy::HoldThenStop,
         faults: Vec::new(),
         default_controller: ControllerKind::Fuzzy,
         layout: None,

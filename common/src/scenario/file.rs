@@ -224,6 +224,40 @@ fn default_period() -> f64 {
 fn default_timeout() -> u32 {
     3
 }
+fn default_max_hold() -> u32 {
+    10
+}
+
+/// The failsafe's policy as a file names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FailsafeName {
+    /// Spec §5 (the default).
+    #[default]
+    HoldThenStop,
+    /// Hold only as far as the vehicle's range sensor leaves room.
+    Clearance,
+}
+
+impl FailsafeName {
+    /// The policy of this name, with `max_hold_samples` for `clearance`.
+    fn policy(self, max_hold_samples: u32) -> super::FailsafePolicy {
+        match self {
+            FailsafeName::HoldThenStop => super::FailsafePolicy::HoldThenStop,
+            FailsafeName::Clearance => super::FailsafePolicy::Clearance { max_hold_samples },
+        }
+    }
+
+    /// A policy's name and `max_hold_samples` (the default for hold-then-stop).
+    fn of(p: super::FailsafePolicy) -> (Self, u32) {
+        match p {
+            super::FailsafePolicy::HoldThenStop => (FailsafeName::HoldThenStop, default_max_hold()),
+            super::FailsafePolicy::Clearance { max_hold_samples } => {
+                (FailsafeName::Clearance, max_hold_samples)
+            }
+        }
+    }
+}
 fn default_noise() -> NoiseSetting {
     NoiseSetting(NoiseModel::PAPER)
 }
@@ -261,6 +295,16 @@ pub struct ScenarioFile {
         deserialize_with = "super::validate::at_least_one"
     )]
     pub cmd_timeout_samples: u32,
+    /// The failsafe for a vehicle whose command did not come: `hold-then-stop`
+    /// (spec §5, the default) or `clearance` (see [`super::FailsafePolicy`]).
+    #[serde(default)]
+    pub failsafe: FailsafeName,
+    /// Samples without a command after which `clearance` stops a vehicle (10).
+    #[serde(
+        default = "default_max_hold",
+        deserialize_with = "super::validate::at_least_one"
+    )]
+    pub max_hold_samples: u32,
     /// Goal position (origin).
     #[serde(default)]
     pub goal: GoalFile,
@@ -314,6 +358,7 @@ pub fn parse(file: &str, text: &str, default_name: &str) -> Result<Scenario, Sce
         noise: raw.noise.0,
         kalman: raw.kalman,
         cmd_timeout_samples: raw.cmd_timeout_samples,
+        failsafe: raw.failsafe.policy(raw.max_hold_samples),
         default_controller: raw.controller,
         layout: None,
         vehicles: Vec::new(),
@@ -427,6 +472,8 @@ pub fn to_toml(s: &Scenario) -> String {
         controller: s.default_controller,
         fuzzy_and: s.fuzzy_and,
         cmd_timeout_samples: s.cmd_timeout_samples,
+        failsafe: FailsafeName::of(s.failsafe).0,
+        max_hold_samples: FailsafeName::of(s.failsafe).1,
         goal: GoalFile {
             x_m: s.goal.x,
             y_m: s.goal.y,

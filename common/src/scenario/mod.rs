@@ -61,6 +61,36 @@ pub enum Layout {
     },
 }
 
+/// What the world does with a vehicle whose command did not come this sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum FailsafePolicy {
+    /// Spec §5: hold the last command; after `cmd_timeout_samples` samples
+    /// without one, stop the vehicle and flag it stale.
+    #[default]
+    HoldThenStop,
+    /// Hold the last command only as far as the vehicle's own range sensor
+    /// leaves room this sample: the vehicle may travel at most half the
+    /// clearance its latest (noisy) range measurement guarantees, less the
+    /// noise's bound, so that two vehicles that both hold cannot meet. A command
+    /// that would go further is scaled down along the same arc (to a stop when
+    /// there is no room); after `max_hold_samples` samples without a command
+    /// the vehicle stops and is flagged stale. `cmd_timeout_samples` is not used.
+    Clearance {
+        /// Samples without a command after which the vehicle stops (10).
+        max_hold_samples: u32,
+    },
+}
+
+impl FailsafePolicy {
+    /// The policy's name in scenario files.
+    pub fn name(&self) -> &'static str {
+        match self {
+            FailsafePolicy::HoldThenStop => "hold-then-stop",
+            FailsafePolicy::Clearance { .. } => "clearance",
+        }
+    }
+}
+
 /// A complete, validated scenario.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
@@ -84,6 +114,8 @@ pub struct Scenario {
     pub kalman: KalmanConfig,
     /// Samples without a command after which the world stops a vehicle (3).
     pub cmd_timeout_samples: u32,
+    /// What the world does with a vehicle whose command did not come.
+    pub failsafe: FailsafePolicy,
     /// Controller of generated vehicles.
     pub default_controller: ControllerKind,
     /// The generator of `vehicles`, if they were generated.

@@ -764,19 +764,9 @@ fn up_resumes_a_world_killed_again_and_again_and_the_run_is_the_uninterrupted_on
         "{log}"
     );
     // The very trajectory of an uninterrupted run (lockstep without faults = sim).
-    let mut s = builtin::multi();
-    s.apply(&scentswarm_common::scenario::Overrides {
-        duration_s: Some(duration.parse().expect("a number")),
-        ..Default::default()
-    })
-    .expect("overrides");
-    let mut csv = TrajectoryCsv::new(Vec::new()).expect("header");
-    Simulation::new(&s)
-        .run(&mut csv, &mut |_, _| {})
-        .expect("in memory");
     let got = std::fs::read(out.join("trajectory.csv")).expect("trajectory.csv");
     assert!(
-        got == csv.into_inner().expect("bytes"),
+        got == multi_trajectory(duration.parse().expect("a number")),
         "the resumed trajectory differs from the uninterrupted one:\n{log}"
     );
     let check = std::process::Command::new(bin("scentswarm"))

@@ -149,3 +149,56 @@ fn corrupted_messages_are_counted_and_never_applied() {
         "a lost command is a held one: the run differs"
     );
 }
+
+/// The loss frontier the clearance failsafe holds (`scentswarm sweep loss`,
+/// multi, 20 seeds): both controllers reach the goal in every run, without a
+/// collision, at 40% independent loss and at 30% bursty loss (mean burst 4),
+/// on both directions of every vehicle. Hold-then-stop does not (the fuzzy
+/// controller: 85% and 20% success), which the last assertion keeps true so
+/// that the comparison in the guide stays honest.
+#[test]
+fn the_clearance_failsafe_holds_the_loss_frontier_that_hold_then_stop_does_not() {
+    use scentswarm_common::controller::ControllerKind;
+    use scentswarm_common::scenario::{FailsafePolicy, Overrides};
+    let points = [
+        FaultSpec::loss(0.4).expect("a loss"),
+        FaultSpec::burst_with_mean(0.3, 0.25).expect("a burst"),
+    ];
+    let outcome = |c: ControllerKind, failsafe: FailsafePolicy, fault: &FaultSpec| {
+        let (mut successes, mut collisions) = (0, 0);
+        for k in 0..20 {
+            let mut s = builtin::multi();
+            s.apply(&Overrides {
+                controller: Some(c),
+                seed: Some(1 + k),
+                ..Overrides::default()
+            })
+            .expect("overrides");
+            s.failsafe = failsafe;
+            s.faults = vec![fault.clone()];
+            let m = Simulation::new(&s)
+                .run(&mut scentswarm_world::record::NullRecorder, &mut |_, _| {})
+                .expect("in memory");
+            successes += usize::from(m.summary.success);
+            collisions += m.summary.collisions;
+        }
+        (successes, collisions)
+    };
+    let clearance = FailsafePolicy::Clearance {
+        max_hold_samples: 10,
+    };
+    for c in [ControllerKind::Exact, ControllerKind::Fuzzy] {
+        for f in &points {
+            assert_eq!(outcome(c, clearance, f), (20, 0), "{c} under {f:?}");
+        }
+    }
+    let (fuzzy_burst, _) = outcome(
+        ControllerKind::Fuzzy,
+        FailsafePolicy::HoldThenStop,
+        &points[1],
+    );
+    assert!(
+        fuzzy_burst < 20,
+        "hold-then-stop holds the frontier too now: {fuzzy_burst}/20"
+    );
+}

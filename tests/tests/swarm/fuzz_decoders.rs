@@ -256,7 +256,7 @@ fn world_command_intake() {
             Verdict::Accepted => verdicts[1] += 1,
             Verdict::Dropped(_) => verdicts[2] += 1,
         }
-        for u in inbox.take().into_iter().flatten() {
+        for (u, _) in inbox.take().into_iter().flatten() {
             assert!(u.left.abs() <= v_max && u.right.abs() <= v_max, "{u:?}");
         }
     }

@@ -15,4 +15,5 @@ mod layout;
 mod netns;
 mod paper;
 mod security;
+mod soak;
 mod support;

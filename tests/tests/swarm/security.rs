@@ -9,8 +9,6 @@
 
 use crate::support::*;
 use scentswarm_common::wire::{self, Cmd, Sense, WIRE_VERSION};
-use scentswarm_world::Simulation;
-use scentswarm_world::record::TrajectoryCsv;
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -22,17 +20,7 @@ const DURATION: &str = "1500";
 
 /// The in-process simulation of `multi` over `DURATION` seconds.
 fn expected_trajectory() -> Vec<u8> {
-    let mut s = scentswarm_common::scenario::builtin::multi();
-    s.apply(&scentswarm_common::scenario::Overrides {
-        duration_s: Some(DURATION.parse().expect("number")),
-        ..Default::default()
-    })
-    .expect("overrides");
-    let mut csv = TrajectoryCsv::new(Vec::new()).expect("header");
-    Simulation::new(&s)
-        .run(&mut csv, &mut |_, _| {})
-        .expect("in memory");
-    csv.into_inner().expect("bytes")
+    multi_trajectory(DURATION.parse().expect("number"))
 }
 
 /// Counts of what the intruder saw.

@@ -45,6 +45,22 @@ pub fn run_name(tag: &str) -> String {
     )
 }
 
+/// trajectory.csv of `multi` over `duration_s` seconds, in process: what a
+/// lockstep run without faults must give byte for byte.
+pub fn multi_trajectory(duration_s: f64) -> Vec<u8> {
+    let mut s = scentswarm_common::scenario::builtin::multi();
+    s.apply(&scentswarm_common::scenario::Overrides {
+        duration_s: Some(duration_s),
+        ..Default::default()
+    })
+    .expect("overrides");
+    let mut csv = scentswarm_world::record::TrajectoryCsv::new(Vec::new()).expect("header");
+    scentswarm_world::Simulation::new(&s)
+        .run(&mut csv, &mut |_, _| {})
+        .expect("in memory");
+    csv.into_inner().expect("bytes")
+}
+
 /// The lean Zenoh runtime the launcher gives agents.
 pub const LEAN: &str = scentswarm_net::runtime::LEAN_ZENOH_RUNTIME;
 

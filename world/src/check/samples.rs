@@ -2,8 +2,6 @@
 //! every missing, repeated, misplaced or malformed row a violation.
 
 use super::Found;
-use crate::records::TRAJECTORY_HEADER;
-use anyhow::{Context, bail};
 use scentswarm_common::WheelSpeeds;
 use scentswarm_common::kinematics::Pose;
 use scentswarm_common::scenario::Scenario;
@@ -112,19 +110,7 @@ pub(crate) fn read(
     found: &mut Found,
 ) -> anyhow::Result<Table> {
     let path = dir.join("trajectory.csv");
-    let mut reader = csv::ReaderBuilder::new()
-        .flexible(true)
-        .from_path(&path)
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    let header = reader
-        .headers()
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    if header.iter().collect::<Vec<_>>().join(",") != TRAJECTORY_HEADER {
-        bail!(
-            "{}: the header is not trajectory.csv's ({TRAJECTORY_HEADER})",
-            path.display()
-        );
-    }
+    let mut reader = crate::records::open_trajectory(&path, true, u64::MAX)?;
     let index: HashMap<u32, usize> = scenario
         .vehicles
         .iter()

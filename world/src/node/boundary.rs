@@ -146,7 +146,8 @@ impl Boundary for ZenohBoundary {
         let mut intake = lock(&self.shared.intake);
         let commands = intake.take();
         for (i, (a, c)) in arrivals.iter_mut().zip(commands).enumerate() {
-            a.command = c;
+            a.command = c.map(|(u, _)| u);
+            a.late = c.is_some_and(|(_, late)| late);
             a.sense_lost = !intake.is_alive(i) || self.sense_late[i];
         }
         if let Some(links) = faults.as_mut() {
