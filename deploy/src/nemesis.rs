@@ -297,7 +297,9 @@ impl Nemesis {
         }
         let now = Instant::now();
         for (kind, period, next, rng) in &mut self.timers {
-            if now < *next {
+            // A world is killed only once it has gone on from its last
+            // resume: the nemesis must not keep a slow resume from ever ending.
+            if now < *next || (*kind == ChaosKind::KillWorld && !world.is_going()) {
                 continue;
             }
             *next = now + *period;

@@ -610,7 +610,7 @@ async fn watch(
                     .await
         {
             tick = state.tick;
-            said.extend(world.answered());
+            said.extend(world.answered(state.tick));
             bar.set_position(state.tick);
             bar.set_message(progress_line(&state));
         }

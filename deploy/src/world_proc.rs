@@ -85,13 +85,24 @@ impl SupervisedWorld {
             .is_ok_and(|pid| kill(Pid::from_raw(pid), Signal::SIGKILL).is_ok())
     }
 
-    /// A resumed world answered: how long the run was without one, once per death.
-    pub fn answered(&mut self) -> Option<String> {
-        let (since, tick) = self.down.take()?;
+    /// The world answered at sample `now`: once a resumed world has gone past
+    /// its checkpoint, how long the run was without a world, once per death.
+    pub fn answered(&mut self, now: u64) -> Option<String> {
+        let &(since, tick) = self.down.as_ref()?;
+        if now <= tick {
+            return None;
+        }
+        self.down = None;
         Some(format!(
-            "world resumed from its checkpoint at sample {tick}: {:.1} s without a world",
+            "world resumed from its checkpoint at sample {tick}: {:.1} s without a world going on",
             since.elapsed().as_secs_f64()
         ))
+    }
+
+    /// Whether the world runs and has gone past its last checkpoint since it
+    /// was last resumed (the nemesis kills it only then).
+    pub fn is_going(&self) -> bool {
+        self.down.is_none()
     }
 
     /// The checkpoint's next sample, if it can be read.

@@ -25,7 +25,7 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::sync::mpsc::{Receiver, Sender, channel};
 use std::thread::JoinHandle;
 use std::time::UNIX_EPOCH;
 
@@ -57,9 +57,6 @@ impl Compression {
         }
     }
 }
-
-/// Samples and events in flight to the writer thread.
-const QUEUE: usize = 64;
 
 /// The run's start, Unix ns: when its scenario.toml was written.
 pub fn start_ns(dir: &Path) -> anyhow::Result<u64> {
@@ -234,7 +231,11 @@ enum Start {
 #[derive(Debug)]
 pub struct McapRecorder {
     dir: PathBuf,
-    tx: Option<SyncSender<Msg>>,
+    /// Unbounded: a resumed world's writer first rebuilds the file from the
+    /// whole records (a minute for a day of 50 vehicles), and the world's
+    /// samples must not wait for it; in a run's steady state the writer
+    /// keeps up (`scentswarm bench mcap`), so the queue stays short.
+    tx: Option<Sender<Msg>>,
     worker: Option<JoinHandle<anyhow::Result<()>>>,
 }
 
@@ -270,7 +271,7 @@ impl McapRecorder {
     }
 
     fn start(dir: &Path, start: Start) -> Self {
-        let (tx, rx) = sync_channel(QUEUE);
+        let (tx, rx) = channel();
         let d = dir.to_path_buf();
         let worker = std::thread::Builder::new()
             .name("run.mcap".into())

@@ -83,6 +83,7 @@ fn lockstep_equals_sim(controller: &str) {
         got == expected,
         "{controller}: trajectory.csv differs from scentswarm sim"
     );
+    assert_checked(&out);
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).expect("metrics"))
             .expect("json");
@@ -545,6 +546,7 @@ fn a_faulty_lockstep_run_over_processes_equals_the_in_process_simulation() {
         got == expected,
         "the faulty trajectory differs from scentswarm sim"
     );
+    assert_checked(&out);
     let c = sim.fault_counters().expect("faults");
     assert!(
         c.corrupted > 0 && c.duplicated > 0 && c.delayed > 0,
@@ -840,6 +842,7 @@ fn a_world_killed_with_sigkill_and_resumed_leaves_a_whole_trajectory() {
         got == csv.into_inner().expect("bytes"),
         "the resumed trajectory has gaps, repeats or differences"
     );
+    assert_checked(&out);
     let metrics: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).expect("metrics"))
             .expect("json");

@@ -207,6 +207,7 @@ fn a_swarm_across_namespaces_survives_loss_and_a_cut() {
         netns(&state, &["heal", "1", "2"]);
         ns.wait_world(Duration::from_secs(90));
     }
+    assert_checked(&out);
     let ev = events(&out);
     let lines: Vec<String> = ev.iter().map(|e| e.to_string()).collect();
     let all = lines.join("\n");

@@ -45,6 +45,18 @@ pub fn run_name(tag: &str) -> String {
     )
 }
 
+/// Judges a finished run directory as `scentswarm check` does: every sample
+/// once, exact transitions, every collision reported, counters, faults.
+pub fn assert_checked(dir: &Path) {
+    let v = scentswarm_world::check::check(dir).expect("the run's records read");
+    assert!(
+        v.passed(),
+        "{} breaks check's rules:\n{}",
+        dir.display(),
+        v.lines().join("\n")
+    );
+}
+
 /// trajectory.csv of `multi` over `duration_s` seconds, in process: what a
 /// lockstep run without faults must give byte for byte.
 pub fn multi_trajectory(duration_s: f64) -> Vec<u8> {
