@@ -382,7 +382,7 @@ fn for_each_frame(
     let mut reader = open_trajectory(&path, false, len)?;
     let n = scene.ids.len();
     let mut current: Option<Frame> = None;
-    let mut whole = 0u64;
+    let (mut whole, mut rows) = (0u64, 0u64);
     let mut rec = csv::StringRecord::new();
     let mut row = 1;
     let mut emit = |mut f: Frame, each: &mut dyn FnMut(Frame)| {
@@ -397,6 +397,7 @@ fn for_each_frame(
             break;
         }
         let (t, v) = vehicle_row(&rec, row)?;
+        rows += 1;
         match &mut current {
             Some(f) if f.t == t => f.vehicles.push(v),
             _ => {
@@ -414,6 +415,9 @@ fn for_each_frame(
     // A sample cut short at the end of an interrupted run is left out.
     if let Some(last) = current.filter(|f| f.vehicles.len() == n) {
         emit(last, &mut each);
+    }
+    if rows == 0 {
+        bail!("{} holds no samples", path.display());
     }
     if whole == 0 {
         bail!(
