@@ -7,7 +7,7 @@ use crate::engine::CONTACT_CHECK_INTERVAL_S;
 use crate::events::Event;
 use scentswarm_common::kinematics::{Heading, Pose, transition_from};
 use scentswarm_common::scenario::Scenario;
-use std::collections::{HashMap, HashSet};
+use std::collections::HashSet;
 
 /// How far a recorded pose may sit from its exact transition, m (and rad).
 pub const TRANSITION_TOLERANCE_M: f64 = 1e-9;
@@ -75,18 +75,12 @@ pub(crate) fn judge_transitions(s: &Scenario, table: &Table, found: &mut Found) 
 
 /// A vehicle the failsafe stopped holds (0, 0) from that sample until it resumes.
 pub(crate) fn judge_stops(s: &Scenario, table: &Table, events: &[Lined], found: &mut Found) {
-    let index: HashMap<u32, usize> = s
-        .vehicles
-        .iter()
-        .enumerate()
-        .map(|(i, v)| (v.id.0, i))
-        .collect();
     let tick = |t: f64| (t / s.sample_period_s).round() as usize;
     for (line, e) in events {
         let Event::StaleStop { t, id } = e else {
             continue;
         };
-        let Some(&i) = index.get(&id.0) else {
+        let Some(i) = table.index_of(id.0) else {
             found.add(format!(
                 "events.jsonl line {line}: stale_stop of vehicle {id}, which is not in the scenario"
             ));

@@ -29,9 +29,16 @@ pub(crate) struct Row {
 #[derive(Debug, Default)]
 pub(crate) struct Table {
     pub slots: Vec<Vec<Option<Row>>>,
+    /// Each vehicle id's index in scenario order.
+    index: HashMap<u32, usize>,
 }
 
 impl Table {
+    /// The scenario-order index of vehicle `id`, if it is in the scenario.
+    pub fn index_of(&self, id: u32) -> Option<usize> {
+        self.index.get(&id).copied()
+    }
+
     /// Samples held (the last sample's index + 1).
     pub fn ticks(&self) -> u64 {
         self.slots.len() as u64
@@ -111,14 +118,16 @@ pub(crate) fn read(
 ) -> anyhow::Result<Table> {
     let path = dir.join("trajectory.csv");
     let mut reader = crate::records::open_trajectory(&path, true, u64::MAX)?;
-    let index: HashMap<u32, usize> = scenario
-        .vehicles
-        .iter()
-        .enumerate()
-        .map(|(i, v)| (v.id.0, i))
-        .collect();
-    let n = index.len();
-    let mut table = Table::default();
+    let mut table = Table {
+        slots: Vec::new(),
+        index: scenario
+            .vehicles
+            .iter()
+            .enumerate()
+            .map(|(i, v)| (v.id.0, i))
+            .collect(),
+    };
+    let n = table.index.len();
     let mut latest = 0u64;
     let mut rec = csv::StringRecord::new();
     let mut line = 1;
@@ -139,7 +148,7 @@ pub(crate) fn read(
                 continue;
             }
         };
-        let Some(&i) = index.get(&id) else {
+        let Some(i) = table.index_of(id) else {
             found.add(format!(
                 "trajectory.csv line {line}: vehicle {id} is not in the scenario"
             ));

@@ -127,7 +127,7 @@ pub(crate) fn judge_metrics(
     for (_, e) in events {
         match e {
             Event::StaleStop { id, .. } => {
-                if let Some(i) = s.vehicles.iter().position(|v| v.id == *id) {
+                if let Some(i) = table.index_of(id.0) {
                     each[i].stale_stops += 1;
                 }
             }
