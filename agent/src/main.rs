@@ -31,6 +31,10 @@ struct Args {
     /// Benchmark only: echo every Sense back as the Cmd, with no model.
     #[arg(long, hide = true, conflicts_with = "avr")]
     echo: bool,
+    /// Benchmark only: the raw-socket floor's child. Connect to the hub at
+    /// HOST:PORT over plain TCP and send every 64-byte message back; no Zenoh.
+    #[arg(long, hide = true, value_name = "HOST:PORT", conflicts_with_all = ["avr", "echo"])]
+    raw_echo: Option<std::net::SocketAddr>,
 }
 
 fn parse_corrupt(s: &str) -> Result<(u64, u8, u8), String> {
@@ -53,7 +57,9 @@ fn parse_corrupt(s: &str) -> Result<(u64, u8, u8), String> {
 fn main() -> ExitCode {
     let args = Args::parse();
     scentswarm_net::logging::init("warn,scentswarm_agent=info");
-    let r = if args.echo {
+    let r = if let Some(hub) = args.raw_echo {
+        node::raw_echo(hub)
+    } else if args.echo {
         cli::run::<Box<dyn Controller>>(
             &args.agent,
             &node::built_in_implementation(),

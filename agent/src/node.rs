@@ -424,6 +424,27 @@ pub async fn echo(
     Ok(())
 }
 
+/// Bytes of one message of the raw-socket floor, each way (as the bare echo's).
+pub const RAW_MESSAGE: usize = 64;
+
+/// The raw-socket floor's child: connects to the benchmark's hub at `hub` over
+/// TCP (`TCP_NODELAY`) and sends every [`RAW_MESSAGE`]-byte message straight
+/// back, with no Zenoh, no runtime and no model, until the hub hangs up.
+pub fn raw_echo(hub: std::net::SocketAddr) -> anyhow::Result<()> {
+    use std::io::{Read, Write};
+    let mut stream = std::net::TcpStream::connect(hub)
+        .map_err(|e| anyhow::anyhow!("cannot connect to the benchmark's hub at {hub}: {e}"))?;
+    stream.set_nodelay(true)?;
+    let mut buf = [0u8; RAW_MESSAGE];
+    loop {
+        match stream.read_exact(&mut buf) {
+            Ok(()) => stream.write_all(&buf)?,
+            Err(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => return Ok(()),
+            Err(e) => return Err(e.into()),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -13,7 +13,7 @@ use scentswarm_common::controller::fuzzy::FuzzyInputs;
 use scentswarm_common::controller::{
     AndMethod, ControlLaw, ControllerKind, FuzzyController, KalmanConfig,
 };
-use scentswarm_common::scenario::{Overrides, builtin};
+use scentswarm_common::scenario::{Overrides, Scenario, builtin};
 use scentswarm_common::{Measurement, NeighbourContact, Pose, VehicleParams};
 use scentswarm_world::Simulation;
 use scentswarm_world::record::NullRecorder;
@@ -86,6 +86,11 @@ pub struct BenchArgs {
     /// (needs gcc-avr, avr-libc, libsimavr-dev).
     #[arg(long)]
     pub avr: bool,
+    /// `distributed`: print one JSON object per size (agents, ticks/s, p50 and
+    /// p99 of the protocol, the bare echo and the raw-socket floor, agent RSS)
+    /// instead of the table; the Python and chip lines are left out.
+    #[arg(long)]
+    pub json: bool,
     /// Directory that keeps `avr`'s artefacts (C files, firmware, inputs, outputs, report.json); a temporary one otherwise.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -181,16 +186,46 @@ fn bench_controllers() {
     }
 }
 
+/// Nanoseconds per vehicle-sample of the in-process simulation of `s`, on the
+/// threads of the current pool: fresh runs over the same window of samples
+/// until enough work is timed, so every N is measured in the same phase.
+fn time_sim(s: &Scenario, samples: u64) -> anyhow::Result<f64> {
+    let n = s.vehicles.len() as f64;
+    let (mut secs, mut work) = (0.0, 0.0);
+    while work < MIN_VEHICLE_SAMPLES {
+        let mut sim = Simulation::new(s);
+        let mut rec = NullRecorder;
+        for _ in 0..WARM_UP_SAMPLES {
+            sim.step(&mut rec)?;
+        }
+        let start = Instant::now();
+        for _ in 0..samples {
+            sim.step(&mut rec)?;
+        }
+        secs += start.elapsed().as_secs_f64();
+        work += n * samples as f64;
+    }
+    Ok(secs * 1e9 / work)
+}
+
 fn bench_sim(a: &BenchArgs) -> anyhow::Result<()> {
     let samples = a.samples.unwrap_or(40);
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
     println!(
-        "\nin-process simulation, random scenario, {} controller, paper noise, one thread",
-        ControllerKind::from(a.controller)
+        "\nin-process simulation, random scenario, {} controller, paper noise; one thread, and {cores} (spread from {} vehicles on)",
+        ControllerKind::from(a.controller),
+        scentswarm_world::parallel::FROM
     );
     println!(
-        "  {:>8}  {:>14}  {:>14}  {:>10}",
-        "N", "vehicle-samples/s", "ns/vehicle-sample", "ms/sample"
+        "  {:>8}  {:>17}  {:>17}  {:>10}  {:>12}  {:>9}",
+        "N",
+        "vehicle-samples/s",
+        "ns/vehicle-sample",
+        "ms/sample",
+        format!("ns, {cores} thr."),
+        "speed-up"
     );
+    let mut per_n = Vec::new();
     for &n in &a.agents {
         let mut s =
             builtin::random(n).with_context(|| format!("random scenario with {n} vehicles"))?;
@@ -198,31 +233,29 @@ fn bench_sim(a: &BenchArgs) -> anyhow::Result<()> {
             controller: Some(a.controller.into()),
             ..Overrides::default()
         })?;
-        // Fresh runs over the same window of samples until enough work is timed,
-        // so every N is measured in the same phase of the run.
-        let (mut secs, mut work) = (0.0, 0.0);
-        while work < MIN_VEHICLE_SAMPLES {
-            let mut sim = Simulation::new(&s);
-            let mut rec = NullRecorder;
-            for _ in 0..WARM_UP_SAMPLES {
-                sim.step(&mut rec)?;
-            }
-            let start = Instant::now();
-            for _ in 0..samples {
-                sim.step(&mut rec)?;
-            }
-            secs += start.elapsed().as_secs_f64();
-            work += f64::from(n) * samples as f64;
-        }
+        let one = scentswarm_world::parallel::with_threads(1, || time_sim(&s, samples))??;
+        let all = scentswarm_world::parallel::with_threads(cores, || time_sim(&s, samples))??;
         println!(
-            "  {:>8}  {:>17.3e}  {:>17.1}  {:>10.3}",
+            "  {:>8}  {:>17.3e}  {:>17.1}  {:>10.3}  {:>12.1}  {:>8.2}×",
             n,
-            work / secs,
-            secs * 1e9 / work,
-            secs * 1e3 * f64::from(n) / work
+            1e9 / one,
+            one,
+            one * f64::from(n) / 1e6,
+            all,
+            one / all
+        );
+        per_n.push((n, one));
+    }
+    let cost = |n: u32| per_n.iter().find(|p| p.0 == n).map(|p| p.1);
+    if let (Some(k), Some(big)) = (cost(1000), cost(100_000)) {
+        println!(
+            "  one thread, cost at N = 100 000 ÷ cost at N = 1 000: {:.2} (target ≤ 1.3)",
+            big / k
         );
     }
-    println!("  target: ≥ 5e6 vehicle-samples/s at N = 100000");
+    println!(
+        "  targets: ≥ 5e6 vehicle-samples/s at N = 100000 on one thread; ≥ 1.8× on two threads at N ≥ 10 000"
+    );
     Ok(())
 }
 
@@ -279,7 +312,10 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
         if a.avr {
             crate::avr::check_tools()?;
         }
-        crate::bench_distributed::run(&sizes, a.ticks)?;
+        crate::bench_floor::run(&sizes, a.ticks, a.json)?;
+        if a.json {
+            return Ok(ExitCode::SUCCESS);
+        }
         match &a.python {
             Some(python) => crate::bench_distributed::run_python(python, &[10, 100], a.ticks)?,
             None => println!(

@@ -121,7 +121,7 @@ pub fn check_python_agent(python: &std::path::Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn sample_rss(agents: &[Child], peaks: &mut Vec<(f64, f64)>) {
+pub(crate) fn sample_rss(agents: &[Child], peaks: &mut Vec<(f64, f64)>) {
     let kb: Vec<u64> = agents
         .iter()
         .filter_map(|c| procs::rss_kb(c.id()))
@@ -133,7 +133,7 @@ fn sample_rss(agents: &[Child], peaks: &mut Vec<(f64, f64)>) {
     }
 }
 
-fn rss_of(peaks: &[(f64, f64)]) -> (f64, f64) {
+pub(crate) fn rss_of(peaks: &[(f64, f64)]) -> (f64, f64) {
     (
         peaks.iter().map(|p| p.0).fold(0.0, f64::max),
         peaks.iter().map(|p| p.1).fold(0.0, f64::max),
@@ -669,41 +669,5 @@ pub fn run_chips(sizes: &[u32], ticks: u32) -> anyhow::Result<()> {
             chip.rss_max_mb
         );
     }
-    Ok(())
-}
-
-/// Runs the distributed benchmark at each size.
-pub fn run(agents: &[u32], ticks: u32) -> anyhow::Result<()> {
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()?;
-    println!(
-        "distributed lockstep: world + N agent processes vs a bare Zenoh echo, {ticks} ticks each, loopback"
-    );
-    println!(
-        "  {:>5} | {:>22} | {:>22} | {:>17} | {:>10}",
-        "N", "protocol p50/p99 (ms)", "echo p50/p99 (ms)", "ticks/s (ratio)", "agent RSS"
-    );
-    for &n in agents {
-        let echo = rt.block_on(bare_echo(n, ticks))?;
-        let ours = protocol(n, ticks)?;
-        println!(
-            "  {:>5} | {:>10.2} / {:>9.2} | {:>10.2} / {:>9.2} | {:>6.1} / {:>5.1} ({:.2}×) | {:.1} MB (max {:.1})",
-            n,
-            ours.p50_ms,
-            ours.p99_ms,
-            echo.p50_ms,
-            echo.p99_ms,
-            ours.ticks_per_s,
-            echo.ticks_per_s,
-            echo.ticks_per_s / ours.ticks_per_s,
-            ours.rss_mean_mb,
-            ours.rss_max_mb,
-        );
-    }
-    println!(
-        "  (ratio = echo ticks/s ÷ protocol ticks/s: the protocol's overhead; targets: ≤ 1.25×, ≥ 22 ticks/s at 500, RSS ≤ 15 MB)"
-    );
     Ok(())
 }

@@ -18,11 +18,22 @@ pub struct SimArgs {
     /// Run directory to write (created if missing).
     #[arg(long)]
     pub out: PathBuf,
+    /// Threads that sense, control and move the vehicles (default: one per
+    /// core). From 4 096 vehicles on the work is spread over them; the run is
+    /// the same bit for bit whatever this is.
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+    pub threads: Option<u16>,
 }
 
 /// Runs `sim`.
 pub fn run(a: &SimArgs) -> anyhow::Result<ExitCode> {
     let scenario = scenario_args::resolve(&a.scenario)?;
+    if let Some(n) = a.threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(usize::from(n))
+            .build_global()
+            .with_context(|| format!("cannot start {n} threads (--threads)"))?;
+    }
     let external: Vec<String> = scenario
         .vehicles
         .iter()

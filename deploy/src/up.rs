@@ -189,12 +189,13 @@ fn tail(path: &Path, lines: usize) -> String {
 fn progress_line(state: &WorldState) -> String {
     let m = &state.metrics;
     format!(
-        "t {:>6.0} s | mean distance {:.2} m | min separation {} m | agents alive {}",
+        "t {:>6.0} s | mean distance {:.2} m | min separation {} m | agents alive {} of {}",
         state.t,
         m.mean_final_distance_m,
         m.min_separation_m
             .map_or("—".to_string(), |x| format!("{x:.2}")),
-        state.agents_alive
+        state.agents_alive,
+        state.vehicles.len()
     )
 }
 
@@ -580,6 +581,7 @@ async fn watch(
     let stop = scentswarm_net::shutdown_signal();
     tokio::pin!(stop);
     let mut tick = 0;
+    let mut start_watch = crate::joined::StartWatch::default();
     let ended = loop {
         let mut said = match world.poll()? {
             WorldPoll::Ended(status, gave_up) => {
@@ -611,6 +613,7 @@ async fn watch(
         {
             tick = state.tick;
             said.extend(world.answered(state.tick));
+            said.extend(start_watch.look(&state));
             bar.set_position(state.tick);
             bar.set_message(progress_line(&state));
         }
@@ -665,6 +668,16 @@ fn conclude(plan: &Plan, ended: &Ended, restarts: u32) -> anyhow::Result<ExitCod
         eprintln!("{line}");
     }
     println!("{}", crate::check::summary(&plan.out, &verdict));
+    let ids: Vec<VehicleId> = plan.scenario.vehicles.iter().map(|v| v.id).collect();
+    let missing = crate::joined::never_joined(&plan.out.join("events.jsonl"), &ids)?;
+    if !missing.is_empty() {
+        bail!(
+            "{}
+the run is not the swarm asked for (logs in {})",
+            crate::joined::explain(&plan.logs, &missing),
+            plan.logs.display()
+        );
+    }
     if !verdict.passed() {
         bail!(
             "the run's records break {} of check's rules (listed above; scentswarm check {} repeats them)",
@@ -678,6 +691,8 @@ fn conclude(plan: &Plan, ended: &Ended, restarts: u32) -> anyhow::Result<ExitCod
 /// Runs `up`.
 pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
     let plan = prepare(a)?;
+    // A log file and pipes per agent: a thousand agents pass the usual soft limit.
+    runtime::raise_open_file_limit();
     let view = bind_view(a)?;
     if let Some(l) = &view {
         eprintln!(

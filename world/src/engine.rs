@@ -58,6 +58,9 @@ pub struct World {
     grid: SpatialGrid,
     #[serde(skip)]
     close_pairs: Vec<(u32, u32)>,
+    /// The next pose, heading and point P of each vehicle (scratch of `advance`).
+    #[serde(skip)]
+    moved: Vec<(Pose, Heading, Point)>,
     overlapping: HashSet<(u32, u32)>,
     metrics: MetricsAccumulator,
     lost: Vec<LinkLoss>,
@@ -70,6 +73,92 @@ pub struct World {
 /// (spec §2), so any implementation senses the same neighbour.
 fn nearer(ids: &[VehicleId], d2: f64, j: usize, best: &(f64, Point, usize)) -> bool {
     d2 < best.0 || (d2 == best.0 && ids[j].0 < ids[best.2].0)
+}
+
+/// What sensing reads: the poses, the grid and this sample's limits.
+struct Probe<'a> {
+    ids: &'a [VehicleId],
+    points: &'a [Point],
+    poses: &'a [Pose],
+    headings: &'a [Heading],
+    grid: &'a SpatialGrid,
+    goal: Point,
+    noise_model: &'a scentswarm_common::noise::NoiseModel,
+    range2: f64,
+    cell: f64,
+    pair_limit: f64,
+    p_limit2: f64,
+}
+
+/// What sensing a run of vehicles gives, in their order.
+struct Sensed {
+    measurements: Vec<Measurement>,
+    neighbours: Vec<u32>,
+    close_pairs: Vec<(u32, u32)>,
+    instant_min: f64,
+}
+
+impl Sensed {
+    fn with_capacity(n: usize) -> Self {
+        Self {
+            measurements: Vec::with_capacity(n),
+            neighbours: Vec::with_capacity(n),
+            close_pairs: Vec::new(),
+            instant_min: f64::INFINITY,
+        }
+    }
+}
+
+impl Probe<'_> {
+    /// Measures vehicles `first..first + noise.len()` (whose noise streams
+    /// `noise` are), appending to `out`.
+    fn measure(&self, first: usize, noise: &mut [NoiseStream], out: &mut Sensed) {
+        let (entries, sorted) = self.grid.sorted();
+        for (i, stream) in (first..).zip(noise.iter_mut()) {
+            let pi = self.points[i];
+            let mut best = (f64::INFINITY, pi, i);
+            for run in self.grid.near_runs(i) {
+                for k in run {
+                    let j = entries[k] as usize;
+                    let d2 = pi.distance_squared(sorted[k]);
+                    if j == i {
+                        continue;
+                    }
+                    if nearer(self.ids, d2, j, &best) {
+                        best = (d2, sorted[k], j);
+                    }
+                    if d2 < self.p_limit2 && j > i {
+                        let dc = self.poses[i].centre().distance(self.poses[j].centre());
+                        out.instant_min = out.instant_min.min(dc);
+                        if dc < self.pair_limit {
+                            out.close_pairs.push((i as u32, j as u32));
+                        }
+                    }
+                }
+            }
+            if best.0 > self.cell * self.cell {
+                self.grid.for_each_in_outer_ring(i, |j, pj| {
+                    let d2 = pi.distance_squared(pj);
+                    if nearer(self.ids, d2, j, &best) {
+                        best = (d2, pj, j);
+                    }
+                });
+            }
+            let h = self.headings[i];
+            let in_range = best.0 <= self.range2;
+            let truth = Measurement {
+                goal_bearing: h.bearing(pi, self.goal),
+                contact: in_range.then(|| contact_with(h, pi, best.1)),
+            };
+            out.neighbours.push(if in_range {
+                best.2 as u32
+            } else {
+                NO_NEIGHBOUR
+            });
+            out.measurements
+                .push(stream.corrupt(self.noise_model, &truth));
+        }
+    }
 }
 
 /// Whether this sample's Sense or Cmd of a vehicle was lost on the link.
@@ -113,6 +202,7 @@ impl World {
             failsafe: Failsafe::for_scenario(s),
             grid: SpatialGrid::default(),
             close_pairs: Vec::new(),
+            moved: Vec::new(),
             overlapping: HashSet::new(),
             lost: vec![LinkLoss::default(); n],
             tick: 0,
@@ -226,39 +316,13 @@ impl World {
     /// for in the 3×3 block first (everything within one cell), and in the outer
     /// ring of the 5×5 block (everything within the range) only when the block
     /// held nothing closer than one cell.
+    ///
+    /// From [`crate::parallel::FROM`] vehicles on, the vehicles are measured in
+    /// chunks on the threads of the current rayon pool; each vehicle's
+    /// measurement depends only on the poses and its own noise stream, and the
+    /// chunks are joined in scenario order, so the result is the same bit for
+    /// bit on any number of threads.
     pub fn sense(&mut self) -> &[Measurement] {
-        self.sense_each(|_, _| {})
-    }
-
-    /// Senses like [`World::sense`], handing each vehicle's measurement to
-    /// `deliver` as soon as it is taken, so a boundary can pass it on while its
-    /// data is still in cache.
-    pub fn sense_each(&mut self, mut deliver: impl FnMut(usize, &Measurement)) -> &[Measurement] {
-        self.sense_inner(
-            |i, m| {
-                deliver(i, m);
-                None
-            },
-            &mut |_| {},
-        )
-    }
-
-    /// Senses like [`World::sense`] and applies, vehicle by vehicle while its
-    /// data is in cache, what `answer` returns for it at once (as
-    /// [`World::apply`] would: in-process controllers answer immediately).
-    pub fn sense_and_apply(
-        &mut self,
-        answer: impl FnMut(usize, &Measurement) -> Option<Arrival>,
-        on_event: &mut dyn FnMut(Event),
-    ) -> &[Measurement] {
-        self.sense_inner(answer, on_event)
-    }
-
-    fn sense_inner(
-        &mut self,
-        mut answer: impl FnMut(usize, &Measurement) -> Option<Arrival>,
-        on_event: &mut dyn FnMut(Event),
-    ) -> &[Measurement] {
         let range2 = self.params.sensing_range_m * self.params.sensing_range_m;
         self.grid
             .build(&self.points, 0.5 * self.params.sensing_range_m);
@@ -270,61 +334,53 @@ impl World {
         let floor = self.metrics.min_separation_m().unwrap_or(f64::INFINITY);
         let pair_limit =
             (floor.max(2.0 * self.params.body_radius_m) + reach).min(cell - 2.0 * self.params.a_m);
-        let p_limit2 = (pair_limit + 2.0 * self.params.a_m).powi(2);
-        self.close_pairs.clear();
-        self.measurements.clear();
-        self.lost.fill(LinkLoss::default());
-        let mut instant_min = f64::INFINITY;
-        self.neighbours.clear();
-        for i in 0..self.points.len() {
-            let pi = self.points[i];
-            let mut best = (f64::INFINITY, pi, i);
-            let (entries, sorted) = self.grid.sorted();
-            for run in self.grid.near_runs(i) {
-                for k in run {
-                    let j = entries[k] as usize;
-                    let d2 = pi.distance_squared(sorted[k]);
-                    if j == i {
-                        continue;
-                    }
-                    if nearer(&self.ids, d2, j, &best) {
-                        best = (d2, sorted[k], j);
-                    }
-                    if d2 < p_limit2 && j > i {
-                        let dc = self.poses[i].centre().distance(self.poses[j].centre());
-                        instant_min = instant_min.min(dc);
-                        if dc < pair_limit {
-                            self.close_pairs.push((i as u32, j as u32));
-                        }
-                    }
-                }
+        let probe = Probe {
+            ids: &self.ids,
+            points: &self.points,
+            poses: &self.poses,
+            headings: &self.headings,
+            grid: &self.grid,
+            goal: self.goal,
+            noise_model: &self.noise_model,
+            range2,
+            cell,
+            pair_limit,
+            p_limit2: (pair_limit + 2.0 * self.params.a_m).powi(2),
+        };
+        let mut out = Sensed {
+            measurements: std::mem::take(&mut self.measurements),
+            neighbours: std::mem::take(&mut self.neighbours),
+            close_pairs: std::mem::take(&mut self.close_pairs),
+            instant_min: f64::INFINITY,
+        };
+        out.measurements.clear();
+        out.neighbours.clear();
+        out.close_pairs.clear();
+        if crate::parallel::worth_it(self.points.len()) {
+            use rayon::prelude::*;
+            let chunks: Vec<Sensed> = self
+                .noise
+                .par_chunks_mut(crate::parallel::CHUNK)
+                .enumerate()
+                .map(|(c, noise)| {
+                    let mut part = Sensed::with_capacity(noise.len());
+                    probe.measure(c * crate::parallel::CHUNK, noise, &mut part);
+                    part
+                })
+                .collect();
+            for part in chunks {
+                out.measurements.extend(part.measurements);
+                out.neighbours.extend(part.neighbours);
+                out.close_pairs.extend(part.close_pairs);
+                out.instant_min = out.instant_min.min(part.instant_min);
             }
-            if best.0 > cell * cell {
-                self.grid.for_each_in_outer_ring(i, |j, pj| {
-                    let d2 = pi.distance_squared(pj);
-                    if nearer(&self.ids, d2, j, &best) {
-                        best = (d2, pj, j);
-                    }
-                });
-            }
-            let h = self.headings[i];
-            let in_range = best.0 <= range2;
-            let truth = Measurement {
-                goal_bearing: h.bearing(pi, self.goal),
-                contact: in_range.then(|| contact_with(h, pi, best.1)),
-            };
-            self.neighbours.push(if in_range {
-                best.2 as u32
-            } else {
-                NO_NEIGHBOUR
-            });
-            let m = self.noise[i].corrupt(&self.noise_model, &truth);
-            if let Some(a) = answer(i, &m) {
-                self.apply_one(i, &a, &m, on_event);
-            }
-            self.measurements.push(m);
+        } else {
+            probe.measure(0, &mut self.noise, &mut out);
         }
-        self.metrics.observe_separation(instant_min);
+        self.lost.fill(LinkLoss::default());
+        self.metrics.observe_separation(out.instant_min);
+        (self.measurements, self.neighbours, self.close_pairs) =
+            (out.measurements, out.neighbours, out.close_pairs);
         self.sensed = true;
         &self.measurements
     }
@@ -398,10 +454,28 @@ impl World {
         let r = self.params.wheel_base_m;
         self.check_contacts(on_event);
         let t_next = (self.tick + 1) as f64 * dt;
-        for i in 0..self.poses.len() {
-            let next = transition_from(&self.poses[i], self.headings[i], self.held[i], r, dt);
+        let a = self.params.a_m;
+        let (poses, headings, held) = (&self.poses, &self.headings, &self.held);
+        let step = |i: usize| {
+            let next = transition_from(&poses[i], headings[i], held[i], r, dt);
             let h = Heading::of(next.theta);
-            let p = next.point_p_with(h, self.params.a_m);
+            (next, h, next.point_p_with(h, a))
+        };
+        // The arcs (sin and cos) spread over the threads; the metrics, which
+        // add up over the vehicles, taken in order on this one.
+        let mut moved = std::mem::take(&mut self.moved);
+        if crate::parallel::worth_it(poses.len()) {
+            use rayon::prelude::*;
+            (0..poses.len())
+                .into_par_iter()
+                .with_min_len(crate::parallel::CHUNK)
+                .map(step)
+                .collect_into_vec(&mut moved);
+        } else {
+            moved.clear();
+            moved.extend((0..poses.len()).map(step));
+        }
+        for (i, &(next, h, p)) in moved.iter().enumerate() {
             self.metrics.observe_interval(
                 i,
                 &self.held[i],
@@ -415,6 +489,7 @@ impl World {
             self.headings[i] = h;
             self.points[i] = p;
         }
+        self.moved = moved;
         self.tick += 1;
         self.sensed = false;
     }

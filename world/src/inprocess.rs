@@ -61,6 +61,32 @@ impl Boundary for InProcess {
         arrival.command = self.controllers[i].as_mut().map(|c| self.law.command(c, m));
     }
 
+    fn deliver_all(&mut self, _: u64, _: f64, ms: &[Measurement], arrivals: &mut [Arrival]) {
+        let law = &self.law;
+        let answer =
+            |((c, m), a): ((&mut Option<VehicleController>, &Measurement), &mut Arrival)| {
+                *a = Arrival {
+                    command: c.as_mut().map(|c| law.command(c, m)),
+                    ..Arrival::default()
+                };
+            };
+        if crate::parallel::worth_it(ms.len()) {
+            use rayon::prelude::*;
+            self.controllers
+                .par_iter_mut()
+                .zip(ms)
+                .zip(arrivals)
+                .with_min_len(crate::parallel::CHUNK)
+                .for_each(answer);
+        } else {
+            self.controllers
+                .iter_mut()
+                .zip(ms)
+                .zip(arrivals)
+                .for_each(answer);
+        }
+    }
+
     fn collect(&mut self, _: u64, _: f64, _: &mut [Arrival], _: &mut Vec<Event>) {}
 }
 

@@ -21,6 +21,7 @@ pub mod intake;
 pub mod mcap;
 pub mod metrics;
 pub mod node;
+pub mod parallel;
 pub mod plot;
 pub mod record;
 pub mod records;

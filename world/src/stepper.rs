@@ -2,8 +2,8 @@
 //!
 //! 1. [`Boundary::begin`]: the boundary's own events (faults starting or ending,
 //!    agents joining or leaving);
-//! 2. [`World::sense_each`] measures every vehicle and hands each measurement to
-//!    [`Boundary::deliver`] at once (to an in-process controller, or published);
+//! 2. [`World::sense`] measures every vehicle and [`Boundary::deliver_all`]
+//!    hands the measurements on (to the in-process controllers, or published);
 //! 3. the caller may wait here (the world process's clock);
 //! 4. [`Boundary::collect`] says what arrived for each vehicle;
 //!    [`World::apply`] keeps the zero-order hold and the failsafe; the sample
@@ -27,9 +27,9 @@ use std::io;
 
 /// The world's side of the link to the vehicles' controllers, one sample at a time.
 pub trait Boundary {
-    /// Whether every answer comes back from [`Boundary::deliver`] itself (the
-    /// in-process controllers): the world then applies each vehicle's at once,
-    /// in the sensing loop, and [`Boundary::collect`] is not called.
+    /// Whether every answer comes back from [`Boundary::deliver_all`] itself
+    /// (the in-process controllers): the world then applies them at once, and
+    /// [`Boundary::collect`] is not called.
     const ANSWERS_AT_ONCE: bool = false;
 
     /// Sample `k` (at time `t`) begins; the boundary's own events go into `events`.
@@ -38,6 +38,16 @@ pub trait Boundary {
     /// what comes back at once (an in-process controller's answer) goes into
     /// `arrival`, which starts as nothing arrived, nothing lost.
     fn deliver(&mut self, i: usize, k: u64, t: f64, m: &Measurement, arrival: &mut Arrival);
+    /// Every vehicle's measurement for sample `k`, in scenario order: by
+    /// default [`Boundary::deliver`] for each in turn (each `arrival` reset to
+    /// nothing arrived first); the in-process controllers answer them on all
+    /// the pool's threads.
+    fn deliver_all(&mut self, k: u64, t: f64, ms: &[Measurement], arrivals: &mut [Arrival]) {
+        for (i, (m, a)) in ms.iter().zip(arrivals.iter_mut()).enumerate() {
+            *a = Arrival::default();
+            self.deliver(i, k, t, m, a);
+        }
+    }
     /// What reached the world for sample `k` by the end of its wait, per
     /// vehicle (as `deliver` left them); drops and the like go into `events`.
     fn collect(&mut self, k: u64, t: f64, arrivals: &mut [Arrival], events: &mut Vec<Event>);
@@ -117,27 +127,16 @@ impl Stepper {
         let (k, t) = (self.next, self.world.time_s());
         debug_assert_eq!(k, self.world.tick());
         b.begin(k, t, &mut self.events);
-        if B::ANSWERS_AT_ONCE {
-            let events = &mut self.events;
-            self.world.sense_and_apply(
-                |i, m| {
-                    let mut a = Arrival::default();
-                    b.deliver(i, k, t, m, &mut a);
-                    Some(a)
-                },
-                &mut |e| events.push(e),
-            );
-            return k;
-        }
         let n = self.world.ids().len();
         if self.arrivals.len() != n {
             self.arrivals.resize(n, Arrival::default());
         }
-        let arrivals = &mut self.arrivals;
-        self.world.sense_each(|i, m| {
-            arrivals[i] = Arrival::default();
-            b.deliver(i, k, t, m, &mut arrivals[i]);
-        });
+        let measurements = self.world.sense();
+        b.deliver_all(k, t, measurements, &mut self.arrivals);
+        if B::ANSWERS_AT_ONCE {
+            let events = &mut self.events;
+            self.world.apply(&self.arrivals, &mut |e| events.push(e));
+        }
         k
     }
 

@@ -58,6 +58,12 @@ async fn wait_listening(addr: SocketAddr) -> anyhow::Result<()> {
     }
 }
 
+/// Sessions the router admits (Zenoh's default is 1 000).
+pub const MAX_SESSIONS: usize = 65_536;
+/// Sessions the router lets open at once (Zenoh's default is 100): `up` starts
+/// every agent at the same moment.
+pub const ACCEPT_PENDING: usize = 4_096;
+
 /// The router's configuration.
 pub fn router_config(
     listen: &[String],
@@ -69,6 +75,21 @@ pub fn router_config(
         None => zenoh::Config::default(),
     };
     insert(&mut config, "mode", "\"router\"")?;
+    // Zenoh admits 1 000 sessions and 100 half-open ones by default; a swarm of
+    // 1 000 agents, the world's own session and users' tools go past that, and
+    // the router closes the last to come ("reason INVALID" in their logs). Raised
+    // unless the configuration file chose its own values.
+    for (key, zenoh_default, ours) in [
+        ("transport/unicast/max_sessions", 1_000, MAX_SESSIONS),
+        ("transport/unicast/accept_pending", 100, ACCEPT_PENDING),
+    ] {
+        if config
+            .get_json(key)
+            .is_ok_and(|v| v.trim() == zenoh_default.to_string())
+        {
+            insert(&mut config, key, &ours.to_string())?;
+        }
+    }
     if config_file.is_none() {
         insert(&mut config, "scouting/multicast/enabled", "false")?;
     }
@@ -133,6 +154,7 @@ pub async fn start_router(
         check_free(&addr.to_string(), "REST address")?;
     }
     let config = router_config(listen, rest, config_file)?;
+    crate::runtime::raise_open_file_limit();
     let mut plugins = PluginsManager::static_plugins_only();
     if rest.is_some() {
         // Not `required`: Zenoh panics when a required plugin fails. We check below.
@@ -218,5 +240,33 @@ pub async fn open(network: &Network) -> anyhow::Result<WorldSession> {
                 router: Some(router),
             })
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_router_admits_a_thousand_agents_unless_its_file_says_otherwise() {
+        let c = router_config(&[], None, None).expect("config");
+        let get = |c: &zenoh::Config, k: &str| c.get_json(k).expect(k).trim().to_string();
+        assert_eq!(
+            get(&c, "transport/unicast/max_sessions"),
+            MAX_SESSIONS.to_string()
+        );
+        assert_eq!(
+            get(&c, "transport/unicast/accept_pending"),
+            ACCEPT_PENDING.to_string()
+        );
+        let dir = tempfile::tempdir().expect("tmp");
+        let file = dir.path().join("zenoh.json5");
+        std::fs::write(&file, "{ transport: { unicast: { max_sessions: 50 } } }").expect("write");
+        let c = router_config(&[], None, Some(&file)).expect("config");
+        assert_eq!(get(&c, "transport/unicast/max_sessions"), "50");
+        assert_eq!(
+            get(&c, "transport/unicast/accept_pending"),
+            ACCEPT_PENDING.to_string()
+        );
     }
 }

@@ -73,6 +73,28 @@ pub fn check_zenoh_runtime_env() -> anyhow::Result<()> {
     }
 }
 
+/// Raises this process's soft limit of open files to its hard limit (a router
+/// of 1 000 agents holds more sockets than the common soft limit of 1 024) and
+/// returns the limit now in force; on failure it says so in the log and keeps
+/// the old one.
+pub fn raise_open_file_limit() -> u64 {
+    use nix::sys::resource::{Resource, getrlimit, setrlimit};
+    match getrlimit(Resource::RLIMIT_NOFILE) {
+        Ok((soft, hard)) if soft < hard => match setrlimit(Resource::RLIMIT_NOFILE, hard, hard) {
+            Ok(()) => hard,
+            Err(e) => {
+                tracing::warn!("cannot raise the open-file limit from {soft} to {hard}: {e}");
+                soft
+            }
+        },
+        Ok((soft, _)) => soft,
+        Err(e) => {
+            tracing::warn!("cannot read the open-file limit: {e}");
+            0
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -17,3 +17,4 @@ mod paper;
 mod security;
 mod soak;
 mod support;
+mod threads;

@@ -172,6 +172,19 @@ fn sleep_s(s: f64) {
 #[test]
 #[ignore = "needs root, iproute2, nftables and release binaries (run by .ci/run)"]
 fn a_swarm_across_namespaces_survives_loss_and_a_cut() {
+    survives_loss_and_a_cut("tcp");
+}
+
+#[test]
+#[ignore = "needs root, iproute2, nftables and release binaries (run by .ci/run)"]
+fn a_swarm_across_namespaces_survives_loss_and_a_cut_over_udp() {
+    survives_loss_and_a_cut("udp");
+}
+
+/// Four agents in their own namespaces over `transport`: 20% loss on every
+/// link, then vehicles 1 and 2 cut off for 10 s and healed. Both stop within
+/// their timeout, resume after the heal, and the run passes the checker.
+fn survives_loss_and_a_cut(transport: &str) {
     let dir = Kept::new();
     let state = dir.path().join("netns");
     let out = dir.path().join("run");
@@ -179,7 +192,7 @@ fn a_swarm_across_namespaces_survives_loss_and_a_cut() {
     {
         let mut ns = Namespaces::up(&state, 4);
         ns.world(
-            "tcp",
+            transport,
             &out,
             &[
                 "--scenario",
@@ -197,7 +210,7 @@ fn a_swarm_across_namespaces_survives_loss_and_a_cut() {
             ],
         );
         sleep_s(1.5);
-        netns(&state, &["agents", "tcp", &run, "4"]);
+        netns(&state, &["agents", transport, &run, "4"]);
         sleep_s(4.0);
         netns(&state, &["drop", "20"]);
         sleep_s(5.0);
