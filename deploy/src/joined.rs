@@ -57,7 +57,7 @@ pub fn last_word(log: &Path) -> String {
     }
 }
 
-/// One sentence per agent that never joined (at most [`LISTED`]), naming its log.
+/// One sentence per agent that never joined (at most 20), naming its log.
 pub fn explain(logs: &Path, ids: &[VehicleId]) -> String {
     let mut text = format!(
         "{} of the run's agents never joined: {}",

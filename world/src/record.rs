@@ -165,8 +165,22 @@ impl PathHistory {
     /// collisions of events.jsonl (a resumed run rebuilds its picture's paths
     /// from there instead of carrying them in every checkpoint).
     pub fn replay(dir: &Path, max_vehicles: usize) -> Result<Self, RecordError> {
+        Self::replay_upto(dir, max_vehicles, u64::MAX, u64::MAX)
+    }
+
+    /// [`PathHistory::replay`] of the first `csv_len` bytes of trajectory.csv
+    /// and `events_len` of events.jsonl (a resumed run appends past them while
+    /// this reads).
+    pub fn replay_upto(
+        dir: &Path,
+        max_vehicles: usize,
+        csv_len: u64,
+        events_len: u64,
+    ) -> Result<Self, RecordError> {
+        use std::io::{BufRead, Read};
         let csv_path = dir.join("trajectory.csv");
-        let mut rows = csv::Reader::from_path(&csv_path).map_err(|e| csv_error(&csv_path, e))?;
+        let csv_file = File::open(&csv_path).map_err(io_at(&csv_path))?;
+        let mut rows = csv::Reader::from_reader(io::BufReader::new(csv_file.take(csv_len)));
         let mut h = Self::new(max_vehicles);
         // The first sample's rows name every vehicle, in scenario order; the
         // rows are taken a sample at a time, so memory stays bounded.
@@ -202,9 +216,13 @@ impl PathHistory {
             h.take_sample(&mut first, &mut slot, &mut sample);
         }
         let events_path = dir.join("events.jsonl");
-        let text = fs::read_to_string(&events_path).map_err(io_at(&events_path))?;
-        for line in text.lines() {
-            if let Ok(Event::Collision { x, y, .. }) = serde_json::from_str(line) {
+        let events = File::open(&events_path).map_err(io_at(&events_path))?;
+        for line in io::BufReader::new(events.take(events_len)).lines() {
+            let line = line.map_err(io_at(&events_path))?;
+            if !line.contains("\"collision\"") {
+                continue;
+            }
+            if let Ok(Event::Collision { x, y, .. }) = serde_json::from_str(&line) {
                 h.collisions.push(Point::new(x, y));
             }
         }
@@ -296,6 +314,17 @@ impl PathHistory {
     }
 }
 
+impl PathHistory {
+    /// Takes one sample: every vehicle's point P, in scenario order (`ids`).
+    fn take(&mut self, ids: &[u32], points: &[Point]) {
+        if self.paths.is_empty() {
+            self.choose(ids.iter().copied());
+        }
+        let stride = self.stride;
+        self.push(|k| points[k * stride]);
+    }
+}
+
 impl Recorder for PathHistory {
     fn sample(&mut self, w: &World) -> io::Result<()> {
         if self.paths.is_empty() {
@@ -313,13 +342,95 @@ impl Recorder for PathHistory {
     }
 }
 
+/// What happened since a resumed run began reading its paths back.
+#[derive(Debug)]
+enum Since {
+    Sample(Vec<u32>, Vec<Point>),
+    Collision(Point),
+}
+
+/// The picture's paths: at hand, or being read back from the records on a
+/// thread of their own (a resumed run), what comes meanwhile held until the
+/// reading is done. A resume thus costs no time that grows with the run.
+#[derive(Debug)]
+enum Paths {
+    Ready(PathHistory),
+    Reading {
+        reader: std::thread::JoinHandle<Result<PathHistory, RecordError>>,
+        since: Vec<Since>,
+    },
+}
+
+impl Paths {
+    /// The paths, waiting for the reading if `wait`; `None` while it goes on.
+    /// A reading that failed leaves the picture with the samples since the
+    /// resume only (trajectory.csv stays whole), and says so in the log.
+    fn settle(&mut self, wait: bool) -> Option<&mut PathHistory> {
+        if let Paths::Reading { reader, .. } = self
+            && (wait || reader.is_finished())
+        {
+            let Paths::Reading { reader, since } =
+                std::mem::replace(self, Paths::Ready(PathHistory::default()))
+            else {
+                unreachable!("matched above")
+            };
+            let mut h = match reader.join() {
+                Ok(Ok(h)) => h,
+                Ok(Err(e)) => {
+                    tracing::warn!("paths.png will show only the samples since the resume: {e}");
+                    PathHistory::new(MAX_PLOTTED_VEHICLES)
+                }
+                Err(_) => {
+                    tracing::warn!(
+                        "paths.png will show only the samples since the resume: its reader panicked"
+                    );
+                    PathHistory::new(MAX_PLOTTED_VEHICLES)
+                }
+            };
+            for s in since {
+                match s {
+                    Since::Sample(ids, points) => h.take(&ids, &points),
+                    Since::Collision(p) => h.collisions.push(p),
+                }
+            }
+            *self = Paths::Ready(h);
+        }
+        match self {
+            Paths::Ready(h) => Some(h),
+            Paths::Reading { .. } => None,
+        }
+    }
+}
+
+impl Recorder for Paths {
+    fn sample(&mut self, w: &World) -> io::Result<()> {
+        if let Some(h) = self.settle(false) {
+            return h.sample(w);
+        }
+        if let Paths::Reading { since, .. } = self {
+            let ids = w.ids().iter().map(|id| id.0).collect();
+            since.push(Since::Sample(ids, w.points().to_vec()));
+        }
+        Ok(())
+    }
+    fn event(&mut self, e: &Event) -> io::Result<()> {
+        if let Some(h) = self.settle(false) {
+            return h.event(e);
+        }
+        if let (Paths::Reading { since, .. }, Event::Collision { x, y, .. }) = (self, e) {
+            since.push(Since::Collision(Point::new(*x, *y)));
+        }
+        Ok(())
+    }
+}
+
 /// Records a whole run into a directory.
 #[derive(Debug)]
 pub struct RunRecorder {
     dir: PathBuf,
     csv: TrajectoryCsv<BufWriter<File>>,
     events: BufWriter<File>,
-    paths: PathHistory,
+    paths: Paths,
     mcap: Option<McapRecorder>,
 }
 
@@ -356,7 +467,7 @@ impl RunRecorder {
             dir: dir.to_path_buf(),
             csv,
             events,
-            paths: PathHistory::new(MAX_PLOTTED_VEHICLES),
+            paths: Paths::Ready(PathHistory::new(MAX_PLOTTED_VEHICLES)),
             mcap: mcap.map(|c| McapRecorder::create(dir, &toml, &Scene::of(scenario), c)),
         })
     }
@@ -374,8 +485,8 @@ impl RunRecorder {
 
     /// Reopens the records of `dir` to go on after a checkpoint: cuts
     /// trajectory.csv and events.jsonl back to the lengths it kept (what was
-    /// written after it is written again), reads the picture's paths back from
-    /// them, and appends from there.
+    /// written after it is written again), and appends from there; the
+    /// picture's paths are read back from them on a thread of their own.
     pub fn resume(dir: &Path, csv_len: u64, events_len: u64) -> Result<Self, RecordError> {
         let open = |name: &str, len: u64| -> Result<File, RecordError> {
             let p = dir.join(name);
@@ -389,14 +500,31 @@ impl RunRecorder {
             dir: dir.to_path_buf(),
             csv,
             events,
-            paths: PathHistory::replay(dir, MAX_PLOTTED_VEHICLES)?,
+            paths: {
+                let dir = dir.to_path_buf();
+                Paths::Reading {
+                    reader: std::thread::spawn(move || {
+                        PathHistory::replay_upto(&dir, MAX_PLOTTED_VEHICLES, csv_len, events_len)
+                    }),
+                    since: Vec::new(),
+                }
+            },
             mcap: Some(McapRecorder::resume(dir, csv_len, events_len)),
         })
     }
 
     /// Flushes the records and writes metrics.json, the pictures and run.mcap
     /// (its thread finishing while the pictures are drawn).
-    pub fn finish(self, metrics: &RunMetrics, title: &str, goal: Point) -> Result<(), RecordError> {
+    pub fn finish(
+        mut self,
+        metrics: &RunMetrics,
+        title: &str,
+        goal: Point,
+    ) -> Result<(), RecordError> {
+        let paths = match self.paths.settle(true) {
+            Some(h) => std::mem::take(h),
+            None => PathHistory::new(MAX_PLOTTED_VEHICLES),
+        };
         let csv_path = self.dir.join("trajectory.csv");
         self.csv.into_inner().map_err(io_at(&csv_path))?;
         let events_path = self.dir.join("events.jsonl");
@@ -409,7 +537,7 @@ impl RunRecorder {
         let pictures = plot::paths(
             &self.dir.join("paths"),
             title,
-            &self.paths.as_path_set(goal),
+            &paths.as_path_set(goal),
             None,
         );
         let mcap = self.mcap.map_or(Ok(()), |m| {

@@ -771,6 +771,31 @@ fn up_resumes_a_world_killed_again_and_again_and_the_run_is_the_uninterrupted_on
         got == multi_trajectory(duration.parse().expect("a number")),
         "the resumed trajectory differs from the uninterrupted one:\n{log}"
     );
+    // The picture too: every resume read its paths back (on a thread of their
+    // own, the samples meanwhile held) into those of the uninterrupted run.
+    let sim = dir.path().join("sim");
+    let o = std::process::Command::new(bin("scentswarm"))
+        .args([
+            "sim",
+            "--scenario",
+            "multi",
+            "--duration",
+            duration,
+            "--out",
+        ])
+        .arg(&sim)
+        .output()
+        .expect("scentswarm sim");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let svg = |d: &std::path::Path| {
+        std::fs::read_to_string(d.join("paths.svg"))
+            .expect("paths.svg")
+            .replace(" (distributed)", "")
+    };
+    assert!(
+        svg(&out) == svg(&sim),
+        "the resumed run's paths.svg differs from the uninterrupted one's"
+    );
     let check = std::process::Command::new(bin("scentswarm"))
         .args(["check", out.to_str().expect("utf-8")])
         .output()

@@ -162,10 +162,17 @@ fn a_combined_nemesis_for_minutes_leaves_a_checked_run_and_nothing_grows() {
         if let Some(st) = up.try_wait().expect("wait") {
             break st;
         }
-        assert!(
-            started.elapsed() < limit,
-            "the soak did not end within {limit:?}"
-        );
+        if started.elapsed() >= limit {
+            // Stop the swarm before failing: nothing of it outlives the test.
+            if let Ok(pid) = i32::try_from(up.id()) {
+                let _ = nix::sys::signal::kill(
+                    nix::unistd::Pid::from_raw(pid),
+                    nix::sys::signal::Signal::SIGTERM,
+                );
+            }
+            let _ = up.wait();
+            panic!("the soak did not end within {limit:?}");
+        }
         std::thread::sleep(Duration::from_secs(2));
         let r = read(up.id(), &out, started.elapsed().as_secs_f64());
         if readings.len() % 15 == 0 {
