@@ -39,6 +39,22 @@ pub struct Figures {
     pub rss_max_mb: f64,
 }
 
+impl Figures {
+    /// The figures of `ticks` timed ticks with these round trips (ms), taking
+    /// `took` in all, and the agents' memory readings.
+    pub(crate) fn of(mut rtts: Vec<f64>, ticks: u32, took: Duration, peaks: &[(f64, f64)]) -> Self {
+        rtts.sort_by(f64::total_cmp);
+        let (rss_mean_mb, rss_max_mb) = rss_of(peaks);
+        Figures {
+            p50_ms: percentile(&rtts, 50.0),
+            p99_ms: percentile(&rtts, 99.0),
+            ticks_per_s: f64::from(ticks) / took.as_secs_f64(),
+            rss_mean_mb,
+            rss_max_mb,
+        }
+    }
+}
+
 /// Who answers for the vehicles.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Agents {
@@ -236,16 +252,7 @@ pub async fn bare_echo(n: u32, ticks: u32) -> anyhow::Result<Figures> {
                 sample_rss(&agents, &mut peaks);
             }
         }
-        let secs = started.elapsed().as_secs_f64();
-        rtts.sort_by(f64::total_cmp);
-        let (rss_mean_mb, rss_max_mb) = rss_of(&peaks);
-        Ok(Figures {
-            p50_ms: percentile(&rtts, 50.0),
-            p99_ms: percentile(&rtts, 99.0),
-            ticks_per_s: f64::from(ticks) / secs,
-            rss_mean_mb,
-            rss_max_mb,
-        })
+        Ok(Figures::of(rtts, ticks, started.elapsed(), &peaks))
     }
     .await;
     procs::stop_all(&mut agents, Duration::from_secs(5));

@@ -6,13 +6,12 @@
 //! loopback with `TCP_NODELAY`; every tick the hub writes 64 bytes to each
 //! child and waits until every child has sent them back.
 
-use crate::bench_distributed::{Figures, bare_echo, protocol, rss_of, sample_rss};
+use crate::bench_distributed::{Figures, bare_echo, protocol, sample_rss};
 use crate::procs;
 use anyhow::{Context, bail};
 use mio::net::TcpStream;
 use mio::{Events, Interest, Poll, Token};
 use scentswarm_agent::node::RAW_MESSAGE;
-use scentswarm_world::node::state::percentile;
 use std::io::{ErrorKind, Read, Write};
 use std::process::Child;
 use std::time::{Duration, Instant};
@@ -157,16 +156,7 @@ pub fn raw_floor(n: u32, ticks: u32) -> anyhow::Result<Figures> {
                 sample_rss(&children, &mut peaks);
             }
         }
-        let secs = started.elapsed().as_secs_f64();
-        rtts.sort_by(f64::total_cmp);
-        let (rss_mean_mb, rss_max_mb) = rss_of(&peaks);
-        Ok(Figures {
-            p50_ms: percentile(&rtts, 50.0),
-            p99_ms: percentile(&rtts, 99.0),
-            ticks_per_s: f64::from(ticks) / secs,
-            rss_mean_mb,
-            rss_max_mb,
-        })
+        Ok(Figures::of(rtts, ticks, started.elapsed(), &peaks))
     })();
     // Closing the streams ends the children (they exit at end of file).
     procs::stop_all(&mut children, Duration::from_secs(2));
