@@ -58,9 +58,6 @@ pub struct World {
     grid: SpatialGrid,
     #[serde(skip)]
     close_pairs: Vec<(u32, u32)>,
-    /// The next pose, heading and point P of each vehicle (scratch of `advance`).
-    #[serde(skip)]
-    moved: Vec<(Pose, Heading, Point)>,
     overlapping: HashSet<(u32, u32)>,
     metrics: MetricsAccumulator,
     lost: Vec<LinkLoss>,
@@ -202,7 +199,6 @@ impl World {
             failsafe: Failsafe::for_scenario(s),
             grid: SpatialGrid::default(),
             close_pairs: Vec::new(),
-            moved: Vec::new(),
             overlapping: HashSet::new(),
             lost: vec![LinkLoss::default(); n],
             tick: 0,
@@ -455,41 +451,42 @@ impl World {
         self.check_contacts(on_event);
         let t_next = (self.tick + 1) as f64 * dt;
         let a = self.params.a_m;
-        let (poses, headings, held) = (&self.poses, &self.headings, &self.held);
-        let step = |i: usize| {
-            let next = transition_from(&poses[i], headings[i], held[i], r, dt);
-            let h = Heading::of(next.theta);
-            (next, h, next.point_p_with(h, a))
+        if !self.poses.is_empty() {
+            self.metrics.set_time(t_next);
+        }
+        let (figures, goal) = self.metrics.vehicles_mut();
+        // Each vehicle's arc, its point P and its figures are its own: spread
+        // over the threads in chunks, the same bits on any number of them.
+        let step = |((((pose, h), p), v), u): (
+            (((&mut Pose, &mut Heading), &mut Point), &mut crate::metrics::VehicleAcc),
+            &WheelSpeeds,
+        )| {
+            let next = transition_from(pose, *h, *u, r, dt);
+            let nh = Heading::of(next.theta);
+            let np = next.point_p_with(nh, a);
+            v.observe_interval(u, pose, &next, *p, np);
+            v.observe_point(goal, t_next, np);
+            (*pose, *h, *p) = (next, nh, np);
         };
-        // The arcs (sin and cos) spread over the threads; the metrics, which
-        // add up over the vehicles, taken in order on this one.
-        let mut moved = std::mem::take(&mut self.moved);
-        if crate::parallel::worth_it(poses.len()) {
+        if crate::parallel::worth_it(self.poses.len()) {
             use rayon::prelude::*;
-            (0..poses.len())
-                .into_par_iter()
+            self.poses
+                .par_iter_mut()
+                .zip(self.headings.par_iter_mut())
+                .zip(self.points.par_iter_mut())
+                .zip(figures.par_iter_mut())
+                .zip(self.held.par_iter())
                 .with_min_len(crate::parallel::CHUNK)
-                .map(step)
-                .collect_into_vec(&mut moved);
+                .for_each(step);
         } else {
-            moved.clear();
-            moved.extend((0..poses.len()).map(step));
+            self.poses
+                .iter_mut()
+                .zip(self.headings.iter_mut())
+                .zip(self.points.iter_mut())
+                .zip(figures.iter_mut())
+                .zip(self.held.iter())
+                .for_each(step);
         }
-        for (i, &(next, h, p)) in moved.iter().enumerate() {
-            self.metrics.observe_interval(
-                i,
-                &self.held[i],
-                &self.poses[i],
-                &next,
-                self.points[i],
-                p,
-            );
-            self.metrics.observe_point(i, t_next, p);
-            self.poses[i] = next;
-            self.headings[i] = h;
-            self.points[i] = p;
-        }
-        self.moved = moved;
         self.tick += 1;
         self.sensed = false;
     }

@@ -52,7 +52,7 @@ struct Approach {
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
-struct VehicleAcc {
+pub(crate) struct VehicleAcc {
     initial: f64,
     current: f64,
     toward_goal: (f64, f64),
@@ -106,6 +106,51 @@ mod fixed_size {
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
         let (present, x) = <(bool, f64)>::deserialize(d)?;
         Ok(present.then_some(x))
+    }
+}
+
+impl VehicleAcc {
+    /// The controlled point at sample time t (every sample).
+    pub(crate) fn observe_point(&mut self, g: Point, t: f64, p: Point) {
+        let d = p.distance(g);
+        self.current = d;
+        let proj = (p.x - g.x) * self.toward_goal.0 + (p.y - g.y) * self.toward_goal.1;
+        self.overshoot = self.overshoot.max(proj);
+        if self.arrival.is_none() && d <= ARRIVAL_RADIUS_M {
+            self.arrival = Some(t);
+        }
+        if self.arrival.is_some() {
+            self.after_sq += d * d;
+            self.after_count += 1;
+        }
+    }
+
+    /// The command held over an interval and the motion over it.
+    pub(crate) fn observe_interval(
+        &mut self,
+        w: &WheelSpeeds,
+        from: &Pose,
+        to: &Pose,
+        p0: Point,
+        p1: Point,
+    ) {
+        if let Some(prev) = self.prev_cmd {
+            let du = 0.5 * ((w.left - prev.left).abs() + (w.right - prev.right).abs());
+            self.du_sum += du;
+            self.du_count += 1;
+            if self.arrival.is_none() {
+                self.approach.du_sum += du;
+                self.approach.du_count += 1;
+            }
+        }
+        self.prev_cmd = Some(*w);
+        let (ds, dth) = (p0.distance(p1), (to.theta - from.theta).abs());
+        self.path += ds;
+        self.turn += dth;
+        if self.arrival.is_none() {
+            self.approach.path += ds;
+            self.approach.turn += dth;
+        }
     }
 }
 
@@ -194,48 +239,18 @@ impl MetricsAccumulator {
     pub(crate) fn observe_point(&mut self, i: usize, t: f64, p: Point) {
         self.last_t = t;
         let g = self.goal;
-        let v = &mut self.vehicles[i];
-        let d = p.distance(g);
-        v.current = d;
-        let proj = (p.x - g.x) * v.toward_goal.0 + (p.y - g.y) * v.toward_goal.1;
-        v.overshoot = v.overshoot.max(proj);
-        if v.arrival.is_none() && d <= ARRIVAL_RADIUS_M {
-            v.arrival = Some(t);
-        }
-        if v.arrival.is_some() {
-            v.after_sq += d * d;
-            v.after_count += 1;
-        }
+        self.vehicles[i].observe_point(g, t, p);
     }
 
-    /// One vehicle's command held over an interval and its motion over it.
-    pub(crate) fn observe_interval(
-        &mut self,
-        i: usize,
-        w: &WheelSpeeds,
-        from: &Pose,
-        to: &Pose,
-        p0: Point,
-        p1: Point,
-    ) {
-        let v = &mut self.vehicles[i];
-        if let Some(prev) = v.prev_cmd {
-            let du = 0.5 * ((w.left - prev.left).abs() + (w.right - prev.right).abs());
-            v.du_sum += du;
-            v.du_count += 1;
-            if v.arrival.is_none() {
-                v.approach.du_sum += du;
-                v.approach.du_count += 1;
-            }
-        }
-        v.prev_cmd = Some(*w);
-        let (ds, dth) = (p0.distance(p1), (to.theta - from.theta).abs());
-        v.path += ds;
-        v.turn += dth;
-        if v.arrival.is_none() {
-            v.approach.path += ds;
-            v.approach.turn += dth;
-        }
+    /// The clock of the figures: the sample time of the points last observed.
+    pub(crate) fn set_time(&mut self, t: f64) {
+        self.last_t = t;
+    }
+
+    /// Each vehicle's figures, in scenario order (for updates spread over
+    /// threads: each vehicle's are its own), and the goal.
+    pub(crate) fn vehicles_mut(&mut self) -> (&mut [VehicleAcc], Point) {
+        (&mut self.vehicles, self.goal)
     }
 
     /// Vehicle `i`'s commands lost and stops for want of them, so far.
