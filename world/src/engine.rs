@@ -72,6 +72,16 @@ fn nearer(ids: &[VehicleId], d2: f64, j: usize, best: &(f64, Point, usize)) -> b
     d2 < best.0 || (d2 == best.0 && ids[j].0 < ids[best.2].0)
 }
 
+/// One vehicle's pose, heading, point P and figures, and its held command, as
+/// `advance` zips them.
+type OneVehicle<'a> = (
+    (
+        ((&'a mut Pose, &'a mut Heading), &'a mut Point),
+        &'a mut crate::metrics::VehicleAcc,
+    ),
+    &'a WheelSpeeds,
+);
+
 /// What sensing reads: the poses, the grid and this sample's limits.
 struct Probe<'a> {
     ids: &'a [VehicleId],
@@ -457,10 +467,7 @@ impl World {
         let (figures, goal) = self.metrics.vehicles_mut();
         // Each vehicle's arc, its point P and its figures are its own: spread
         // over the threads in chunks, the same bits on any number of them.
-        let step = |((((pose, h), p), v), u): (
-            (((&mut Pose, &mut Heading), &mut Point), &mut crate::metrics::VehicleAcc),
-            &WheelSpeeds,
-        )| {
+        let step = |((((pose, h), p), v), u): OneVehicle<'_>| {
             let next = transition_from(pose, *h, *u, r, dt);
             let nh = Heading::of(next.theta);
             let np = next.point_p_with(nh, a);

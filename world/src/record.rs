@@ -432,6 +432,10 @@ pub struct RunRecorder {
     events: BufWriter<File>,
     paths: Paths,
     mcap: Option<McapRecorder>,
+    /// A resumed run writes run.mcap whole from its records at the end: a
+    /// rebuild at every resume would take longer, and hold more of the samples
+    /// meanwhile, the longer the run.
+    mcap_at_end: bool,
 }
 
 fn csv_error(path: &Path, e: csv::Error) -> RecordError {
@@ -469,6 +473,7 @@ impl RunRecorder {
             events,
             paths: Paths::Ready(PathHistory::new(MAX_PLOTTED_VEHICLES)),
             mcap: mcap.map(|c| McapRecorder::create(dir, &toml, &Scene::of(scenario), c)),
+            mcap_at_end: false,
         })
     }
 
@@ -486,7 +491,8 @@ impl RunRecorder {
     /// Reopens the records of `dir` to go on after a checkpoint: cuts
     /// trajectory.csv and events.jsonl back to the lengths it kept (what was
     /// written after it is written again), and appends from there; the
-    /// picture's paths are read back from them on a thread of their own.
+    /// picture's paths are read back from them on a thread of their own, and
+    /// run.mcap is written from them whole when the run ends.
     pub fn resume(dir: &Path, csv_len: u64, events_len: u64) -> Result<Self, RecordError> {
         let open = |name: &str, len: u64| -> Result<File, RecordError> {
             let p = dir.join(name);
@@ -509,7 +515,8 @@ impl RunRecorder {
                     since: Vec::new(),
                 }
             },
-            mcap: Some(McapRecorder::resume(dir, csv_len, events_len)),
+            mcap: None,
+            mcap_at_end: true,
         })
     }
 
@@ -534,6 +541,14 @@ impl RunRecorder {
         let json = serde_json::to_string_pretty(metrics)
             .map_err(|e| io_at(&metrics_path)(io::Error::other(e)))?;
         fs::write(&metrics_path, json + "\n").map_err(io_at(&metrics_path))?;
+        if self.mcap_at_end {
+            let len = |p: &Path| fs::metadata(p).map(|m| m.len()).map_err(io_at(p));
+            self.mcap = Some(McapRecorder::resume(
+                &self.dir,
+                len(&csv_path)?,
+                len(&events_path)?,
+            ));
+        }
         let pictures = plot::paths(
             &self.dir.join("paths"),
             title,

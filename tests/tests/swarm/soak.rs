@@ -156,7 +156,10 @@ fn a_combined_nemesis_for_minutes_leaves_a_checked_run_and_nothing_grows() {
         .spawn()
         .expect("scentswarm up");
     let started = Instant::now();
-    let limit = Duration::from_secs_f64(minutes * 60.0 + 300.0);
+    // The duration, the time the world was down (about a second a resume), and
+    // the end of the run: run.mcap and `check` over all the records (9 million
+    // rows after an hour, minutes in debug builds).
+    let limit = Duration::from_secs_f64(minutes * 60.0 * 1.15 + 300.0);
     let mut readings = Vec::new();
     let status = loop {
         if let Some(st) = up.try_wait().expect("wait") {
@@ -174,6 +177,11 @@ fn a_combined_nemesis_for_minutes_leaves_a_checked_run_and_nothing_grows() {
             panic!("the soak did not end within {limit:?}");
         }
         std::thread::sleep(Duration::from_secs(2));
+        // The world writes metrics.json as the run ends, then run.mcap and the
+        // pictures from the whole records: that is not the run's own memory.
+        if out.join("metrics.json").exists() {
+            continue;
+        }
         let r = read(up.id(), &out, started.elapsed().as_secs_f64());
         if readings.len() % 15 == 0 {
             eprintln!("soak {}", show(&r));
