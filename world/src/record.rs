@@ -316,9 +316,9 @@ impl PathHistory {
 
 impl PathHistory {
     /// Takes one sample: every vehicle's point P, in scenario order (`ids`).
-    fn take(&mut self, ids: &[u32], points: &[Point]) {
+    fn take(&mut self, ids: impl Iterator<Item = u32>, points: &[Point]) {
         if self.paths.is_empty() {
-            self.choose(ids.iter().copied());
+            self.choose(ids);
         }
         let stride = self.stride;
         self.push(|k| points[k * stride]);
@@ -327,11 +327,7 @@ impl PathHistory {
 
 impl Recorder for PathHistory {
     fn sample(&mut self, w: &World) -> io::Result<()> {
-        if self.paths.is_empty() {
-            self.choose(w.ids().iter().map(|id| id.0));
-        }
-        let stride = self.stride;
-        self.push(|k| w.points()[k * stride]);
+        self.take(w.ids().iter().map(|id| id.0), w.points());
         Ok(())
     }
     fn event(&mut self, e: &Event) -> io::Result<()> {
@@ -345,7 +341,8 @@ impl Recorder for PathHistory {
 /// What happened since a resumed run began reading its paths back.
 #[derive(Debug)]
 enum Since {
-    Sample(Vec<u32>, Vec<Point>),
+    /// Every vehicle's point P, in scenario order.
+    Sample(Vec<Point>),
     Collision(Point),
 }
 
@@ -357,6 +354,8 @@ enum Paths {
     Ready(PathHistory),
     Reading {
         reader: std::thread::JoinHandle<Result<PathHistory, RecordError>>,
+        /// The vehicles' ids in scenario order (from the first sample held).
+        ids: Vec<u32>,
         since: Vec<Since>,
     },
 }
@@ -369,7 +368,7 @@ impl Paths {
         if let Paths::Reading { reader, .. } = self
             && (wait || reader.is_finished())
         {
-            let Paths::Reading { reader, since } =
+            let Paths::Reading { reader, ids, since } =
                 std::mem::replace(self, Paths::Ready(PathHistory::default()))
             else {
                 unreachable!("matched above")
@@ -389,7 +388,7 @@ impl Paths {
             };
             for s in since {
                 match s {
-                    Since::Sample(ids, points) => h.take(&ids, &points),
+                    Since::Sample(points) => h.take(ids.iter().copied(), &points),
                     Since::Collision(p) => h.collisions.push(p),
                 }
             }
@@ -407,9 +406,11 @@ impl Recorder for Paths {
         if let Some(h) = self.settle(false) {
             return h.sample(w);
         }
-        if let Paths::Reading { since, .. } = self {
-            let ids = w.ids().iter().map(|id| id.0).collect();
-            since.push(Since::Sample(ids, w.points().to_vec()));
+        if let Paths::Reading { ids, since, .. } = self {
+            if ids.is_empty() {
+                *ids = w.ids().iter().map(|id| id.0).collect();
+            }
+            since.push(Since::Sample(w.points().to_vec()));
         }
         Ok(())
     }
@@ -512,6 +513,7 @@ impl RunRecorder {
                     reader: std::thread::spawn(move || {
                         PathHistory::replay_upto(&dir, MAX_PLOTTED_VEHICLES, csv_len, events_len)
                     }),
+                    ids: Vec::new(),
                     since: Vec::new(),
                 }
             },
