@@ -11,7 +11,7 @@
 //! through [`crate::stepper`]'s boundaries.
 
 use crate::events::Event;
-use crate::failsafe::{Arrival, Failsafe, Miss};
+use crate::failsafe::{Arrival, Failsafe, Lanes, Miss};
 use crate::grid::SpatialGrid;
 use crate::metrics::MetricsAccumulator;
 use scentswarm_common::kinematics::Heading;
@@ -97,31 +97,29 @@ struct Probe<'a> {
     p_limit2: f64,
 }
 
-/// What sensing a run of vehicles gives, in their order.
+/// What sensing a run of vehicles gives besides their measurements and
+/// neighbours: the pairs close enough to check along their arcs, and the
+/// smallest distance between centres seen.
 struct Sensed {
-    measurements: Vec<Measurement>,
-    neighbours: Vec<u32>,
     close_pairs: Vec<(u32, u32)>,
     instant_min: f64,
 }
 
-impl Sensed {
-    fn with_capacity(n: usize) -> Self {
-        Self {
-            measurements: Vec::with_capacity(n),
-            neighbours: Vec::with_capacity(n),
-            close_pairs: Vec::new(),
-            instant_min: f64::INFINITY,
-        }
-    }
-}
-
 impl Probe<'_> {
     /// Measures vehicles `first..first + noise.len()` (whose noise streams
-    /// `noise` are), appending to `out`.
-    fn measure(&self, first: usize, noise: &mut [NoiseStream], out: &mut Sensed) {
+    /// `noise` are) into `measurements` and `neighbours`, as long as `noise`,
+    /// and appends their close pairs to `out`.
+    fn measure(
+        &self,
+        first: usize,
+        noise: &mut [NoiseStream],
+        measurements: &mut [Measurement],
+        neighbours: &mut [u32],
+        out: &mut Sensed,
+    ) {
         let (entries, sorted) = self.grid.sorted();
-        for (i, stream) in (first..).zip(noise.iter_mut()) {
+        let each = noise.iter_mut().zip(measurements).zip(neighbours);
+        for (i, ((stream, measured), neighbour)) in (first..).zip(each) {
             let pi = self.points[i];
             let mut best = (f64::INFINITY, pi, i);
             for run in self.grid.near_runs(i) {
@@ -157,13 +155,61 @@ impl Probe<'_> {
                 goal_bearing: h.bearing(pi, self.goal),
                 contact: in_range.then(|| contact_with(h, pi, best.1)),
             };
-            out.neighbours.push(if in_range {
+            *neighbour = if in_range {
                 best.2 as u32
             } else {
                 NO_NEIGHBOUR
-            });
-            out.measurements
-                .push(stream.corrupt(self.noise_model, &truth));
+            };
+            *measured = stream.corrupt(self.noise_model, &truth);
+        }
+    }
+}
+
+/// A run of consecutive vehicles' share of applying this sample's commands:
+/// what arrived and what they measured, and the holds, losses, figures and
+/// failsafe that change.
+struct Applying<'a> {
+    ids: &'a [VehicleId],
+    arrivals: &'a [Arrival],
+    measurements: &'a [Measurement],
+    held: &'a mut [WheelSpeeds],
+    lost: &'a mut [LinkLoss],
+    figures: &'a mut [crate::metrics::VehicleAcc],
+    failsafe: Lanes<'a>,
+}
+
+impl Applying<'_> {
+    /// [`World::apply`] for this run's vehicles, at time `t`.
+    fn apply(mut self, t: f64, v_max: f64, on_event: &mut dyn FnMut(Event)) {
+        for (i, (a, m)) in self.arrivals.iter().zip(self.measurements).enumerate() {
+            let id = self.ids[i];
+            let mut stopped_now = false;
+            match a.command {
+                Some(u) => {
+                    // Whoever sent it, no wheel turns faster than v_max (the
+                    // world process's intake has clamped and counted it already).
+                    let u = u.clamped(v_max).unwrap_or(u);
+                    if self.failsafe.heard(i, u) {
+                        on_event(Event::Resumed { t, id });
+                    }
+                    self.held[i] = if a.late { self.failsafe.late(u, m) } else { u };
+                }
+                None => match self.failsafe.missed(i, m) {
+                    Miss::Hold => {}
+                    Miss::Stop => {
+                        stopped_now = true;
+                        self.held[i] = WheelSpeeds::STOP;
+                        on_event(Event::StaleStop { t, id });
+                    }
+                    Miss::Limit(u) => self.held[i] = u,
+                },
+            }
+            let (sample, command) = (a.sense_lost, a.command.is_none());
+            if sample || command {
+                self.lost[i].sample |= sample;
+                self.lost[i].command |= command;
+                self.figures[i].count_loss(sample, command, stopped_now);
+            }
         }
     }
 }
@@ -298,14 +344,6 @@ impl World {
         }
     }
 
-    /// Marks this sample's Sense or Cmd of vehicle `index` as lost, and counts it.
-    fn mark_lost(&mut self, index: usize, loss: LinkLoss, stale_stop: bool) {
-        self.lost[index].sample |= loss.sample;
-        self.lost[index].command |= loss.command;
-        self.metrics
-            .count_loss(index, loss.sample, loss.command, stale_stop);
-    }
-
     /// The goal.
     pub fn goal(&self) -> Point {
         self.goal
@@ -353,40 +391,54 @@ impl World {
             pair_limit,
             p_limit2: (pair_limit + 2.0 * self.params.a_m).powi(2),
         };
+        let n = self.points.len();
+        let blank = Measurement {
+            goal_bearing: 0.0,
+            contact: None,
+        };
+        self.measurements.resize(n, blank);
+        self.neighbours.resize(n, NO_NEIGHBOUR);
         let mut out = Sensed {
-            measurements: std::mem::take(&mut self.measurements),
-            neighbours: std::mem::take(&mut self.neighbours),
             close_pairs: std::mem::take(&mut self.close_pairs),
             instant_min: f64::INFINITY,
         };
-        out.measurements.clear();
-        out.neighbours.clear();
         out.close_pairs.clear();
-        if crate::parallel::worth_it(self.points.len()) {
+        if crate::parallel::worth_it(n) {
             use rayon::prelude::*;
-            let chunks: Vec<Sensed> = self
+            let chunk = crate::parallel::CHUNK;
+            // Measurements and neighbours go straight into their places; the
+            // close pairs of each chunk are joined in chunk order.
+            let parts: Vec<Sensed> = self
                 .noise
-                .par_chunks_mut(crate::parallel::CHUNK)
+                .par_chunks_mut(chunk)
+                .zip(self.measurements.par_chunks_mut(chunk))
+                .zip(self.neighbours.par_chunks_mut(chunk))
                 .enumerate()
-                .map(|(c, noise)| {
-                    let mut part = Sensed::with_capacity(noise.len());
-                    probe.measure(c * crate::parallel::CHUNK, noise, &mut part);
+                .map(|(c, ((noise, measured), neighbours))| {
+                    let mut part = Sensed {
+                        close_pairs: Vec::new(),
+                        instant_min: f64::INFINITY,
+                    };
+                    probe.measure(c * chunk, noise, measured, neighbours, &mut part);
                     part
                 })
                 .collect();
-            for part in chunks {
-                out.measurements.extend(part.measurements);
-                out.neighbours.extend(part.neighbours);
+            for part in parts {
                 out.close_pairs.extend(part.close_pairs);
                 out.instant_min = out.instant_min.min(part.instant_min);
             }
         } else {
-            probe.measure(0, &mut self.noise, &mut out);
+            probe.measure(
+                0,
+                &mut self.noise,
+                &mut self.measurements,
+                &mut self.neighbours,
+                &mut out,
+            );
         }
         self.lost.fill(LinkLoss::default());
         self.metrics.observe_separation(out.instant_min);
-        (self.measurements, self.neighbours, self.close_pairs) =
-            (out.measurements, out.neighbours, out.close_pairs);
+        self.close_pairs = out.close_pairs;
         self.sensed = true;
         &self.measurements
     }
@@ -395,51 +447,59 @@ impl World {
     /// each new command, limited to ±v_max per wheel, from now on; a vehicle
     /// without one keeps its last until the failsafe stops it (spec §5). Losses
     /// are counted in the metrics.
+    ///
+    /// From [`crate::parallel::FROM`] vehicles on, in chunks on the threads:
+    /// each vehicle's hold, failsafe and counters are its own, and the events
+    /// are passed on in scenario order.
     pub fn apply(&mut self, arrivals: &[Arrival], on_event: &mut dyn FnMut(Event)) {
-        for (i, a) in arrivals.iter().enumerate() {
-            let m = self.measurements[i];
-            self.apply_one(i, a, &m, on_event);
-        }
-    }
-
-    /// [`World::apply`] for vehicle `i` alone, whose sensors measured `m` this
-    /// sample (what the clearance failsafe goes by).
-    #[inline]
-    fn apply_one(
-        &mut self,
-        i: usize,
-        a: &Arrival,
-        m: &Measurement,
-        on_event: &mut dyn FnMut(Event),
-    ) {
-        let (t, id) = (self.time_s(), self.ids[i]);
-        let mut stopped_now = false;
-        match a.command {
-            Some(u) => {
-                // Whoever sent it, no wheel turns faster than v_max (the
-                // world process's intake has clamped and counted it already).
-                let u = u.clamped(self.params.v_max_m_s).unwrap_or(u);
-                if self.failsafe.heard(i, u) {
-                    on_event(Event::Resumed { t, id });
-                }
-                self.held[i] = if a.late { self.failsafe.late(u, m) } else { u };
+        let (t, v_max) = (self.time_s(), self.params.v_max_m_s);
+        let (figures, _) = self.metrics.vehicles_mut();
+        if crate::parallel::worth_it(arrivals.len()) {
+            use rayon::prelude::*;
+            let c = crate::parallel::CHUNK;
+            let runs: Vec<Applying<'_>> = self
+                .failsafe
+                .chunks(c)
+                .into_iter()
+                .zip(self.held.chunks_mut(c))
+                .zip(self.lost.chunks_mut(c))
+                .zip(figures.chunks_mut(c))
+                .zip(arrivals.chunks(c).zip(self.measurements.chunks(c)))
+                .zip(self.ids.chunks(c))
+                .map(
+                    |(((((failsafe, held), lost), figures), (arrivals, measurements)), ids)| {
+                        Applying {
+                            ids,
+                            arrivals,
+                            measurements,
+                            held,
+                            lost,
+                            figures,
+                            failsafe,
+                        }
+                    },
+                )
+                .collect();
+            let events: Vec<Vec<Event>> = runs
+                .into_par_iter()
+                .map(|run| {
+                    let mut events = Vec::new();
+                    run.apply(t, v_max, &mut |e| events.push(e));
+                    events
+                })
+                .collect();
+            events.into_iter().flatten().for_each(on_event);
+        } else {
+            Applying {
+                ids: &self.ids,
+                arrivals,
+                measurements: &self.measurements,
+                held: &mut self.held,
+                lost: &mut self.lost,
+                figures,
+                failsafe: self.failsafe.lanes(),
             }
-            None => match self.failsafe.missed(i, m) {
-                Miss::Hold => {}
-                Miss::Stop => {
-                    stopped_now = true;
-                    self.held[i] = WheelSpeeds::STOP;
-                    on_event(Event::StaleStop { t, id });
-                }
-                Miss::Limit(u) => self.held[i] = u,
-            },
-        }
-        let loss = LinkLoss {
-            sample: a.sense_lost,
-            command: a.command.is_none(),
-        };
-        if loss.sample || loss.command {
-            self.mark_lost(i, loss, stopped_now);
+            .apply(t, v_max, on_event);
         }
     }
 

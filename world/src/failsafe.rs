@@ -114,6 +114,59 @@ impl Failsafe {
     }
 
     /// Command `u` for vehicle `i` arrived: true if that resumes a stopped vehicle.
+    pub fn heard(&mut self, i: usize, u: WheelSpeeds) -> bool {
+        self.lanes().heard(i, u)
+    }
+
+    /// No command for vehicle `i` this sample, whose own sensors measured `m`.
+    pub fn missed(&mut self, i: usize, m: &Measurement) -> Miss {
+        self.lanes().missed(i, m)
+    }
+
+    /// Every vehicle's failsafe, as one run of lanes.
+    pub fn lanes(&mut self) -> Lanes<'_> {
+        Lanes {
+            timeout: self.timeout,
+            missing: &mut self.missing,
+            stale: &mut self.stale,
+            clearance: self.clearance.as_mut().map(|(c, last)| (*c, &mut last[..])),
+        }
+    }
+
+    /// The vehicles' failsafes in runs of `size` lanes, in order, for threads:
+    /// each vehicle's state is its own.
+    pub fn chunks(&mut self, size: usize) -> Vec<Lanes<'_>> {
+        let timeout = self.timeout;
+        let mut lasts: Vec<Option<(Clearance, &mut [WheelSpeeds])>> = match &mut self.clearance {
+            Some((c, last)) => last.chunks_mut(size).map(|l| Some((*c, l))).collect(),
+            None => Vec::new(),
+        };
+        self.missing
+            .chunks_mut(size)
+            .zip(self.stale.chunks_mut(size))
+            .enumerate()
+            .map(|(k, (missing, stale))| Lanes {
+                timeout,
+                missing,
+                stale,
+                clearance: lasts.get_mut(k).and_then(Option::take),
+            })
+            .collect()
+    }
+}
+
+/// The failsafe of a run of consecutive vehicles (all of them, or a chunk
+/// handed to a thread), indexed from 0 within the run.
+#[derive(Debug)]
+pub struct Lanes<'a> {
+    timeout: u32,
+    missing: &'a mut [u32],
+    stale: &'a mut [bool],
+    clearance: Option<(Clearance, &'a mut [WheelSpeeds])>,
+}
+
+impl Lanes<'_> {
+    /// [`Failsafe::heard`] for lane `i`.
     #[inline]
     pub fn heard(&mut self, i: usize, u: WheelSpeeds) -> bool {
         // Written only when they change: with 10⁵ vehicles answering every
@@ -131,9 +184,10 @@ impl Failsafe {
         false
     }
 
-    /// What vehicle `i` holds of command `u` that came late (computed from an
+    /// What lane `i` holds of command `u` that came late (computed from an
     /// older measurement than its sensors' `m`): `u` under hold-then-stop; the
     /// clearance policy limits it as it limits a held command.
+    #[inline]
     pub fn late(&self, u: WheelSpeeds, m: &Measurement) -> WheelSpeeds {
         match &self.clearance {
             Some((c, _)) => c.limit(u, m),
@@ -141,7 +195,7 @@ impl Failsafe {
         }
     }
 
-    /// No command for vehicle `i` this sample, whose own sensors measured `m`.
+    /// [`Failsafe::missed`] for lane `i`.
     #[inline]
     pub fn missed(&mut self, i: usize, m: &Measurement) -> Miss {
         self.missing[i] = self.missing[i].saturating_add(1);

@@ -110,6 +110,13 @@ mod fixed_size {
 }
 
 impl VehicleAcc {
+    /// Counts a lost sample, lost command or stale stop.
+    pub(crate) fn count_loss(&mut self, sample: bool, command: bool, stale: bool) {
+        self.lost_samples += u64::from(sample);
+        self.lost_commands += u64::from(command);
+        self.stale_stops += u64::from(stale);
+    }
+
     /// The controlled point at sample time t (every sample).
     pub(crate) fn observe_point(&mut self, g: Point, t: f64, p: Point) {
         let d = p.distance(g);
@@ -257,14 +264,6 @@ impl MetricsAccumulator {
     pub fn command_losses(&self, i: usize) -> (u64, u64) {
         let v = &self.vehicles[i];
         (v.lost_commands, v.stale_stops)
-    }
-
-    /// Counts a lost sample, lost command or stale stop for vehicle `i`.
-    pub fn count_loss(&mut self, i: usize, sample: bool, command: bool, stale: bool) {
-        let v = &mut self.vehicles[i];
-        v.lost_samples += u64::from(sample);
-        v.lost_commands += u64::from(command);
-        v.stale_stops += u64::from(stale);
     }
 
     /// The figures so far; `ids` in scenario order.

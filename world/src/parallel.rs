@@ -73,18 +73,56 @@ mod tests {
         .expect("pool")
     }
 
+    /// The same run on 1, 2 and 3 threads, compared bit for bit.
+    fn same_on_any_threads(s: &scentswarm_common::scenario::Scenario) -> Bits {
+        let one = run(s, 1);
+        assert!(!one.0.0.is_empty() && one.0.0.len() > 7 * s.vehicles.len());
+        for threads in [2, 3] {
+            let many = run(s, threads);
+            assert!(many.0 == one.0, "{threads} threads changed the run");
+            assert_eq!(many.1, one.1, "{threads} threads changed the metrics");
+        }
+        one.0
+    }
+
     #[test]
     fn a_run_spread_over_threads_is_the_one_thread_run_bit_for_bit() {
         // Crowded enough that neighbours, close pairs and contacts all occur,
         // and not a whole number of chunks.
         let mut s = builtin::random(super::FROM as u32 + 1500).expect("scenario");
         s.duration_s = 6.0;
-        let one = run(&s, 1);
-        assert!(!one.0.0.is_empty() && one.0.0.len() > 7 * s.vehicles.len());
-        for threads in [2, 3] {
-            let many = run(&s, threads);
-            assert!(many.0 == one.0, "{threads} threads changed the run");
-            assert_eq!(many.1, one.1, "{threads} threads changed the metrics");
+        same_on_any_threads(&s);
+    }
+
+    #[test]
+    fn a_lossy_run_spread_over_threads_stops_and_resumes_the_same_vehicles() {
+        use scentswarm_common::faults::{Effect, FaultSpec, Probability};
+        use scentswarm_common::scenario::FailsafePolicy;
+        let mut s = builtin::random(super::FROM as u32 + 700).expect("scenario");
+        s.duration_s = 8.0;
+        s.cmd_timeout_samples = 2;
+        s.faults = vec![
+            FaultSpec::new(Effect::Loss {
+                probability: Probability::new(0.4).expect("a probability"),
+            }),
+            FaultSpec::new(Effect::Delay {
+                samples: 1,
+                jitter_samples: 1,
+            }),
+        ];
+        for failsafe in [
+            FailsafePolicy::HoldThenStop,
+            FailsafePolicy::Clearance {
+                max_hold_samples: 3,
+            },
+        ] {
+            s.failsafe = failsafe;
+            let bits = same_on_any_threads(&s);
+            // The failsafe's events occurred, so their order was compared too.
+            for kind in ["StaleStop", "Resumed"] {
+                let count = bits.1.iter().filter(|e| e.starts_with(kind)).count();
+                assert!(count > 100, "{failsafe:?}: only {count} {kind} events");
+            }
         }
     }
 }
