@@ -33,24 +33,34 @@ pub struct Figures {
     pub p99_ms: f64,
     /// Ticks per second, back to back.
     pub ticks_per_s: f64,
-    /// Mean agent resident memory, MB.
-    pub rss_mean_mb: f64,
-    /// Largest agent resident memory, MB.
-    pub rss_max_mb: f64,
+    /// The processes' resident memory at its largest.
+    pub memory: procs::Memory,
+    /// CPU µs per timed tick of the hub (the process that sends every tick:
+    /// the echo's router and session, or the raw hub) and of one agent on
+    /// average; NaN where not read (the swarm's world, which times itself).
+    pub cpu_us_per_tick: (f64, f64),
 }
 
 impl Figures {
-    /// The figures of `ticks` timed ticks with these round trips (ms), taking
-    /// `took` in all, and the agents' memory readings.
-    pub(crate) fn of(mut rtts: Vec<f64>, ticks: u32, took: Duration, peaks: &[(f64, f64)]) -> Self {
+    /// The figures of a hub's `ticks` timed ticks, read now: their round
+    /// trips (ms) and time since `started`, the processes' memory, and the CPU
+    /// time of this process (the hub) and of its `children` since `cpu`.
+    pub(crate) fn of(
+        mut rtts: Vec<f64>,
+        ticks: u32,
+        started: Instant,
+        memory: procs::Memory,
+        (cpu, children): (&procs::CpuWindow, &[Child]),
+    ) -> Self {
+        let took = started.elapsed();
+        let cpu_us_per_tick = procs::CpuWindow::read(children).per_tick_us(cpu, ticks);
         rtts.sort_by(f64::total_cmp);
-        let (rss_mean_mb, rss_max_mb) = rss_of(peaks);
         Figures {
             p50_ms: percentile(&rtts, 50.0),
             p99_ms: percentile(&rtts, 99.0),
             ticks_per_s: f64::from(ticks) / took.as_secs_f64(),
-            rss_mean_mb,
-            rss_max_mb,
+            memory,
+            cpu_us_per_tick,
         }
     }
 }
@@ -137,25 +147,6 @@ pub fn check_python_agent(python: &std::path::Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-pub(crate) fn sample_rss(agents: &[Child], peaks: &mut Vec<(f64, f64)>) {
-    let kb: Vec<u64> = agents
-        .iter()
-        .filter_map(|c| procs::rss_kb(c.id()))
-        .collect();
-    if !kb.is_empty() {
-        let mean = kb.iter().sum::<u64>() as f64 / kb.len() as f64 / 1024.0;
-        let max = kb.iter().copied().max().unwrap_or(0) as f64 / 1024.0;
-        peaks.push((mean, max));
-    }
-}
-
-pub(crate) fn rss_of(peaks: &[(f64, f64)]) -> (f64, f64) {
-    (
-        peaks.iter().map(|p| p.0).fold(0.0, f64::max),
-        peaks.iter().map(|p| p.1).fold(0.0, f64::max),
-    )
-}
-
 /// The bare echo with N agents for `ticks` ticks (after 10 warm-up ticks).
 pub async fn bare_echo(n: u32, ticks: u32) -> anyhow::Result<Figures> {
     let port = procs::free_port()?;
@@ -222,11 +213,12 @@ pub async fn bare_echo(n: u32, ticks: u32) -> anyhow::Result<Figures> {
             tokio::time::sleep(Duration::from_millis(100)).await;
         }
         let mut rtts = Vec::new();
-        let mut peaks = Vec::new();
-        let mut started = Instant::now();
+        let mut memory = procs::Memory::default();
+        let (mut started, mut cpu) = (Instant::now(), procs::CpuWindow::default());
         for k in 0..u64::from(ticks + 10) {
             if k == 10 {
                 started = Instant::now();
+                cpu = procs::CpuWindow::read(&agents);
             }
             answered.store(0, Ordering::Release);
             tick.store(k, Ordering::Release);
@@ -249,10 +241,10 @@ pub async fn bare_echo(n: u32, ticks: u32) -> anyhow::Result<Figures> {
                 rtts.push(t0.elapsed().as_secs_f64() * 1e3);
             }
             if k % 20 == 0 {
-                sample_rss(&agents, &mut peaks);
+                memory.sample_children(None, &agents);
             }
         }
-        Ok(Figures::of(rtts, ticks, started.elapsed(), &peaks))
+        Ok(Figures::of(rtts, ticks, started, memory, (&cpu, &agents)))
     }
     .await;
     procs::stop_all(&mut agents, Duration::from_secs(5));
@@ -463,12 +455,12 @@ fn protocol_run(
             Ok((sent, start.elapsed().as_secs_f64(), link))
         })
     });
-    let mut peaks = Vec::new();
+    let mut memory = procs::Memory::default();
     let status = loop {
         if let Some(st) = w.try_wait().context("waiting for the world")? {
             break st;
         }
-        sample_rss(&agents, &mut peaks);
+        memory.sample_children(Some(&w), &agents);
         std::thread::sleep(Duration::from_millis(250));
     };
     stop.store(true, Ordering::Relaxed);
@@ -500,13 +492,12 @@ fn protocol_run(
             .context("the world wrote no timing.json")?,
     )?;
     let f = |k: &str| timing[k].as_f64().unwrap_or(f64::NAN);
-    let (rss_mean_mb, rss_max_mb) = rss_of(&peaks);
     let figures = Figures {
         p50_ms: f("p50_ms"),
         p99_ms: f("p99_ms"),
         ticks_per_s: f("ticks_per_s"),
-        rss_mean_mb,
-        rss_max_mb,
+        memory,
+        cpu_us_per_tick: (f64::NAN, f64::NAN),
     };
     Ok((figures, flooded, frames))
 }
@@ -628,8 +619,8 @@ pub fn run_python(python: &std::path::Path, sizes: &[u32], ticks: u32) -> anyhow
             py.ticks_per_s,
             py.p50_ms,
             py.ticks_per_s / rust.ticks_per_s,
-            py.rss_mean_mb,
-            py.rss_max_mb
+            py.memory.agent_mean_mb,
+            py.memory.agent_max_mb
         );
     }
     Ok(())
@@ -672,8 +663,8 @@ pub fn run_chips(sizes: &[u32], ticks: u32) -> anyhow::Result<()> {
             chip.ticks_per_s,
             chip.p50_ms,
             chip.ticks_per_s / rust.ticks_per_s,
-            chip.rss_mean_mb,
-            chip.rss_max_mb
+            chip.memory.agent_mean_mb,
+            chip.memory.agent_max_mb
         );
     }
     Ok(())

@@ -6,7 +6,7 @@
 //! loopback with `TCP_NODELAY`; every tick the hub writes 64 bytes to each
 //! child and waits until every child has sent them back.
 
-use crate::bench_distributed::{Figures, bare_echo, protocol, sample_rss};
+use crate::bench_distributed::{Figures, bare_echo, protocol};
 use crate::procs;
 use anyhow::{Context, bail};
 use mio::net::TcpStream;
@@ -138,11 +138,12 @@ pub fn raw_floor(n: u32, ticks: u32) -> anyhow::Result<Figures> {
         }
         let mut events = Events::with_capacity(1024);
         let mut got = vec![0; streams.len()];
-        let (mut rtts, mut peaks) = (Vec::new(), Vec::new());
-        let mut started = Instant::now();
+        let (mut rtts, mut memory) = (Vec::new(), procs::Memory::default());
+        let (mut started, mut cpu) = (Instant::now(), procs::CpuWindow::default());
         for k in 0..u64::from(ticks + 10) {
             if k == 10 {
                 started = Instant::now();
+                cpu = procs::CpuWindow::read(&children);
             }
             let mut payload = [0u8; RAW_MESSAGE];
             payload[..8].copy_from_slice(&k.to_le_bytes());
@@ -153,10 +154,10 @@ pub fn raw_floor(n: u32, ticks: u32) -> anyhow::Result<Figures> {
                 rtts.push(t0.elapsed().as_secs_f64() * 1e3);
             }
             if k % 20 == 0 {
-                sample_rss(&children, &mut peaks);
+                memory.sample_children(None, &children);
             }
         }
-        Ok(Figures::of(rtts, ticks, started.elapsed(), &peaks))
+        Ok(Figures::of(rtts, ticks, started, memory, (&cpu, &children)))
     })();
     // Closing the streams ends the children (they exit at end of file).
     procs::stop_all(&mut children, Duration::from_secs(2));
@@ -176,9 +177,15 @@ fn json_line(n: u32, ours: &Figures, echo: &Figures, raw: &Figures) -> serde_jso
         "raw_ticks_per_s": raw.ticks_per_s,
         "raw_p50_ms": raw.p50_ms,
         "raw_p99_ms": raw.p99_ms,
-        "agent_rss_mean_mb": ours.rss_mean_mb,
-        "agent_rss_max_mb": ours.rss_max_mb,
-        "raw_child_rss_mean_mb": raw.rss_mean_mb,
+        "agent_rss_mean_mb": ours.memory.agent_mean_mb,
+        "agent_rss_max_mb": ours.memory.agent_max_mb,
+        "world_rss_mb": ours.memory.world_mb,
+        "total_rss_mb": ours.memory.total_mb,
+        "raw_child_rss_mean_mb": raw.memory.agent_mean_mb,
+        "echo_hub_cpu_us_per_tick": echo.cpu_us_per_tick.0,
+        "echo_agent_cpu_us_per_tick": echo.cpu_us_per_tick.1,
+        "raw_hub_cpu_us_per_tick": raw.cpu_us_per_tick.0,
+        "raw_child_cpu_us_per_tick": raw.cpu_us_per_tick.1,
     })
 }
 
@@ -196,14 +203,16 @@ pub fn run(agents: &[u32], ticks: u32, json: bool) -> anyhow::Result<()> {
             "distributed lockstep: world + N agent processes vs a bare Zenoh echo vs the raw-socket floor (no Zenoh: one hub, TCP loopback, epoll), {ticks} ticks each"
         );
         println!(
-            "  {:>5} | {:>19} | {:>19} | {:>19} | {:>25} | {:>10} | {:>10}",
+            "  {:>5} | {:>19} | {:>19} | {:>19} | {:>25} | {:>10} | {:>10} | {:>10} | {:>29}",
             "N",
             "protocol p50/p99 ms",
             "echo p50/p99 ms",
             "raw p50/p99 ms",
             "ticks/s protocol/echo/raw",
             "of floor",
-            "agent RSS"
+            "agent RSS",
+            "world, all",
+            "CPU µs/tick echo / raw"
         );
     }
     for &n in agents {
@@ -215,7 +224,7 @@ pub fn run(agents: &[u32], ticks: u32, json: bool) -> anyhow::Result<()> {
             continue;
         }
         println!(
-            "  {:>5} | {:>8.2} / {:>8.2} | {:>8.2} / {:>8.2} | {:>8.3} / {:>8.3} | {:>7.1} / {:>7.1} / {:>7.0} | {:>9.2}× | {:.1} MB (max {:.1})",
+            "  {:>5} | {:>8.2} / {:>8.2} | {:>8.2} / {:>8.2} | {:>8.3} / {:>8.3} | {:>7.1} / {:>7.1} / {:>7.0} | {:>9.2}× | {:.1} MB (max {:.1}) | {:.0} MB, {:.0} MB | {:>6.0} + {:>4.0} / {:>4.0} + {:>3.0}",
             n,
             ours.p50_ms,
             ours.p99_ms,
@@ -227,13 +236,20 @@ pub fn run(agents: &[u32], ticks: u32, json: bool) -> anyhow::Result<()> {
             echo.ticks_per_s,
             raw.ticks_per_s,
             ours.ticks_per_s / raw.ticks_per_s,
-            ours.rss_mean_mb,
-            ours.rss_max_mb,
+            ours.memory.agent_mean_mb,
+            ours.memory.agent_max_mb,
+            ours.memory.world_mb,
+            ours.memory.total_mb,
+            echo.cpu_us_per_tick.0,
+            echo.cpu_us_per_tick.1,
+            raw.cpu_us_per_tick.0,
+            raw.cpu_us_per_tick.1,
         );
     }
     if !json {
         println!(
-            "  (of floor = protocol ticks/s ÷ raw ticks/s; targets: ≥ 1/4 at N = 10, ≥ 1/3 at 100, 500 and 1 000; agent RSS ≤ 15 MB)"
+            "  (of floor = protocol ticks/s ÷ raw ticks/s; targets: ≥ 1/4 at N = 10, ≥ 1/3 at 100, 500 and 1 000; agent RSS ≤ 15 MB; world, all: the world's RSS and that of the world and every agent together;
+  CPU µs/tick: the hub's (the echo's router and session, or the raw hub) + one agent's, time on the CPU over the timed ticks)"
         );
     }
     Ok(())

@@ -106,9 +106,199 @@ pub fn rss_kb(pid: u32) -> Option<u64> {
         .and_then(|v| v.parse().ok())
 }
 
+/// CPU time a process has used so far (all its threads now alive), s: the
+/// nanoseconds on the CPU that /proc/PID/task/*/schedstat counts, or, where
+/// the kernel keeps no schedstat, /proc/PID/stat's user and system time (in
+/// clock ticks of 10 ms, too coarse for a short window).
+pub fn cpu_s(pid: u32) -> Option<f64> {
+    let tasks = std::fs::read_dir(format!("/proc/{pid}/task")).ok()?;
+    let mut ns = 0u64;
+    let mut read_any = false;
+    for t in tasks.flatten() {
+        let Ok(stat) = std::fs::read_to_string(t.path().join("schedstat")) else {
+            continue;
+        };
+        if let Some(v) = stat
+            .split_whitespace()
+            .next()
+            .and_then(|v| v.parse::<u64>().ok())
+        {
+            ns += v;
+            read_any = true;
+        }
+    }
+    if read_any {
+        return Some(ns as f64 * 1e-9);
+    }
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // After the command's closing parenthesis come fields 3 (the state) on;
+    // utime and stime are fields 14 and 15.
+    let fields: Vec<&str> = stat
+        .get(stat.rfind(')')? + 1..)?
+        .split_whitespace()
+        .collect();
+    let ticks: u64 = fields.get(11)?.parse::<u64>().ok()? + fields.get(12)?.parse::<u64>().ok()?;
+    let per_s = nix::unistd::sysconf(nix::unistd::SysconfVar::CLK_TCK)
+        .ok()
+        .flatten()
+        .filter(|&t| t > 0)?;
+    Some(ticks as f64 / per_s as f64)
+}
+
+/// CPU time this process has used so far, all its threads (those that have
+/// ended too), s.
+pub fn own_cpu_s() -> Option<f64> {
+    use nix::sys::resource::{UsageWho, getrusage};
+    let u = getrusage(UsageWho::RUSAGE_SELF).ok()?;
+    let s = |t: nix::sys::time::TimeVal| t.tv_sec() as f64 + t.tv_usec() as f64 * 1e-6;
+    Some(s(u.user_time()) + s(u.system_time()))
+}
+
+/// CPU time spent over a window of ticks: by this process (the hub) and by
+/// its agents, read at the window's start and end.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CpuWindow {
+    hub_s: f64,
+    /// Each agent's, in order (NaN where unread).
+    agents_s: Vec<f64>,
+}
+
+impl CpuWindow {
+    /// The CPU time used so far by this process and by `agents`.
+    pub fn read(agents: &[Child]) -> Self {
+        Self {
+            hub_s: own_cpu_s().unwrap_or(f64::NAN),
+            agents_s: agents
+                .iter()
+                .map(|c| cpu_s(c.id()).unwrap_or(f64::NAN))
+                .collect(),
+        }
+    }
+
+    /// Microseconds of CPU per tick from `start` to `self` over `ticks`
+    /// ticks: the hub's, and one agent's on average. NaN where a figure
+    /// could not be read, or went down (an agent's thread that ended took
+    /// its time with it).
+    pub fn per_tick_us(&self, start: &Self, ticks: u32) -> (f64, f64) {
+        let per = |s: f64| {
+            if s >= 0.0 {
+                s * 1e6 / f64::from(ticks.max(1))
+            } else {
+                f64::NAN
+            }
+        };
+        let agents = if self.agents_s.is_empty() || self.agents_s.len() != start.agents_s.len() {
+            f64::NAN
+        } else {
+            let spent: Vec<f64> = self
+                .agents_s
+                .iter()
+                .zip(&start.agents_s)
+                .map(|(b, a)| per(b - a))
+                .collect();
+            spent.iter().sum::<f64>() / spent.len() as f64
+        };
+        (per(self.hub_s - start.hub_s), agents)
+    }
+}
+
 /// A TCP port on loopback that nothing listens on right now.
 pub fn free_port() -> anyhow::Result<u16> {
     let l = std::net::TcpListener::bind("127.0.0.1:0")
         .context("cannot find a free port on 127.0.0.1")?;
     Ok(l.local_addr().context("local address")?.port())
+}
+
+/// The largest resident memory seen of a run's processes, MB: the world's,
+/// the agents' (the mean of one reading and the largest one agent), and all of
+/// them together.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Memory {
+    /// The world process.
+    pub world_mb: f64,
+    /// The agents' mean, at the reading where it was largest.
+    pub agent_mean_mb: f64,
+    /// The largest one agent.
+    pub agent_max_mb: f64,
+    /// The world and every agent together.
+    pub total_mb: f64,
+}
+
+impl Memory {
+    /// Reads the world's and the agents' memory now (a process that has just
+    /// exited is left out) and keeps each figure's largest.
+    pub fn sample(&mut self, world: Option<u32>, agents: impl IntoIterator<Item = u32>) {
+        let mb = |kb: u64| kb as f64 / 1024.0;
+        let kb: Vec<u64> = agents.into_iter().filter_map(rss_kb).collect();
+        let w = world.and_then(rss_kb).unwrap_or(0);
+        self.world_mb = self.world_mb.max(mb(w));
+        if !kb.is_empty() {
+            let sum: u64 = kb.iter().sum();
+            self.agent_mean_mb = self.agent_mean_mb.max(mb(sum) / kb.len() as f64);
+            self.agent_max_mb = self
+                .agent_max_mb
+                .max(mb(kb.iter().copied().max().unwrap_or(0)));
+        }
+        self.total_mb = self.total_mb.max(mb(w + kb.iter().sum::<u64>()));
+    }
+
+    /// [`Memory::sample`] of child processes.
+    pub fn sample_children(&mut self, world: Option<&Child>, agents: &[Child]) {
+        self.sample(world.map(Child::id), agents.iter().map(Child::id));
+    }
+
+    /// One line for a summary.
+    pub fn line(&self) -> String {
+        format!(
+            "memory at its largest: world {:.1} MB, agents {:.1} MB each (largest {:.1} MB), {:.1} MB in all",
+            self.world_mb, self.agent_mean_mb, self.agent_max_mb, self.total_mb
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Memory;
+
+    #[test]
+    fn memory_keeps_each_figures_largest_and_counts_this_process() {
+        let me = std::process::id();
+        let mut m = Memory::default();
+        m.sample(Some(me), [me, me]);
+        let one = super::rss_kb(me).expect("this process's memory") as f64 / 1024.0;
+        assert!(
+            m.world_mb > 0.5 * one && m.world_mb < 2.0 * one,
+            "{m:?} vs {one}"
+        );
+        assert!((m.agent_mean_mb - m.agent_max_mb).abs() < 1.0, "{m:?}");
+        assert!(m.total_mb >= 2.5 * m.world_mb.min(m.agent_mean_mb), "{m:?}");
+        let before = m;
+        // A process that is gone is left out and lowers nothing.
+        m.sample(None, [u32::MAX]);
+        assert_eq!(m, before);
+        assert!(m.line().contains("MB in all"), "{}", m.line());
+    }
+
+    #[test]
+    fn cpu_time_grows_with_work_and_is_read_per_tick() {
+        let me = std::process::id();
+        let before = super::CpuWindow::read(&[]);
+        let t0 = super::cpu_s(me).expect("this process's CPU time");
+        let spin = std::time::Instant::now();
+        let mut x = 0u64;
+        while spin.elapsed() < std::time::Duration::from_millis(300) {
+            x = std::hint::black_box(x.wrapping_mul(31).wrapping_add(7));
+        }
+        let t1 = super::cpu_s(me).expect("this process's CPU time");
+        assert!(t1 - t0 > 0.1, "{t0} then {t1}");
+        let after = super::CpuWindow::read(&[]);
+        let (hub, agent) = after.per_tick_us(&before, 10);
+        assert!(hub > 1e4, "{hub} µs a tick");
+        assert!(
+            before.per_tick_us(&after, 10).0.is_nan(),
+            "time does not go back"
+        );
+        assert!(agent.is_nan(), "no agents were read");
+        assert_eq!(super::cpu_s(u32::MAX), None);
+    }
 }

@@ -96,6 +96,13 @@ impl Supervisor {
         })
     }
 
+    /// The process ids of the agents running now.
+    pub fn pids(&self) -> impl Iterator<Item = u32> + '_ {
+        self.agents
+            .iter()
+            .filter_map(|a| a.child.as_ref().map(Child::id))
+    }
+
     /// Agents running now.
     pub fn running(&self) -> usize {
         self.agents.iter().filter(|a| a.child.is_some()).count()

@@ -546,6 +546,8 @@ struct Ended {
     interrupted: bool,
     /// Why the supervisor gave up on the world, if it did.
     gave_up: Option<String>,
+    /// The run's memory, read every two seconds.
+    memory: procs::Memory,
 }
 
 /// Watches the run until the world ends or the shutdown signal comes: resumes
@@ -582,6 +584,7 @@ async fn watch(
     tokio::pin!(stop);
     let mut tick = 0;
     let mut start_watch = crate::joined::StartWatch::default();
+    let (mut memory, mut polls) = (procs::Memory::default(), 0u32);
     let ended = loop {
         let mut said = match world.poll()? {
             WorldPoll::Ended(status, gave_up) => {
@@ -589,15 +592,20 @@ async fn watch(
                     status,
                     interrupted: false,
                     gave_up,
+                    memory,
                 };
             }
             WorldPoll::Running(said) => said,
         };
+        if polls % 8 == 0 {
+            memory.sample(Some(world.child().id()), agents.pids());
+        }
+        polls += 1;
         tokio::select! {
             () = &mut stop => {
                 bar.set_message("stopping");
                 let status = world.stop(Duration::from_secs(15)).unwrap_or_default();
-                break Ended { status, interrupted: true, gave_up: None };
+                break Ended { status, interrupted: true, gave_up: None, memory };
             }
             () = tokio::time::sleep(Duration::from_millis(250)) => {}
         }
@@ -641,6 +649,7 @@ fn conclude(plan: &Plan, ended: &Ended, restarts: u32) -> anyhow::Result<ExitCod
     if let Some(m) = &metrics {
         print!("{}", summary_text(m));
     }
+    println!("{}", ended.memory.line());
     println!("run directory: {}", plan.out.display());
     println!("replay it: scentswarm view {}", plan.out.display());
     if interrupted || status.code() == Some(130) {

@@ -430,7 +430,21 @@ fn scentswarm_up_runs_a_swarm_and_stops_it_on_interrupt() {
         "{}",
         String::from_utf8_lossy(&complete.stderr)
     );
-    assert!(String::from_utf8_lossy(&complete.stdout).contains("collisions"));
+    let said = String::from_utf8_lossy(&complete.stdout);
+    assert!(said.contains("collisions"), "{said}");
+    // The world's and the agents' memory were read and reported.
+    let memory = said
+        .lines()
+        .find_map(|l| l.strip_prefix("memory at its largest: world "))
+        .unwrap_or_else(|| panic!("no memory line in\n{said}"));
+    let mb: Vec<f64> = memory
+        .split(" MB")
+        .filter_map(|part| part.rsplit(' ').next()?.parse().ok())
+        .collect();
+    assert!(
+        mb.len() == 4 && mb.iter().all(|&x| x > 1.0) && mb[3] > mb[0] && mb[3] > 3.0 * mb[1],
+        "{memory}"
+    );
     assert!(out.join("logs/world.log").is_file() && out.join("logs/agent-3.log").is_file());
     assert_eq!(
         std::fs::read_to_string(out.join("trajectory.csv"))
