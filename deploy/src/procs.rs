@@ -230,16 +230,13 @@ impl Memory {
     pub fn sample(&mut self, world: Option<u32>, agents: impl IntoIterator<Item = u32>) {
         let mb = |kb: u64| kb as f64 / 1024.0;
         let kb: Vec<u64> = agents.into_iter().filter_map(rss_kb).collect();
-        let w = world.and_then(rss_kb).unwrap_or(0);
+        let (w, sum) = (world.and_then(rss_kb).unwrap_or(0), kb.iter().sum::<u64>());
         self.world_mb = self.world_mb.max(mb(w));
-        if !kb.is_empty() {
-            let sum: u64 = kb.iter().sum();
+        if let Some(&largest) = kb.iter().max() {
             self.agent_mean_mb = self.agent_mean_mb.max(mb(sum) / kb.len() as f64);
-            self.agent_max_mb = self
-                .agent_max_mb
-                .max(mb(kb.iter().copied().max().unwrap_or(0)));
+            self.agent_max_mb = self.agent_max_mb.max(mb(largest));
         }
-        self.total_mb = self.total_mb.max(mb(w + kb.iter().sum::<u64>()));
+        self.total_mb = self.total_mb.max(mb(w + sum));
     }
 
     /// [`Memory::sample`] of child processes.

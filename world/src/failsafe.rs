@@ -113,16 +113,6 @@ impl Failsafe {
         self.stale[i]
     }
 
-    /// Command `u` for vehicle `i` arrived: true if that resumes a stopped vehicle.
-    pub fn heard(&mut self, i: usize, u: WheelSpeeds) -> bool {
-        self.lanes().heard(i, u)
-    }
-
-    /// No command for vehicle `i` this sample, whose own sensors measured `m`.
-    pub fn missed(&mut self, i: usize, m: &Measurement) -> Miss {
-        self.lanes().missed(i, m)
-    }
-
     /// Every vehicle's failsafe, as one run of lanes.
     pub fn lanes(&mut self) -> Lanes<'_> {
         Lanes {
@@ -166,7 +156,7 @@ pub struct Lanes<'a> {
 }
 
 impl Lanes<'_> {
-    /// [`Failsafe::heard`] for lane `i`.
+    /// Command `u` for lane `i` arrived: true if that resumes a stopped vehicle.
     #[inline]
     pub fn heard(&mut self, i: usize, u: WheelSpeeds) -> bool {
         // Written only when they change: with 10⁵ vehicles answering every
@@ -195,7 +185,7 @@ impl Lanes<'_> {
         }
     }
 
-    /// [`Failsafe::missed`] for lane `i`.
+    /// No command for lane `i` this sample, whose own sensors measured `m`.
     #[inline]
     pub fn missed(&mut self, i: usize, m: &Measurement) -> Miss {
         self.missing[i] = self.missing[i].saturating_add(1);
@@ -225,16 +215,19 @@ mod tests {
             contact: None,
         };
         let u = WheelSpeeds::new(0.1, 0.1);
-        assert_eq!([f.missed(0, &m), f.missed(0, &m)], [Miss::Hold; 2]);
         assert_eq!(
-            f.missed(0, &m),
+            [f.lanes().missed(0, &m), f.lanes().missed(0, &m)],
+            [Miss::Hold; 2]
+        );
+        assert_eq!(
+            f.lanes().missed(0, &m),
             Miss::Stop,
             "the third sample without a command stops it"
         );
-        assert_eq!(f.missed(0, &m), Miss::Hold, "stopped once");
+        assert_eq!(f.lanes().missed(0, &m), Miss::Hold, "stopped once");
         assert!(f.is_stale(0));
-        assert!(f.heard(0, u), "a command resumes it");
-        assert!(!f.heard(0, u) && !f.is_stale(0));
+        assert!(f.lanes().heard(0, u), "a command resumes it");
+        assert!(!f.lanes().heard(0, u) && !f.is_stale(0));
     }
 
     fn seen(range_m: Option<f64>) -> Measurement {
@@ -256,13 +249,13 @@ mod tests {
         let mut f = Failsafe::for_scenario(&s);
         // The paper's vehicles: margin 0.4 (noise) + 2·0.58 (a) + 0.7 (contact) = 2.26 m.
         let u = WheelSpeeds::new(0.3, 0.4);
-        f.heard(0, u);
+        f.lanes().heard(0, u);
         // Nobody within the 10 m sensing range: room (10 − 2.26)/2 m, more than 0.35 m a sample.
-        assert_eq!(f.missed(0, &seen(None)), Miss::Limit(u));
+        assert_eq!(f.lanes().missed(0, &seen(None)), Miss::Limit(u));
         // 3.06 m away: room 0.4 m, the 0.35 m the command goes in a sample fits.
-        assert_eq!(f.missed(0, &seen(Some(3.06))), Miss::Limit(u));
+        assert_eq!(f.lanes().missed(0, &seen(Some(3.06))), Miss::Limit(u));
         // 2.56 m away: room 0.15 m, so the command is scaled to 0.15 m along its arc.
-        let Miss::Limit(w) = f.missed(0, &seen(Some(2.56))) else {
+        let Miss::Limit(w) = f.lanes().missed(0, &seen(Some(2.56))) else {
             panic!("a limit")
         };
         assert!(
@@ -274,11 +267,11 @@ mod tests {
             "the same arc"
         );
         // The fourth sample without a command stops it, whatever the room.
-        assert_eq!(f.missed(0, &seen(None)), Miss::Stop);
-        assert!(f.heard(0, u), "a command resumes it");
+        assert_eq!(f.lanes().missed(0, &seen(None)), Miss::Stop);
+        assert!(f.lanes().heard(0, u), "a command resumes it");
         // Closer than the margin: no room at all.
         assert_eq!(
-            f.missed(0, &seen(Some(2.0))),
+            f.lanes().missed(0, &seen(Some(2.0))),
             Miss::Limit(WheelSpeeds::new(0.0, 0.0))
         );
     }

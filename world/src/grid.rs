@@ -101,12 +101,7 @@ impl SpatialGrid {
             points
                 .par_chunks(crate::parallel::CHUNK)
                 .map(bounds)
-                .reduce_with(|a, b| {
-                    (
-                        Point::new(a.0.x.min(b.0.x), a.0.y.min(b.0.y)),
-                        Point::new(a.1.x.max(b.1.x), a.1.y.max(b.1.y)),
-                    )
-                })
+                .reduce_with(|a, b| bounds(&[a.0, a.1, b.0, b.1]))
                 .unwrap_or_default()
         } else {
             bounds(points)
