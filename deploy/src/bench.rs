@@ -58,8 +58,8 @@ pub struct BenchArgs {
     )]
     pub agents: Vec<u32>,
     /// `sim`: samples timed per run (after 5 warm-up samples, default 40); runs
-    /// repeat until 2 million vehicle-samples are timed. `mcap`: the run's
-    /// samples (default 600).
+    /// repeat (at least 5 times) until 2 million vehicle-samples are timed, and
+    /// the median run counts. `mcap`: the run's samples (default 600).
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub samples: Option<u64>,
     /// Controller of the simulated vehicles.
@@ -101,6 +101,9 @@ const INPUTS: usize = 4096;
 const WARM_UP_SAMPLES: u32 = 5;
 /// Least work timed per swarm size.
 const MIN_VEHICLE_SAMPLES: f64 = 2e6;
+
+/// Fewest runs `bench sim` takes the median of, per swarm size and thread count.
+const MIN_RUNS: usize = 5;
 
 fn median(mut xs: Vec<f64>) -> f64 {
     xs.sort_by(f64::total_cmp);
@@ -187,12 +190,14 @@ fn bench_controllers() {
 }
 
 /// Nanoseconds per vehicle-sample of the in-process simulation of `s`, on the
-/// threads of the current pool: fresh runs over the same window of samples
-/// until enough work is timed, so every N is measured in the same phase.
+/// threads of the current pool: the median of fresh runs over the same window
+/// of samples (at least [`MIN_RUNS`], and until enough work is timed), so
+/// every N is measured in the same phase and a run that another process on
+/// this machine slowed does not decide the figure.
 fn time_sim(s: &Scenario, samples: u64) -> anyhow::Result<f64> {
     let n = s.vehicles.len() as f64;
-    let (mut secs, mut work) = (0.0, 0.0);
-    while work < MIN_VEHICLE_SAMPLES {
+    let mut runs = Vec::new();
+    while runs.len() < MIN_RUNS || n * samples as f64 * (runs.len() as f64) < MIN_VEHICLE_SAMPLES {
         let mut sim = Simulation::new(s);
         let mut rec = NullRecorder;
         for _ in 0..WARM_UP_SAMPLES {
@@ -202,17 +207,16 @@ fn time_sim(s: &Scenario, samples: u64) -> anyhow::Result<f64> {
         for _ in 0..samples {
             sim.step(&mut rec)?;
         }
-        secs += start.elapsed().as_secs_f64();
-        work += n * samples as f64;
+        runs.push(start.elapsed().as_secs_f64() * 1e9 / (n * samples as f64));
     }
-    Ok(secs * 1e9 / work)
+    Ok(median(runs))
 }
 
 fn bench_sim(a: &BenchArgs) -> anyhow::Result<()> {
     let samples = a.samples.unwrap_or(40);
     let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
     println!(
-        "\nin-process simulation, random scenario, {} controller, paper noise; one thread, and {cores} (spread from {} vehicles on)",
+        "\nin-process simulation, random scenario, {} controller, paper noise; one thread, and {cores} (spread from {} vehicles on); medians of at least {MIN_RUNS} runs",
         ControllerKind::from(a.controller),
         scentswarm_world::parallel::FROM
     );

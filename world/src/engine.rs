@@ -5,7 +5,9 @@
 //! noise stream); [`World::apply`] takes what arrived for each vehicle and keeps
 //! the zero-order hold and its failsafe; [`World::advance`] moves every vehicle
 //! along its exact arc for T under the held command, checking close pairs for
-//! contact every 0.05 s on the way.
+//! contact every 0.05 s on the way. [`World::sense_answer_apply`] takes the
+//! first two in one pass, handing each measurement to whatever answers it
+//! (the in-process controllers) as soon as it is taken.
 //!
 //! The world knows nothing of controllers or the network: commands reach it
 //! through [`crate::stepper`]'s boundaries.
@@ -58,6 +60,10 @@ pub struct World {
     grid: SpatialGrid,
     #[serde(skip)]
     close_pairs: Vec<(u32, u32)>,
+    /// The points' smallest and largest coordinates, when the last advance
+    /// took them on its way (the grid finds them itself otherwise).
+    #[serde(skip)]
+    bounds: Option<(Point, Point)>,
     overlapping: HashSet<(u32, u32)>,
     metrics: MetricsAccumulator,
     lost: Vec<LinkLoss>,
@@ -82,6 +88,16 @@ type OneVehicle<'a> = (
     &'a WheelSpeeds,
 );
 
+/// This sample's sensing limits, from the grid just built.
+#[derive(Clone, Copy)]
+struct Limits {
+    goal: Point,
+    range2: f64,
+    cell: f64,
+    pair_limit: f64,
+    p_limit2: f64,
+}
+
 /// What sensing reads: the poses, the grid and this sample's limits.
 struct Probe<'a> {
     ids: &'a [VehicleId],
@@ -89,12 +105,77 @@ struct Probe<'a> {
     poses: &'a [Pose],
     headings: &'a [Heading],
     grid: &'a SpatialGrid,
-    goal: Point,
     noise_model: &'a scentswarm_common::noise::NoiseModel,
-    range2: f64,
-    cell: f64,
-    pair_limit: f64,
-    p_limit2: f64,
+    limits: Limits,
+}
+
+/// Each vehicle's answerer, where its answer goes, and how it answers.
+type Answering<'a, A, F> = (&'a mut [A], &'a mut [Arrival], &'a F);
+
+/// The first `len` items of `rest` (fewer if it is shorter), leaving the others in it.
+fn cut<'a, T>(rest: &mut &'a mut [T], len: usize) -> &'a mut [T] {
+    let all = std::mem::take(rest);
+    let (head, tail) = all.split_at_mut(len.min(all.len()));
+    *rest = tail;
+    head
+}
+
+/// One chunk's share of [`World::sense_answer_apply`]: its vehicles' noise,
+/// measurements, neighbours, answerers and arrivals, and what applying changes.
+struct Chunk<'a, A> {
+    first: usize,
+    noise: &'a mut [NoiseStream],
+    measurements: &'a mut [Measurement],
+    neighbours: &'a mut [u32],
+    answerers: &'a mut [A],
+    arrivals: &'a mut [Arrival],
+    ids: &'a [VehicleId],
+    held: &'a mut [WheelSpeeds],
+    lost: &'a mut [LinkLoss],
+    figures: &'a mut [crate::metrics::VehicleAcc],
+    failsafe: Lanes<'a>,
+}
+
+impl<A> Chunk<'_, A> {
+    /// Senses this chunk's vehicles into `out`; given `answer`, hands each
+    /// measurement to its answerer and applies what comes back at `at`
+    /// (time, v_max), with the events to `on_event` in order.
+    fn run<F>(
+        self,
+        probe: &Probe<'_>,
+        answer: Option<&F>,
+        at: (f64, f64),
+        out: &mut Sensed,
+        on_event: &mut dyn FnMut(Event),
+    ) where
+        F: Fn(&mut A, &Measurement) -> Arrival,
+    {
+        probe.measure(
+            self.first,
+            self.noise,
+            self.measurements,
+            self.neighbours,
+            out,
+        );
+        self.lost.fill(LinkLoss::default());
+        let Some(answer) = answer else {
+            return;
+        };
+        let each = self.answerers.iter_mut().zip(&*self.measurements);
+        for ((a, m), arrival) in each.zip(&mut *self.arrivals) {
+            *arrival = answer(a, m);
+        }
+        Applying {
+            ids: self.ids,
+            arrivals: self.arrivals,
+            measurements: self.measurements,
+            held: self.held,
+            lost: self.lost,
+            figures: self.figures,
+            failsafe: self.failsafe,
+        }
+        .apply(at.0, at.1, on_event);
+    }
 }
 
 /// What sensing a run of vehicles gives besides their measurements and
@@ -132,16 +213,16 @@ impl Probe<'_> {
                     if nearer(self.ids, d2, j, &best) {
                         best = (d2, sorted[k], j);
                     }
-                    if d2 < self.p_limit2 && j > i {
+                    if d2 < self.limits.p_limit2 && j > i {
                         let dc = self.poses[i].centre().distance(self.poses[j].centre());
                         out.instant_min = out.instant_min.min(dc);
-                        if dc < self.pair_limit {
+                        if dc < self.limits.pair_limit {
                             out.close_pairs.push((i as u32, j as u32));
                         }
                     }
                 }
             }
-            if best.0 > self.cell * self.cell {
+            if best.0 > self.limits.cell * self.limits.cell {
                 self.grid.for_each_in_outer_ring(i, |j, pj| {
                     let d2 = pi.distance_squared(pj);
                     if nearer(self.ids, d2, j, &best) {
@@ -150,9 +231,9 @@ impl Probe<'_> {
                 });
             }
             let h = self.headings[i];
-            let in_range = best.0 <= self.range2;
+            let in_range = best.0 <= self.limits.range2;
             let truth = Measurement {
-                goal_bearing: h.bearing(pi, self.goal),
+                goal_bearing: h.bearing(pi, self.limits.goal),
                 contact: in_range.then(|| contact_with(h, pi, best.1)),
             };
             *neighbour = if in_range {
@@ -255,6 +336,7 @@ impl World {
             failsafe: Failsafe::for_scenario(s),
             grid: SpatialGrid::default(),
             close_pairs: Vec::new(),
+            bounds: None,
             overlapping: HashSet::new(),
             lost: vec![LinkLoss::default(); n],
             tick: 0,
@@ -367,9 +449,42 @@ impl World {
     /// chunks are joined in scenario order, so the result is the same bit for
     /// bit on any number of threads.
     pub fn sense(&mut self) -> &[Measurement] {
+        self.sense_chunks::<(), fn(&mut (), &Measurement) -> Arrival>(None, &mut |_| {});
+        &self.measurements
+    }
+
+    /// [`World::sense`], each vehicle's measurement handed to `answer` with
+    /// its own answerer as soon as it is taken, and [`World::apply`] of what
+    /// comes back, in one pass: from [`crate::parallel::FROM`] vehicles on,
+    /// chunk by chunk on the threads (one fork where the three steps take
+    /// three), with the same bits as the three steps one after the other.
+    pub fn sense_answer_apply<A, F>(
+        &mut self,
+        answerers: &mut [A],
+        arrivals: &mut [Arrival],
+        answer: &F,
+        on_event: &mut dyn FnMut(Event),
+    ) where
+        A: Send,
+        F: Fn(&mut A, &Measurement) -> Arrival + Sync,
+    {
+        let n = self.points.len();
+        assert!(
+            answerers.len() == n && arrivals.len() == n,
+            "one answerer and one arrival per vehicle"
+        );
+        self.sense_chunks(Some((answerers, arrivals, answer)), on_event);
+    }
+
+    /// Builds the grid and sizes this sample's measurements: the limits
+    /// sensing works within.
+    fn prepare_sensing(&mut self) -> Limits {
         let range2 = self.params.sensing_range_m * self.params.sensing_range_m;
-        self.grid
-            .build(&self.points, 0.5 * self.params.sensing_range_m);
+        self.grid.build(
+            &self.points,
+            self.bounds.take(),
+            0.5 * self.params.sensing_range_m,
+        );
         let cell = self.grid.cell();
         // Pairs whose centres might come closer than the closest seen so far (or
         // touch) during the coming interval get checked along their arcs. The 3×3
@@ -378,19 +493,6 @@ impl World {
         let floor = self.metrics.min_separation_m().unwrap_or(f64::INFINITY);
         let pair_limit =
             (floor.max(2.0 * self.params.body_radius_m) + reach).min(cell - 2.0 * self.params.a_m);
-        let probe = Probe {
-            ids: &self.ids,
-            points: &self.points,
-            poses: &self.poses,
-            headings: &self.headings,
-            grid: &self.grid,
-            goal: self.goal,
-            noise_model: &self.noise_model,
-            range2,
-            cell,
-            pair_limit,
-            p_limit2: (pair_limit + 2.0 * self.params.a_m).powi(2),
-        };
         let n = self.points.len();
         let blank = Measurement {
             goal_bearing: 0.0,
@@ -398,49 +500,118 @@ impl World {
         };
         self.measurements.resize(n, blank);
         self.neighbours.resize(n, NO_NEIGHBOUR);
+        Limits {
+            goal: self.goal,
+            range2,
+            cell,
+            pair_limit,
+            p_limit2: (pair_limit + 2.0 * self.params.a_m).powi(2),
+        }
+    }
+
+    /// Senses every vehicle and, given answerers, answers and applies as
+    /// [`World::sense_answer_apply`] says; on the threads in chunks from
+    /// [`crate::parallel::FROM`] vehicles on, the close pairs and events
+    /// joined in chunk order.
+    fn sense_chunks<A, F>(
+        &mut self,
+        answering: Option<Answering<'_, A, F>>,
+        on_event: &mut dyn FnMut(Event),
+    ) where
+        A: Send,
+        F: Fn(&mut A, &Measurement) -> Arrival + Sync,
+    {
+        let limits = self.prepare_sensing();
+        let (t, v_max) = (self.time_s(), self.params.v_max_m_s);
+        let n = self.points.len();
         let mut out = Sensed {
             close_pairs: std::mem::take(&mut self.close_pairs),
             instant_min: f64::INFINITY,
         };
         out.close_pairs.clear();
-        if crate::parallel::worth_it(n) {
-            use rayon::prelude::*;
-            let chunk = crate::parallel::CHUNK;
-            // Measurements and neighbours go straight into their places; the
-            // close pairs of each chunk are joined in chunk order.
-            let parts: Vec<Sensed> = self
-                .noise
-                .par_chunks_mut(chunk)
-                .zip(self.measurements.par_chunks_mut(chunk))
-                .zip(self.neighbours.par_chunks_mut(chunk))
-                .enumerate()
-                .map(|(c, ((noise, measured), neighbours))| {
-                    let mut part = Sensed {
-                        close_pairs: Vec::new(),
-                        instant_min: f64::INFINITY,
-                    };
-                    probe.measure(c * chunk, noise, measured, neighbours, &mut part);
-                    part
-                })
-                .collect();
-            for part in parts {
-                out.close_pairs.extend(part.close_pairs);
-                out.instant_min = out.instant_min.min(part.instant_min);
+        let probe = Probe {
+            ids: &self.ids,
+            points: &self.points,
+            poses: &self.poses,
+            headings: &self.headings,
+            grid: &self.grid,
+            noise_model: &self.noise_model,
+            limits,
+        };
+        let (mut answerers, mut arrivals, answer) = match answering {
+            Some((a, r, f)) => (a, r, Some(f)),
+            None => (Default::default(), Default::default(), None),
+        };
+        let (figures, _) = self.metrics.vehicles_mut();
+        let at = (t, v_max);
+        if !crate::parallel::worth_it(n) {
+            Chunk {
+                first: 0,
+                noise: &mut self.noise,
+                measurements: &mut self.measurements,
+                neighbours: &mut self.neighbours,
+                answerers,
+                arrivals,
+                ids: &self.ids,
+                held: &mut self.held,
+                lost: &mut self.lost,
+                figures,
+                failsafe: self.failsafe.lanes(),
             }
-        } else {
-            probe.measure(
-                0,
-                &mut self.noise,
-                &mut self.measurements,
-                &mut self.neighbours,
-                &mut out,
-            );
+            .run(&probe, answer, at, &mut out, on_event);
+            self.finish_sensing(out);
+            return;
         }
-        self.lost.fill(LinkLoss::default());
+        let size = crate::parallel::CHUNK;
+        let (mut noise, mut measurements, mut neighbours) = (
+            &mut self.noise[..],
+            &mut self.measurements[..],
+            &mut self.neighbours[..],
+        );
+        let (mut held, mut lost, mut figures) = (&mut self.held[..], &mut self.lost[..], figures);
+        let mut chunks = Vec::with_capacity(n.div_ceil(size));
+        for (first, failsafe) in (0..n).step_by(size).zip(self.failsafe.chunks(size)) {
+            let len = size.min(n - first);
+            chunks.push(Chunk {
+                first,
+                noise: cut(&mut noise, len),
+                measurements: cut(&mut measurements, len),
+                neighbours: cut(&mut neighbours, len),
+                answerers: cut(&mut answerers, len),
+                arrivals: cut(&mut arrivals, len),
+                ids: &self.ids[first..first + len],
+                held: cut(&mut held, len),
+                lost: cut(&mut lost, len),
+                figures: cut(&mut figures, len),
+                failsafe,
+            });
+        }
+        let one = |c: Chunk<'_, A>| {
+            let mut part = Sensed {
+                close_pairs: Vec::new(),
+                instant_min: f64::INFINITY,
+            };
+            let mut events = Vec::new();
+            c.run(&probe, answer, at, &mut part, &mut |e| events.push(e));
+            (part, events)
+        };
+        let parts: Vec<(Sensed, Vec<Event>)> = {
+            use rayon::prelude::*;
+            chunks.into_par_iter().map(one).collect()
+        };
+        for (part, events) in parts {
+            out.close_pairs.extend(part.close_pairs);
+            out.instant_min = out.instant_min.min(part.instant_min);
+            events.into_iter().for_each(&mut *on_event);
+        }
+        self.finish_sensing(out);
+    }
+
+    /// Keeps what sensing gave besides the measurements.
+    fn finish_sensing(&mut self, out: Sensed) {
         self.metrics.observe_separation(out.instant_min);
         self.close_pairs = out.close_pairs;
         self.sensed = true;
-        &self.measurements
     }
 
     /// Takes what arrived for each vehicle this sample (in scenario order): holds
@@ -534,17 +705,30 @@ impl World {
             v.observe_interval(u, pose, &next, *p, np);
             v.observe_point(goal, t_next, np);
             (*pose, *h, *p) = (next, nh, np);
+            np
         };
         if crate::parallel::worth_it(self.poses.len()) {
             use rayon::prelude::*;
-            self.poses
+            // The new points' bounds on the way, for the next sample's grid
+            // (minima and maxima are exact in any order).
+            let far = (
+                Point::new(f64::MAX, f64::MAX),
+                Point::new(f64::MIN, f64::MIN),
+            );
+            let bounds = self
+                .poses
                 .par_iter_mut()
                 .zip(self.headings.par_iter_mut())
                 .zip(self.points.par_iter_mut())
                 .zip(figures.par_iter_mut())
                 .zip(self.held.par_iter())
                 .with_min_len(crate::parallel::CHUNK)
-                .for_each(step);
+                .map(|v| {
+                    let p = step(v);
+                    (p, p)
+                })
+                .reduce(|| far, crate::grid::widen);
+            self.bounds = Some(bounds);
         } else {
             self.poses
                 .iter_mut()
@@ -552,7 +736,9 @@ impl World {
                 .zip(self.points.iter_mut())
                 .zip(figures.iter_mut())
                 .zip(self.held.iter())
-                .for_each(step);
+                .for_each(|v| {
+                    step(v);
+                });
         }
         self.tick += 1;
         self.sensed = false;

@@ -4,16 +4,20 @@
 //! in cell order, so a query reads a few contiguous runs of memory.
 //!
 //! From [`crate::parallel::FROM`] points on, the sort runs on the threads of the
-//! current rayon pool: the cells' counts and the scatter go through atomic
-//! counters, the counts' prefix sum is taken in chunks, and each cell's entries
-//! are then put in index order, so the grid is the one the serial sort builds,
-//! on any number of threads.
+//! current rayon pool: each thread counts and scatters its own contiguous part
+//! of the points into slots of its own, the counts' prefix sum is taken in
+//! chunks of cells, and the grid is the one the serial sort builds, on any
+//! number of threads.
 
 use scentswarm_common::Point;
 use std::sync::atomic::{AtomicU32, Ordering::Relaxed};
 
-/// Cells per chunk of the spread prefix sum and of the spread ordering pass.
+/// Cells per chunk of the spread prefix sum.
 const CELL_CHUNK: usize = 4096;
+
+/// Most parts the spread sort cuts the points into: each keeps a count per
+/// cell (up to 4 per point), so this bounds the sort's memory on many cores.
+const MAX_PARTS: usize = 8;
 
 /// Grid of cells at least `min_cell` wide; every point within `cell()` of a query
 /// point lies in the 3×3 cells around it.
@@ -36,9 +40,11 @@ pub struct SpatialGrid {
 /// The spread sort's counters, kept between samples (not part of the grid).
 #[derive(Debug, Default)]
 struct Scratch {
-    /// Per cell: its count, then the next free slot of it.
-    tally: Vec<AtomicU32>,
-    /// Entries as scattered, in no order within a cell.
+    /// Per part of the points, per cell: the part's count, then its next free slot there.
+    counts: Vec<Vec<u32>>,
+    /// Per part, per chunk of cells: the part's points in the chunk's cells.
+    sums: Vec<Vec<u32>>,
+    /// Entries as each part scatters them, already in their final places.
     scattered: Vec<AtomicU32>,
 }
 
@@ -83,6 +89,14 @@ fn bounds(points: &[Point]) -> (Point, Point) {
     (lo, hi)
 }
 
+/// The smallest and largest coordinates of two such pairs together.
+pub fn widen(a: (Point, Point), b: (Point, Point)) -> (Point, Point) {
+    (
+        Point::new(a.0.x.min(b.0.x), a.0.y.min(b.0.y)),
+        Point::new(a.1.x.max(b.1.x), a.1.y.max(b.1.y)),
+    )
+}
+
 impl SpatialGrid {
     /// Cell width in use.
     pub fn cell(&self) -> f64 {
@@ -93,15 +107,21 @@ impl SpatialGrid {
     ///
     /// Cells grow when the points are spread so far that the grid would have more
     /// than about 4 cells per point, which bounds memory whatever the positions.
-    pub fn build(&mut self, points: &[Point], min_cell: f64) {
+    ///
+    /// `known`, if given, is the points' smallest and largest coordinates
+    /// (as [`widen`] takes them), so they need not be found again.
+    pub fn build(&mut self, points: &[Point], known: Option<(Point, Point)>, min_cell: f64) {
         let spread = crate::parallel::worth_it(points.len());
-        let (lo, hi) = if spread {
+        let (lo, hi) = if let Some(b) = known.filter(|_| !points.is_empty()) {
+            debug_assert!(b == bounds(points), "the bounds handed in are the points'");
+            b
+        } else if spread {
             use rayon::prelude::*;
             // Minima and maxima are exact, whatever order they are taken in.
             points
                 .par_chunks(crate::parallel::CHUNK)
                 .map(bounds)
-                .reduce_with(|a, b| bounds(&[a.0, a.1, b.0, b.1]))
+                .reduce_with(widen)
                 .unwrap_or_default()
         } else {
             bounds(points)
@@ -167,95 +187,109 @@ impl SpatialGrid {
     }
 
     /// [`SpatialGrid::sort`] on the pool's threads, giving the same grid.
+    ///
+    /// The points are cut into one contiguous part per thread. Each part counts
+    /// its own cells; the prefix over cells, and within a cell over the parts,
+    /// gives every part its own slots in every cell, so each scatters alone and
+    /// in index order: the entries come out as the serial sort leaves them,
+    /// whatever the number of parts, with no counter shared between threads.
     fn sort_spread(&mut self, points: &[Point]) {
         use rayon::prelude::*;
         let (n, cells, frame) = (points.len(), self.nx * self.ny, self.frame());
-        let min = crate::parallel::CHUNK;
-        let Scratch { tally, scattered } = &mut self.scratch;
-        tally.clear();
-        tally.resize_with(cells, || AtomicU32::new(0));
+        let parts = rayon::current_num_threads()
+            .min(MAX_PARTS)
+            .clamp(1, n.div_ceil(crate::parallel::CHUNK).max(1));
+        let per = n.div_ceil(parts).max(1);
+        // As many parts as chunks of `per` points (fewer when n is small).
+        let parts = n.div_ceil(per);
+        let Scratch {
+            counts,
+            sums,
+            scattered,
+        } = &mut self.scratch;
+        counts.resize_with(parts, Vec::new);
+        counts.truncate(parts);
+        sums.resize_with(parts, Vec::new);
+        sums.truncate(parts);
         self.cell_of.resize(n, 0);
         self.coords_of.resize(n, (0, 0));
-        // Each point's cell, counted as it is found (counts do not depend on
-        // the order they are taken in).
+        // Each part's cells and their counts.
         self.cell_of
-            .par_iter_mut()
-            .zip(self.coords_of.par_iter_mut())
-            .zip(points.par_iter())
-            .with_min_len(min)
-            .for_each(|((c, xy), p)| {
-                let (cx, cy) = frame.coords(p);
-                *xy = (cx as u32, cy as u32);
-                *c = (cy * frame.nx + cx) as u32;
-                tally[*c as usize].fetch_add(1, Relaxed);
+            .par_chunks_mut(per)
+            .zip(self.coords_of.par_chunks_mut(per))
+            .zip(points.par_chunks(per))
+            .zip(counts.par_iter_mut().zip(sums.par_iter_mut()))
+            .for_each(|(((cell_of, coords_of), points), (count, sum))| {
+                count.clear();
+                count.resize(cells, 0);
+                sum.clear();
+                sum.resize(cells.div_ceil(CELL_CHUNK), 0);
+                for ((c, xy), p) in cell_of.iter_mut().zip(coords_of.iter_mut()).zip(points) {
+                    let (cx, cy) = frame.coords(p);
+                    *xy = (cx as u32, cy as u32);
+                    *c = (cy * frame.nx + cx) as u32;
+                    count[*c as usize] += 1;
+                    sum[*c as usize / CELL_CHUNK] += 1;
+                }
             });
         // starts[c + 1] = the counts of cells 0..=c, in chunks of cells: each
-        // chunk's sum, their prefix, then each chunk's own prefix from it.
-        self.starts.clear();
-        self.starts.resize(cells + 1, 0);
-        let sums: Vec<u32> = tally
-            .par_chunks(CELL_CHUNK)
-            .map(|t| t.iter().map(|c| c.load(Relaxed)).sum())
-            .collect();
-        let offsets: Vec<u32> = sums
-            .iter()
-            .scan(0, |acc, s| {
-                let o = *acc;
-                *acc += s;
-                Some(o)
+        // chunk's sum (counted above), their prefix, then each chunk's own
+        // prefix from it, which also turns every part's count into the part's
+        // first slot in the cell.
+        let mut offset = 0;
+        let mut chunks: Vec<(u32, Vec<&mut [u32]>)> = (0..cells.div_ceil(CELL_CHUNK))
+            .map(|k| {
+                let o = offset;
+                offset += sums.iter().map(|s| s[k]).sum::<u32>();
+                (o, Vec::with_capacity(parts))
             })
             .collect();
+        for count in counts.iter_mut() {
+            for (k, c) in count.chunks_mut(CELL_CHUNK).enumerate() {
+                chunks[k].1.push(c);
+            }
+        }
+        self.starts.clear();
+        self.starts.resize(cells + 1, 0);
         self.starts[1..]
             .par_chunks_mut(CELL_CHUNK)
-            .zip(tally.par_chunks(CELL_CHUNK))
-            .zip(offsets.par_iter())
-            .for_each(|((starts, tally), &offset)| {
+            .zip(chunks.into_par_iter())
+            .for_each(|(starts, (offset, mut counts))| {
                 let mut acc = offset;
-                for (s, t) in starts.iter_mut().zip(tally) {
-                    // From here on, the cell's next free slot.
-                    let count = t.swap(acc, Relaxed);
-                    acc += count;
+                for (c, s) in starts.iter_mut().enumerate() {
+                    for count in &mut counts {
+                        // From here on, the part's next free slot in the cell.
+                        let k = count[c];
+                        count[c] = acc;
+                        acc += k;
+                    }
                     *s = acc;
                 }
             });
         scattered.clear();
         scattered.resize_with(n, || AtomicU32::new(0));
         self.cell_of
-            .par_iter()
+            .par_chunks(per)
+            .zip(counts.par_iter_mut())
             .enumerate()
-            .with_min_len(min)
-            .for_each(|(i, &c)| {
-                let slot = tally[c as usize].fetch_add(1, Relaxed);
-                scattered[slot as usize].store(i as u32, Relaxed);
+            .for_each(|(part, (cell_of, next))| {
+                for (i, &c) in (part * per..).zip(cell_of) {
+                    let slot = &mut next[c as usize];
+                    scattered[*slot as usize].store(i as u32, Relaxed);
+                    *slot += 1;
+                }
             });
         self.entries.resize(n, 0);
         self.sorted.resize(n, Point::default());
-        // Each chunk of cells owns one run of entries: within each of its
-        // cells, the entries go in index order, as the serial sort leaves them.
-        let mut runs = Vec::with_capacity(cells / CELL_CHUNK + 1);
-        let (mut entries, mut sorted) = (&mut self.entries[..], &mut self.sorted[..]);
-        for c0 in (0..cells).step_by(CELL_CHUNK) {
-            let c1 = (c0 + CELL_CHUNK).min(cells);
-            let len = (self.starts[c1] - self.starts[c0]) as usize;
-            let (e, rest_e) = entries.split_at_mut(len);
-            let (p, rest_p) = sorted.split_at_mut(len);
-            (entries, sorted) = (rest_e, rest_p);
-            runs.push((c0..c1, e, p));
-        }
-        let starts = &self.starts;
-        runs.into_par_iter().for_each(|(cells, e, p)| {
-            let base = starts[cells.start] as usize;
-            for c in cells {
-                let r = starts[c] as usize - base..starts[c + 1] as usize - base;
-                for (k, slot) in r.clone().zip(&scattered[r.start + base..r.end + base]) {
-                    e[k] = slot.load(Relaxed);
-                }
-                e[r.clone()].sort_unstable();
-                for k in r {
-                    p[k] = points[e[k] as usize];
-                }
-            }
-        });
+        self.entries
+            .par_iter_mut()
+            .zip(self.sorted.par_iter_mut())
+            .zip(scattered.par_iter())
+            .with_min_len(crate::parallel::CHUNK)
+            .for_each(|((e, p), s)| {
+                *e = s.load(Relaxed);
+                *p = points[*e as usize];
+            });
     }
 
     /// Entries and points in cell order (index k of a run from [`SpatialGrid::near_runs`]).
@@ -265,6 +299,7 @@ impl SpatialGrid {
 
     /// The contiguous runs (ranges into [`SpatialGrid::sorted`]) of the 3×3 cells around
     /// point i: every point within `cell()` of it, itself included.
+    #[inline(always)]
     pub fn near_runs(&self, i: usize) -> [std::ops::Range<usize>; 3] {
         let (cx, cy) = self.coords_of[i];
         let (cx, cy) = (cx as usize, cy as usize);
@@ -282,6 +317,7 @@ impl SpatialGrid {
     /// Calls `visit(j, P_j)` for every point j ≠ i in the ring of cells at Chebyshev
     /// distance 2 around point i; with [`SpatialGrid::near_runs`] this visits
     /// every point within `2·cell()` of `p`.
+    #[inline(always)]
     pub fn for_each_in_outer_ring(&self, i: usize, mut visit: impl FnMut(usize, Point)) {
         let (cx, cy) = self.coords_of[i];
         let (cx, cy) = (cx as usize, cy as usize);
@@ -348,9 +384,10 @@ mod tests {
     fn built(points: &[Point], threads: usize) -> Built {
         crate::parallel::with_threads(threads, || {
             let mut g = SpatialGrid::default();
-            // Twice, so the second build reuses the first's memory.
-            g.build(&points[..points.len() / 2], 5.0);
-            g.build(points, 5.0);
+            // Twice, so the second build reuses the first's memory (spread
+            // too, from fewer points in other cells).
+            g.build(&points[points.len() - crate::parallel::FROM..], None, 5.0);
+            g.build(points, None, 5.0);
             (g.starts, g.entries, g.sorted, g.coords_of)
         })
         .expect("pool")
@@ -378,12 +415,21 @@ mod tests {
             one.0.len() > crate::grid::CELL_CHUNK,
             "more than one chunk of cells"
         );
-        for threads in [2, 3] {
+        for threads in [2, 3, 4] {
             assert!(
                 built(&points, threads) == one,
                 "{threads} threads built another grid"
             );
         }
+        // Bounds handed in (as the world's advance takes them) change nothing.
+        let far = (
+            Point::new(f64::MAX, f64::MAX),
+            Point::new(f64::MIN, f64::MIN),
+        );
+        let known = points.iter().fold(far, |b, &p| widen(b, (p, p)));
+        let mut g = SpatialGrid::default();
+        g.build(&points, Some(known), 5.0);
+        assert!((g.starts, g.entries, g.sorted, g.coords_of) == one);
     }
 
     proptest! {
@@ -397,7 +443,7 @@ mod tests {
                 points.push(Point::new(1e9, -1e9));
             }
             let mut grid = SpatialGrid::default();
-            grid.build(&points, 10.0);
+            grid.build(&points, None, 10.0);
             for i in 0..points.len() {
                 let mut seen = vec![0u8; points.len()];
                 for_each_near(&grid, i, |j, q| {

@@ -7,6 +7,7 @@
 //! same Cmd), and each Cmd passes back through the links into the same
 //! [`CommandIntake`] the world process uses.
 
+use crate::engine::World;
 use crate::events::Event;
 use crate::failsafe::Arrival;
 use crate::faulty::FaultyLinks;
@@ -52,42 +53,40 @@ impl InProcess {
     }
 }
 
+/// What vehicle controller `c` answers to measurement `m` at once (nothing
+/// for an external vehicle).
+fn answer(law: &ControlLaw, c: &mut Option<VehicleController>, m: &Measurement) -> Arrival {
+    Arrival {
+        command: c.as_mut().map(|c| law.command(c, m)),
+        ..Arrival::default()
+    }
+}
+
 impl Boundary for InProcess {
     const ANSWERS_AT_ONCE: bool = true;
 
     fn begin(&mut self, _: u64, _: f64, _: &mut Vec<Event>) {}
 
     fn deliver(&mut self, i: usize, _: u64, _: f64, m: &Measurement, arrival: &mut Arrival) {
-        arrival.command = self.controllers[i].as_mut().map(|c| self.law.command(c, m));
-    }
-
-    fn deliver_all(&mut self, _: u64, _: f64, ms: &[Measurement], arrivals: &mut [Arrival]) {
-        let law = &self.law;
-        let answer =
-            |((c, m), a): ((&mut Option<VehicleController>, &Measurement), &mut Arrival)| {
-                *a = Arrival {
-                    command: c.as_mut().map(|c| law.command(c, m)),
-                    ..Arrival::default()
-                };
-            };
-        if crate::parallel::worth_it(ms.len()) {
-            use rayon::prelude::*;
-            self.controllers
-                .par_iter_mut()
-                .zip(ms)
-                .zip(arrivals)
-                .with_min_len(crate::parallel::CHUNK)
-                .for_each(answer);
-        } else {
-            self.controllers
-                .iter_mut()
-                .zip(ms)
-                .zip(arrivals)
-                .for_each(answer);
-        }
+        *arrival = answer(&self.law, &mut self.controllers[i], m);
     }
 
     fn collect(&mut self, _: u64, _: f64, _: &mut [Arrival], _: &mut Vec<Event>) {}
+
+    fn sense_answer_apply(
+        &mut self,
+        world: &mut World,
+        arrivals: &mut [Arrival],
+        events: &mut Vec<Event>,
+    ) -> bool {
+        // Sensing, the controllers and the hold in one pass over the vehicles.
+        let law = &self.law;
+        let answer = |c: &mut Option<VehicleController>, m: &Measurement| answer(law, c, m);
+        world.sense_answer_apply(&mut self.controllers, arrivals, &answer, &mut |e| {
+            events.push(e);
+        });
+        true
+    }
 }
 
 /// The controllers behind the scenario's faulty links.

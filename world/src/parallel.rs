@@ -8,7 +8,7 @@
 pub const FROM: usize = 4096;
 
 /// Vehicles per chunk handed to a thread.
-pub const CHUNK: usize = 1024;
+pub const CHUNK: usize = 128;
 
 /// Whether `n` vehicles are spread over the pool's threads.
 pub fn worth_it(n: usize) -> bool {
@@ -92,6 +92,68 @@ mod tests {
         let mut s = builtin::random(super::FROM as u32 + 1500).expect("scenario");
         s.duration_s = 6.0;
         same_on_any_threads(&s);
+    }
+
+    /// The in-process controllers answering one step after another: sensing,
+    /// then every answer, then the hold (no one-pass sample).
+    struct Stepwise(crate::inprocess::InProcess);
+
+    impl crate::stepper::Boundary for Stepwise {
+        const ANSWERS_AT_ONCE: bool = true;
+        fn begin(&mut self, k: u64, t: f64, events: &mut Vec<Event>) {
+            self.0.begin(k, t, events);
+        }
+        fn deliver(
+            &mut self,
+            i: usize,
+            k: u64,
+            t: f64,
+            m: &scentswarm_common::Measurement,
+            a: &mut crate::failsafe::Arrival,
+        ) {
+            self.0.deliver(i, k, t, m, a);
+        }
+        fn collect(
+            &mut self,
+            k: u64,
+            t: f64,
+            a: &mut [crate::failsafe::Arrival],
+            events: &mut Vec<Event>,
+        ) {
+            self.0.collect(k, t, a, events);
+        }
+    }
+
+    #[test]
+    fn a_sample_in_one_pass_is_the_three_steps_one_after_the_other() {
+        use scentswarm_common::controller::ControllerKind;
+        let mut s = builtin::random(super::FROM as u32 + 900).expect("scenario");
+        s.duration_s = 6.0;
+        // Vehicles nobody answers for, so the failsafe stops some in the pass.
+        for v in s.vehicles.iter_mut().step_by(97) {
+            v.controller = ControllerKind::External;
+        }
+        let one_pass = run(&s, 2).0;
+        assert!(one_pass.1.iter().any(|e| e.starts_with("StaleStop")));
+        for threads in [1, 2] {
+            let stepwise = super::with_threads(threads, || {
+                let mut bits = Bits::default();
+                let mut stepper = crate::stepper::Stepper::new(&s);
+                let mut b = Stepwise(crate::inprocess::InProcess::new(&s));
+                stepper.start(&mut bits, false).expect("start");
+                while !stepper.is_done() {
+                    stepper.next_tick();
+                    stepper.step(&mut b, &mut bits).expect("step");
+                }
+                stepper.end(&mut bits, false).expect("end");
+                bits
+            })
+            .expect("pool");
+            assert!(
+                stepwise == one_pass,
+                "{threads} threads, step by step, differ"
+            );
+        }
     }
 
     #[test]

@@ -51,6 +51,19 @@ pub trait Boundary {
     /// What reached the world for sample `k` by the end of its wait, per
     /// vehicle (as `deliver` left them); drops and the like go into `events`.
     fn collect(&mut self, k: u64, t: f64, arrivals: &mut [Arrival], events: &mut Vec<Event>);
+    /// For a boundary whose answers come at once and need nothing but each
+    /// vehicle's own measurement: senses, answers and applies sample `k` in
+    /// one pass ([`World::sense_answer_apply`]), with the applied events in
+    /// `events`, and says true; by default false, and the stepper takes the
+    /// steps one after the other.
+    fn sense_answer_apply(
+        &mut self,
+        _world: &mut World,
+        _arrivals: &mut [Arrival],
+        _events: &mut Vec<Event>,
+    ) -> bool {
+        false
+    }
 }
 
 /// The sample loop's state: the world and where the run is (serialisable, for
@@ -130,6 +143,11 @@ impl Stepper {
         let n = self.world.ids().len();
         if self.arrivals.len() != n {
             self.arrivals.resize(n, Arrival::default());
+        }
+        if B::ANSWERS_AT_ONCE
+            && b.sense_answer_apply(&mut self.world, &mut self.arrivals, &mut self.events)
+        {
+            return k;
         }
         let measurements = self.world.sense();
         b.deliver_all(k, t, measurements, &mut self.arrivals);
