@@ -711,10 +711,6 @@ impl World {
             use rayon::prelude::*;
             // The new points' bounds on the way, for the next sample's grid
             // (minima and maxima are exact in any order).
-            let far = (
-                Point::new(f64::MAX, f64::MAX),
-                Point::new(f64::MIN, f64::MIN),
-            );
             let bounds = self
                 .poses
                 .par_iter_mut()
@@ -727,7 +723,7 @@ impl World {
                     let p = step(v);
                     (p, p)
                 })
-                .reduce(|| far, crate::grid::widen);
+                .reduce(|| crate::grid::NO_BOUNDS, crate::grid::widen);
             self.bounds = Some(bounds);
         } else {
             self.poses

@@ -71,15 +71,18 @@ impl Frame {
     }
 }
 
+/// The bounds of no point at all: what [`widen`] starts from.
+pub const NO_BOUNDS: (Point, Point) = (
+    Point::new(f64::MAX, f64::MAX),
+    Point::new(f64::MIN, f64::MIN),
+);
+
 /// The smallest and largest coordinates of `points` ((0, 0) twice for none).
 fn bounds(points: &[Point]) -> (Point, Point) {
     if points.is_empty() {
         return (Point::default(), Point::default());
     }
-    let (mut lo, mut hi) = (
-        Point::new(f64::MAX, f64::MAX),
-        Point::new(f64::MIN, f64::MIN),
-    );
+    let (mut lo, mut hi) = NO_BOUNDS;
     for p in points {
         lo.x = lo.x.min(p.x);
         lo.y = lo.y.min(p.y);
@@ -422,11 +425,7 @@ mod tests {
             );
         }
         // Bounds handed in (as the world's advance takes them) change nothing.
-        let far = (
-            Point::new(f64::MAX, f64::MAX),
-            Point::new(f64::MIN, f64::MIN),
-        );
-        let known = points.iter().fold(far, |b, &p| widen(b, (p, p)));
+        let known = points.iter().fold(NO_BOUNDS, |b, &p| widen(b, (p, p)));
         let mut g = SpatialGrid::default();
         g.build(&points, Some(known), 5.0);
         assert!((g.starts, g.entries, g.sorted, g.coords_of) == one);

@@ -52,7 +52,7 @@ pub trait Boundary {
     /// vehicle (as `deliver` left them); drops and the like go into `events`.
     fn collect(&mut self, k: u64, t: f64, arrivals: &mut [Arrival], events: &mut Vec<Event>);
     /// For a boundary whose answers come at once and need nothing but each
-    /// vehicle's own measurement: senses, answers and applies sample `k` in
+    /// vehicle's own measurement: senses, answers and applies this sample in
     /// one pass ([`World::sense_answer_apply`]), with the applied events in
     /// `events`, and says true; by default false, and the stepper takes the
     /// steps one after the other.
