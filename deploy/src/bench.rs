@@ -189,34 +189,44 @@ fn bench_controllers() {
     }
 }
 
-/// Nanoseconds per vehicle-sample of the in-process simulation of `s`, on the
-/// threads of the current pool: the median of fresh runs over the same window
-/// of samples (at least [`MIN_RUNS`], and until enough work is timed), so
-/// every N is measured in the same phase and a run that another process on
-/// this machine slowed does not decide the figure.
-fn time_sim(s: &Scenario, samples: u64) -> anyhow::Result<f64> {
-    let n = s.vehicles.len() as f64;
-    let mut runs = Vec::new();
-    while runs.len() < MIN_RUNS || n * samples as f64 * (runs.len() as f64) < MIN_VEHICLE_SAMPLES {
-        let mut sim = Simulation::new(s);
-        let mut rec = NullRecorder;
-        for _ in 0..WARM_UP_SAMPLES {
-            sim.step(&mut rec)?;
-        }
-        let start = Instant::now();
-        for _ in 0..samples {
-            sim.step(&mut rec)?;
-        }
-        runs.push(start.elapsed().as_secs_f64() * 1e9 / (n * samples as f64));
+/// Nanoseconds per vehicle-sample of one fresh in-process run of `s` over a
+/// window of `samples` samples, on the threads of the current pool.
+fn time_sim(s: &Scenario, samples: u64) -> std::io::Result<f64> {
+    let mut sim = Simulation::new(s);
+    let mut rec = NullRecorder;
+    for _ in 0..WARM_UP_SAMPLES {
+        sim.step(&mut rec)?;
     }
-    Ok(median(runs))
+    let start = Instant::now();
+    for _ in 0..samples {
+        sim.step(&mut rec)?;
+    }
+    Ok(start.elapsed().as_secs_f64() * 1e9 / (s.vehicles.len() as f64 * samples as f64))
+}
+
+/// [`time_sim`] on one thread and on `cores`, the two taking turns run by
+/// run (at least [`MIN_RUNS`] each, and until enough work is timed): the
+/// median of each, so a stretch in which another process on this machine
+/// slows everything weighs on both sides of the speed-up alike.
+fn time_sim_both(s: &Scenario, samples: u64, cores: usize) -> anyhow::Result<(f64, f64)> {
+    let (one_pool, all_pool) = (
+        scentswarm_world::parallel::pool(1)?,
+        scentswarm_world::parallel::pool(cores)?,
+    );
+    let work = s.vehicles.len() as f64 * samples as f64;
+    let (mut one, mut all) = (Vec::new(), Vec::new());
+    while one.len() < MIN_RUNS || work * (one.len() as f64) < MIN_VEHICLE_SAMPLES {
+        one.push(one_pool.install(|| time_sim(s, samples))?);
+        all.push(all_pool.install(|| time_sim(s, samples))?);
+    }
+    Ok((median(one), median(all)))
 }
 
 fn bench_sim(a: &BenchArgs) -> anyhow::Result<()> {
     let samples = a.samples.unwrap_or(40);
     let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
     println!(
-        "\nin-process simulation, random scenario, {} controller, paper noise; one thread, and {cores} (spread from {} vehicles on); medians of at least {MIN_RUNS} runs",
+        "\nin-process simulation, random scenario, {} controller, paper noise; one thread, and {cores} (spread from {} vehicles on); medians of at least {MIN_RUNS} runs each, taking turns",
         ControllerKind::from(a.controller),
         scentswarm_world::parallel::FROM
     );
@@ -237,8 +247,7 @@ fn bench_sim(a: &BenchArgs) -> anyhow::Result<()> {
             controller: Some(a.controller.into()),
             ..Overrides::default()
         })?;
-        let one = scentswarm_world::parallel::with_threads(1, || time_sim(&s, samples))??;
-        let all = scentswarm_world::parallel::with_threads(cores, || time_sim(&s, samples))??;
+        let (one, all) = time_sim_both(&s, samples, cores)?;
         println!(
             "  {:>8}  {:>17.3e}  {:>17.1}  {:>10.3}  {:>12.1}  {:>8.2}×",
             n,

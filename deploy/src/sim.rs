@@ -19,8 +19,9 @@ pub struct SimArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Threads that sense, control and move the vehicles (default: one per
-    /// core). From 4 096 vehicles on the work is spread over them; the run is
-    /// the same bit for bit whatever this is.
+    /// core this process may use, each kept on its core). From 4 096 vehicles
+    /// on the work is spread over them; the run is the same bit for bit
+    /// whatever this is.
     #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
     pub threads: Option<u16>,
 }
@@ -28,12 +29,9 @@ pub struct SimArgs {
 /// Runs `sim`.
 pub fn run(a: &SimArgs) -> anyhow::Result<ExitCode> {
     let scenario = scenario_args::resolve(&a.scenario)?;
-    if let Some(n) = a.threads {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(usize::from(n))
-            .build_global()
-            .with_context(|| format!("cannot start {n} threads (--threads)"))?;
-    }
+    let threads = a.threads.map_or(0, usize::from);
+    let pool = scentswarm_world::parallel::pool(threads)
+        .with_context(|| format!("cannot start {threads} threads (--threads)"))?;
     let external: Vec<String> = scenario
         .vehicles
         .iter()
@@ -48,13 +46,16 @@ pub fn run(a: &SimArgs) -> anyhow::Result<ExitCode> {
     }
     let mut recorder = RunRecorder::create(&a.out, &scenario)
         .with_context(|| format!("cannot write the run directory {}", a.out.display()))?;
-    let mut sim = Simulation::new(&scenario);
     let bar = progress_bar(scenario.sample_count() + 1, "samples");
-    let metrics = sim
-        .run(&mut recorder, &mut |k, _| {
-            if k % 16 == 0 {
-                bar.set_position(k + 1);
-            }
+    // On a thread of the pool, so the forks of a sample are its own jobs
+    // rather than jobs sent in from outside, each waited for asleep.
+    let metrics = pool
+        .install(|| {
+            Simulation::new(&scenario).run(&mut recorder, &mut |k, _| {
+                if k % 16 == 0 {
+                    bar.set_position(k + 1);
+                }
+            })
         })
         .with_context(|| format!("writing {}", a.out.display()))?;
     bar.finish_and_clear();

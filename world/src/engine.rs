@@ -597,7 +597,7 @@ impl World {
         };
         let parts: Vec<(Sensed, Vec<Event>)> = {
             use rayon::prelude::*;
-            chunks.into_par_iter().map(one).collect()
+            chunks.into_par_iter().with_max_len(1).map(one).collect()
         };
         for (part, events) in parts {
             out.close_pairs.extend(part.close_pairs);
@@ -653,6 +653,7 @@ impl World {
                 .collect();
             let events: Vec<Vec<Event>> = runs
                 .into_par_iter()
+                .with_max_len(1)
                 .map(|run| {
                     let mut events = Vec::new();
                     run.apply(t, v_max, &mut |e| events.push(e));
@@ -719,6 +720,7 @@ impl World {
                 .zip(figures.par_iter_mut())
                 .zip(self.held.par_iter())
                 .with_min_len(crate::parallel::CHUNK)
+                .with_max_len(crate::parallel::CHUNK)
                 .map(|v| {
                     let p = step(v);
                     (p, p)

@@ -289,6 +289,7 @@ impl SpatialGrid {
             .zip(self.sorted.par_iter_mut())
             .zip(scattered.par_iter())
             .with_min_len(crate::parallel::CHUNK)
+            .with_max_len(crate::parallel::CHUNK)
             .for_each(|((e, p), s)| {
                 *e = s.load(Relaxed);
                 *p = points[*e as usize];

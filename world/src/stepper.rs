@@ -182,10 +182,20 @@ impl Stepper {
         Ok(())
     }
 
-    /// One whole sample with nothing to wait for in between.
+    /// One whole sample with nothing to wait for in between (the pool kept
+    /// [awake](crate::parallel::awake) through it when the vehicles are spread).
     pub fn step<B: Boundary>(&mut self, b: &mut B, rec: &mut dyn Recorder) -> io::Result<()> {
-        self.sense(b);
-        self.finish(b, rec)
+        let spread = crate::parallel::worth_it(self.world.ids().len());
+        let mut sample = || {
+            self.sense(b);
+            self.finish(b, rec)
+        };
+        if spread {
+            // Its forks follow each other closely: no thread sleeps between them.
+            crate::parallel::awake(sample)
+        } else {
+            sample()
+        }
     }
 
     /// Records the end of the run and returns its metrics.
