@@ -29,9 +29,8 @@ pub struct SimArgs {
 /// Runs `sim`.
 pub fn run(a: &SimArgs) -> anyhow::Result<ExitCode> {
     let scenario = scenario_args::resolve(&a.scenario)?;
-    let threads = a.threads.map_or(0, usize::from);
-    let pool = scentswarm_world::parallel::pool(threads)
-        .with_context(|| format!("cannot start {threads} threads (--threads)"))?;
+    let pool = scentswarm_world::parallel::pool(a.threads.map_or(0, usize::from))
+        .context("cannot start the simulation's threads (--threads)")?;
     let external: Vec<String> = scenario
         .vehicles
         .iter()
