@@ -1,5 +1,5 @@
 //! `scentswarm sim --threads N`: a run spread over any number of threads writes
-//! the same run directory as one thread, byte for byte.
+//! the same trajectory, events and metrics as one thread, byte for byte.
 
 use crate::support::bin;
 
@@ -26,19 +26,23 @@ fn sim(threads: &str, out: &std::path::Path) {
 }
 
 #[test]
-fn sim_writes_the_same_run_on_one_thread_and_on_three() {
+fn sim_writes_the_same_run_on_one_thread_and_on_two_and_three() {
     let dir = tempfile::tempdir().expect("tmp");
-    let (one, three) = (dir.path().join("one"), dir.path().join("three"));
+    let one = dir.path().join("1");
     sim("1", &one);
-    sim("3", &three);
-    for file in ["trajectory.csv", "events.jsonl", "metrics.json"] {
-        let a = std::fs::read(one.join(file)).expect(file);
-        let b = std::fs::read(three.join(file)).expect(file);
-        assert!(
-            a.len() > 1000 || file != "trajectory.csv",
-            "{file} is nearly empty"
-        );
-        assert!(a == b, "{file} differs between one thread and three");
+    // Two: on this machine's two cores, each thread pinned to its own; three: none pinned.
+    for threads in ["2", "3"] {
+        let many = dir.path().join(threads);
+        sim(threads, &many);
+        for file in ["trajectory.csv", "events.jsonl", "metrics.json"] {
+            let a = std::fs::read(one.join(file)).expect(file);
+            let b = std::fs::read(many.join(file)).expect(file);
+            assert!(
+                a.len() > 1000 || file != "trajectory.csv",
+                "{file} is nearly empty"
+            );
+            assert!(a == b, "{file} differs between one thread and {threads}");
+        }
     }
     let bad = std::process::Command::new(bin("scentswarm"))
         .args(["sim", "--threads", "0", "--out"])
