@@ -79,7 +79,9 @@ fn pin_to(core: usize) {
     }
 }
 
-/// Runs `f` on a new [`pool`] of `threads` threads.
+/// Runs `f` on a new [`pool`] of `threads` threads (the tests' way of
+/// comparing thread counts; `sim` and `bench sim` keep their pools).
+#[cfg(test)]
 pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> anyhow::Result<T> {
     Ok(pool(threads)?.install(f))
 }
