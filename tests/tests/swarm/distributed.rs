@@ -363,7 +363,7 @@ fn the_swarm_survives_losing_its_router() {
 }
 
 #[test]
-#[ignore = "needs Zenoh's zenohd 1.10.2 (installed by .ci/run; ZENOHD=path)"]
+#[ignore = "needs a Zenoh 1.10.2 router we did not write: ZENOHD=path (.ci/run gives tests/zenohd's)"]
 fn the_swarm_survives_losing_an_external_zenohd() {
     let zenohd =
         std::env::var_os("ZENOHD").map_or_else(|| std::path::PathBuf::from("zenohd"), Into::into);
@@ -372,7 +372,7 @@ fn the_swarm_survives_losing_an_external_zenohd() {
         .output();
     assert!(
         version.as_ref().is_ok_and(|o| o.status.success()),
-        "cannot run {} (cargo install zenohd --version 1.10.2, or set ZENOHD)",
+        "cannot run {} (pip install ./tests/zenohd, or cargo install zenohd --version 1.10.2; then set ZENOHD)",
         zenohd.display()
     );
     // The shipped configuration, listening on loopback only.

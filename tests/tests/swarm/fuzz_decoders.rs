@@ -10,7 +10,7 @@
 //! - the world's command intake (key and payload): every offer is counted once,
 //!   and no accepted wheel speed exceeds v_max.
 //!
-//! `cargo test -p scentswarm-tests --test fuzz_decoders -- --nocapture` prints the
+//! `cargo test --workspace --release --test swarm fuzz_decoders:: -- --nocapture` prints the
 //! counts. `FUZZ_INPUTS=N` changes the number of inputs per decoder.
 
 use rand::{Rng, RngExt, SeedableRng};

@@ -1,7 +1,7 @@
 //! Cross-crate and cross-process tests of scentswarm, in one test binary (as
 //! ripgrep does): the workspace links Zenoh into a few test binaries instead of
 //! one per file. Run one group with a filter, e.g. `cargo test --workspace
-//! --test swarm distributed::`.
+//! --release --test swarm distributed::`.
 
 #![allow(clippy::too_many_lines)]
 

@@ -26,52 +26,66 @@ fn release_bin() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/release")
 }
 
-/// Runs the script to completion.
-fn netns(state: &Path, args: &[&str]) {
-    let o = Command::new("bash")
-        .arg(script())
-        .args(args)
+/// A script command for the swarm whose state is in `state`, its namespaces
+/// named with `prefix` and addressed in 10.`net`.0.0/16.
+fn script_command(state: &Path, prefix: &str, net: u8) -> Command {
+    let mut c = Command::new("bash");
+    c.arg(script())
         .env("SS_NETNS_STATE", state)
-        .env("SS_BIN", release_bin())
-        .output()
-        .expect("bash runs");
-    assert!(
-        o.status.success(),
-        "swarm-netns.sh {args:?}: {}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+        .env("SS_NETNS_PREFIX", prefix)
+        .env("SS_NETNS_NET", net.to_string())
+        .env("SS_BIN", release_bin());
+    c
 }
 
-/// The namespaces, removed on drop (even when the test fails).
+/// The namespaces, removed on drop (even when the test fails). Each swarm has
+/// names and addresses of its own, so the tests run side by side.
 struct Namespaces {
     state: PathBuf,
+    prefix: String,
+    net: u8,
     world: Option<Child>,
 }
 
 impl Namespaces {
     fn up(state: &Path, n: u32) -> Self {
+        static NEXT: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
         for b in ["world", "agent"] {
             assert!(
                 release_bin().join(b).is_file(),
                 "target/release/{b} is missing: cargo build --release first"
             );
         }
-        netns(state, &["up", &n.to_string()]);
-        Self {
+        let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let ns = Self {
             state: state.to_path_buf(),
+            prefix: format!("ss{k}-"),
+            net: 77 + k,
             world: None,
-        }
+        };
+        ns.run(&["up", &n.to_string()]);
+        ns
+    }
+
+    /// Runs the script to completion on this swarm.
+    fn run(&self, args: &[&str]) {
+        let o = script_command(&self.state, &self.prefix, self.net)
+            .args(args)
+            .output()
+            .expect("bash runs");
+        assert!(
+            o.status.success(),
+            "swarm-netns.sh {args:?}: {}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
     }
 
     fn world(&mut self, transport: &str, out: &Path, args: &[&str]) {
         let log = std::fs::File::create(self.state.join("world.log")).expect("log");
-        let child = Command::new("bash")
-            .arg(script())
+        let child = script_command(&self.state, &self.prefix, self.net)
             .args(["world", transport, out.to_str().expect("utf-8")])
             .args(args)
-            .env("SS_NETNS_STATE", &self.state)
-            .env("SS_BIN", release_bin())
             .stdout(log.try_clone().expect("dup"))
             .stderr(log)
             .spawn()
@@ -104,10 +118,8 @@ impl Drop for Namespaces {
             let _ = c.kill();
             let _ = c.wait();
         }
-        let _ = Command::new("bash")
-            .arg(script())
+        let _ = script_command(&self.state, &self.prefix, self.net)
             .arg("down")
-            .env("SS_NETNS_STATE", &self.state)
             .status();
     }
 }
@@ -210,14 +222,14 @@ fn survives_loss_and_a_cut(transport: &str) {
             ],
         );
         sleep_s(1.5);
-        netns(&state, &["agents", transport, &run, "4"]);
+        ns.run(&["agents", transport, &run, "4"]);
         sleep_s(4.0);
-        netns(&state, &["drop", "20"]);
+        ns.run(&["drop", "20"]);
         sleep_s(5.0);
-        netns(&state, &["cut", "1", "2"]);
+        ns.run(&["cut", "1", "2"]);
         sleep_s(10.0);
         // Healed links come back clean; the others keep their 20%.
-        netns(&state, &["heal", "1", "2"]);
+        ns.run(&["heal", "1", "2"]);
         ns.wait_world(Duration::from_secs(90));
     }
     assert_checked(&out);
@@ -279,9 +291,9 @@ fn tcp_turns_loss_into_latency_and_udp_keeps_it_loss() {
                     "80",
                 ],
             );
-            netns(&state, &["drop", "20"]);
+            ns.run(&["drop", "20"]);
             sleep_s(1.0);
-            netns(&state, &["agents", transport, &run, "4"]);
+            ns.run(&["agents", transport, &run, "4"]);
             ns.wait_world(Duration::from_secs(120));
         }
         let timing: serde_json::Value = serde_json::from_str(

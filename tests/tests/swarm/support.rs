@@ -23,7 +23,7 @@ pub fn bin(name: &str) -> PathBuf {
     let p = dir.join(name);
     assert!(
         p.is_file(),
-        "{} is missing: run `cargo build --workspace --bins` or `cargo test --workspace`",
+        "{} is missing: run `cargo build --release` or `cargo test --workspace --release`",
         p.display()
     );
     p

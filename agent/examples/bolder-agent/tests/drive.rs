@@ -15,7 +15,7 @@ fn beside(name: &str) -> PathBuf {
     let p = dir.join(name);
     assert!(
         p.is_file(),
-        "{} is missing: run `cargo build --workspace --bins`",
+        "{} is missing: run `cargo build --release` or `cargo test --workspace --release`",
         p.display()
     );
     p
