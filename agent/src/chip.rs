@@ -4,7 +4,7 @@
 //! chip's USART0 to a pipe.
 //!
 //! Each Sense is quantised as the C interface defines it
-//! ([`FixedInputs::quantise`]), framed ([`scentswarm_common::serial`]), sent
+//! ([`FixedInputs::quantise`]), framed ([`scentswarm_model::serial`]), sent
 //! over the simulated serial link, and the chip's reply, once its start byte,
 //! CRC, sequence number and status check out, becomes the Cmd. A reply that
 //! fails a check, or no reply in time, is counted and the request sent once
@@ -13,13 +13,13 @@
 //! with a garbled frame.
 
 use anyhow::{Context, bail};
-use scentswarm_common::controller::fuzzy_c::FixedInputs;
-use scentswarm_common::controller::fuzzy_fixed::wheel_speeds;
-use scentswarm_common::controller::{Controller, ControllerKind, FuzzyFixed};
-use scentswarm_common::protocol::ChipReport;
-use scentswarm_common::serial::{self, BAUD, CLOCK_HZ, FrameError};
-use scentswarm_common::spawn::SpawnRecord;
-use scentswarm_common::{Measurement, WheelSpeeds};
+use scentswarm_model::controller::fuzzy_c::FixedInputs;
+use scentswarm_model::controller::fuzzy_fixed::wheel_speeds;
+use scentswarm_model::controller::{Controller, ControllerKind, FuzzyFixed};
+use scentswarm_model::serial::{self, BAUD, CLOCK_HZ, FrameError};
+use scentswarm_model::{Measurement, WheelSpeeds};
+use scentswarm_protocol::ChipReport;
+use scentswarm_protocol::spawn::SpawnRecord;
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};

@@ -19,12 +19,12 @@
 
 use crate::node::{self, AgentOptions};
 use clap::{Args, Parser};
-use scentswarm_common::controller::Controller;
-use scentswarm_common::keys::RunName;
-use scentswarm_common::scenario::VehicleId;
-use scentswarm_common::spawn::SpawnRecord;
+use scentswarm_model::controller::Controller;
+use scentswarm_model::scenario::VehicleId;
 use scentswarm_net::session::{self, ClientOptions};
 use scentswarm_net::{runtime, shutdown_signal};
+use scentswarm_protocol::keys::RunName;
+use scentswarm_protocol::spawn::SpawnRecord;
 use std::path::PathBuf;
 use std::process::ExitCode;
 

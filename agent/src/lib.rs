@@ -19,8 +19,8 @@ pub mod node;
 pub mod state;
 
 pub use cli::{AgentArgs, main, run};
-pub use scentswarm_common::controller::{
+pub use scentswarm_model::controller::{
     BuiltIn, ControlLaw, Controller, ControllerKind, VehicleController,
 };
-pub use scentswarm_common::spawn::SpawnRecord;
-pub use scentswarm_common::{Measurement, NeighbourContact, VehicleParams, WheelSpeeds};
+pub use scentswarm_model::{Measurement, NeighbourContact, VehicleParams, WheelSpeeds};
+pub use scentswarm_protocol::spawn::SpawnRecord;

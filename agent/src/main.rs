@@ -5,7 +5,7 @@ use clap::Parser;
 use scentswarm_agent::chip::{ChipController, ChipOptions};
 use scentswarm_agent::cli::{self, AgentArgs, Mode};
 use scentswarm_agent::node;
-use scentswarm_common::controller::Controller;
+use scentswarm_model::controller::Controller;
 use std::path::PathBuf;
 use std::process::ExitCode;
 

@@ -4,13 +4,13 @@
 //! the adapter to Zenoh.
 
 use crate::state::ekf_of;
-use scentswarm_common::controller::{BuiltIn, Controller};
-use scentswarm_common::keys::{self, RunName};
-use scentswarm_common::protocol::{
+use scentswarm_model::controller::{BuiltIn, Controller};
+use scentswarm_model::scenario::VehicleId;
+use scentswarm_protocol::keys::{self, RunName};
+use scentswarm_protocol::spawn::SpawnRecord;
+use scentswarm_protocol::{
     AgentState, CmdReport, Phase, Received, Responder, SenseReport, WorldState,
 };
-use scentswarm_common::scenario::VehicleId;
-use scentswarm_common::spawn::SpawnRecord;
 use std::future::Future;
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Duration;

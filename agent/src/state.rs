@@ -1,9 +1,9 @@
 //! What an agent reports on `swarm/{run}/agent/{id}/state`: the protocol's
-//! [`AgentState`](scentswarm_common::protocol::AgentState), with the EKF part
+//! [`AgentState`](scentswarm_protocol::AgentState), with the EKF part
 //! taken from a Kalman controller.
 
-use scentswarm_common::controller::Controller;
-use scentswarm_common::protocol::EkfState;
+use scentswarm_model::controller::Controller;
+use scentswarm_protocol::EkfState;
 
 /// The EKF part of a controller's state.
 pub fn ekf_of(c: &dyn Controller) -> Option<EkfState> {

@@ -1,7 +1,7 @@
 //! Flag types shared by several commands.
 
 use clap::ValueEnum;
-use scentswarm_common::controller::AndMethod;
+use scentswarm_model::controller::AndMethod;
 
 /// Fuzzy AND method (for flags).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]

@@ -3,7 +3,7 @@
 //! `scentswarm bench avr`, which checks it against the floating-point controller.
 //!
 //! The firmware is the exported C with `deploy/avr/firmware.c` (a USART driver
-//! and the request/reply loop of [`scentswarm_common::serial`]), built with
+//! and the request/reply loop of [`scentswarm_model::serial`]), built with
 //! `avr-gcc` for the ATmega328P at 16 MHz. The simulator is
 //! `deploy/avr/simavr_bridge.c` on libsimavr, built with the host's C compiler:
 //! it wires the chip's USART0 to a pipe (`agent --avr` and this bench drive it
@@ -20,10 +20,10 @@ use crate::eval::{EvalArgs, EvalController, eval_csv};
 use anyhow::{Context, bail, ensure};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use scentswarm_common::VehicleParams;
-use scentswarm_common::controller::fuzzy::RANGE_PEAKS_M;
-use scentswarm_common::controller::fuzzy_c::{self, CExport, FixedInputs, RANGE_STEPS_PER_M};
-use scentswarm_common::controller::{AndMethod, ExactController, FuzzyController};
+use scentswarm_model::VehicleParams;
+use scentswarm_model::controller::fuzzy::RANGE_PEAKS_M;
+use scentswarm_model::controller::fuzzy_c::{self, CExport, FixedInputs, RANGE_STEPS_PER_M};
+use scentswarm_model::controller::{AndMethod, ExactController, FuzzyController};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -616,7 +616,7 @@ pub fn bench(dir: &Path, random: usize, seed: u64) -> anyhow::Result<AvrReport> 
         firmware_flash_bytes: fw.flash_bytes(),
         firmware_ram_bytes: fw.ram_bytes(),
         uart_us_median: uart[uart.len() / 2] as f64 * 1e6
-            / scentswarm_common::serial::CLOCK_HZ as f64,
+            / scentswarm_model::serial::CLOCK_HZ as f64,
         simulated_cycles,
         simavr_ns_per_cycle: wall.as_secs_f64() * 1e9 / simulated_cycles.max(1) as f64,
         calls: inputs.len(),
@@ -687,7 +687,7 @@ pub fn print(r: &AvrReport, dir: &Path) {
     );
     println!(
         "  serial round trip at {} baud: median {:.0} µs of the chip's time; simavr: {:.2} ns of wall clock per simulated cycle ({} cycles)",
-        scentswarm_common::serial::BAUD,
+        scentswarm_model::serial::BAUD,
         r.uart_us_median,
         r.simavr_ns_per_cycle,
         r.simulated_cycles

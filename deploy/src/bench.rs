@@ -9,12 +9,12 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use scentswarm_common::controller::fuzzy::FuzzyInputs;
-use scentswarm_common::controller::{
+use scentswarm_model::controller::fuzzy::FuzzyInputs;
+use scentswarm_model::controller::{
     AndMethod, ControlLaw, ControllerKind, FuzzyController, KalmanConfig,
 };
-use scentswarm_common::scenario::{Overrides, Scenario, builtin};
-use scentswarm_common::{Measurement, NeighbourContact, Pose, VehicleParams};
+use scentswarm_model::scenario::{Overrides, Scenario, builtin};
+use scentswarm_model::{Measurement, NeighbourContact, Pose, VehicleParams};
 use scentswarm_world::Simulation;
 use scentswarm_world::record::NullRecorder;
 use scentswarm_world::scenario_args::ControllerArg;
@@ -163,7 +163,7 @@ fn bench_controllers() {
     let law = ControlLaw::new(params, AndMethod::Prod, KalmanConfig::default(), 1.0);
     let fuzzy = law.fuzzy().clone();
     let fuzzy_min = FuzzyController::new(law.exact(), AndMethod::Min);
-    let sum = |w: scentswarm_common::WheelSpeeds| w.left + w.right;
+    let sum = |w: scentswarm_model::WheelSpeeds| w.left + w.right;
 
     println!("controller evaluation (ns per call, median of 7 rounds over {INPUTS} random inputs)");
     let fast = time_per_call(&fuzzy_inputs, |x| sum(fuzzy.evaluate_fast(x)));

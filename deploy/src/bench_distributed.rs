@@ -11,11 +11,11 @@
 
 use crate::procs;
 use anyhow::{Context, bail};
-use scentswarm_common::keys::{self, RunName};
-use scentswarm_common::scenario::VehicleId;
-use scentswarm_common::wire;
+use scentswarm_model::scenario::VehicleId;
 use scentswarm_net::router::{self, Network};
 use scentswarm_net::runtime::LEAN_ZENOH_RUNTIME;
+use scentswarm_protocol::keys::{self, RunName};
+use scentswarm_protocol::wire;
 use scentswarm_world::node::state::percentile;
 use std::path::PathBuf;
 use std::process::Child;
@@ -639,7 +639,7 @@ pub fn run_chips(sizes: &[u32], ticks: u32) -> anyhow::Result<()> {
     println!(
         "\nChip agents (fuzzy-fixed on a simulated ATmega328P at 16 MHz, serial link at {} baud) against \
          Rust agents (fuzzy-fixed), lockstep, {ticks} ticks, loopback",
-        scentswarm_common::serial::BAUD
+        scentswarm_model::serial::BAUD
     );
     println!(
         "  simavr: {:.2} ns of wall clock per simulated cycle ({} calls, {:.0} µs of chip time each, {:.0} µs of wall clock)",

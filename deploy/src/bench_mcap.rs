@@ -9,8 +9,8 @@
 
 use crate::ui::progress_bar;
 use anyhow::Context;
-use scentswarm_common::controller::ControllerKind;
-use scentswarm_common::scenario::{Overrides, Scenario, builtin};
+use scentswarm_model::controller::ControllerKind;
+use scentswarm_model::scenario::{Overrides, Scenario, builtin};
 use scentswarm_world::Simulation;
 use scentswarm_world::mcap::{Compression, DEFAULT_COMPRESSION, MCAP_FILE, export};
 use scentswarm_world::record::RunRecorder;

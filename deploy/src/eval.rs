@@ -8,9 +8,9 @@
 use crate::args::AndArg;
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
-use scentswarm_common::controller::fuzzy::FuzzyInputs;
-use scentswarm_common::controller::{ExactController, FuzzyController};
-use scentswarm_common::{NeighbourContact, VehicleParams, WheelSpeeds};
+use scentswarm_model::controller::fuzzy::FuzzyInputs;
+use scentswarm_model::controller::{ExactController, FuzzyController};
+use scentswarm_model::{NeighbourContact, VehicleParams, WheelSpeeds};
 use std::io::{self, BufWriter, Read, Write};
 use std::process::ExitCode;
 

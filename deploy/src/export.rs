@@ -6,10 +6,10 @@ use crate::args::AndArg;
 use crate::avr::write_c;
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
-use scentswarm_common::VehicleParams;
-use scentswarm_common::controller::fuzzy_c;
-use scentswarm_common::controller::fuzzy_export::{to_fis, to_fll};
-use scentswarm_common::controller::{AndMethod, ExactController, FuzzyController};
+use scentswarm_model::VehicleParams;
+use scentswarm_model::controller::fuzzy_c;
+use scentswarm_model::controller::fuzzy_export::{to_fis, to_fll};
+use scentswarm_model::controller::{AndMethod, ExactController, FuzzyController};
 use scentswarm_world::mcap::{Compression, MCAP_FILE, export as export_mcap};
 use std::io::Write;
 use std::path::PathBuf;
@@ -118,7 +118,7 @@ fn avr_firmware(a: &ExportArgs) -> anyhow::Result<ExitCode> {
     eprintln!(
         "ATmega328P at 16 MHz, USART0 at {} baud 8N1: {} B of flash (of 32 768) and {} B of static RAM (of 2 048) \
          in all; the controller alone {} B of flash, {} B of RAM",
-        scentswarm_common::serial::BAUD,
+        scentswarm_model::serial::BAUD,
         fw.flash_bytes(),
         fw.ram_bytes(),
         text + data,

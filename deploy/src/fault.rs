@@ -5,11 +5,11 @@
 
 use anyhow::bail;
 use clap::{Args, Subcommand};
-use scentswarm_common::faults::{Direction, FaultFields, FaultKind, FaultSpec};
-use scentswarm_common::keys::{self, RunName};
-use scentswarm_common::protocol::{FaultList, FaultProfile, WorldState};
+use scentswarm_model::faults::{Direction, FaultFields, FaultKind, FaultSpec};
 use scentswarm_net::query::{get_one, open_asking};
 use scentswarm_net::session::DEFAULT_ENDPOINT;
+use scentswarm_protocol::keys::{self, RunName};
+use scentswarm_protocol::{FaultList, FaultProfile, WorldState};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -2,8 +2,8 @@
 //! one's log (the reason it gave, if it gave one), and refuses to call such a
 //! run a success: a swarm missing vehicles is not the swarm the user asked for.
 
-use scentswarm_common::protocol::{Phase, WorldState};
-use scentswarm_common::scenario::VehicleId;
+use scentswarm_model::scenario::VehicleId;
+use scentswarm_protocol::{Phase, WorldState};
 use std::collections::BTreeSet;
 use std::io::BufRead;
 use std::path::Path;

@@ -1,7 +1,7 @@
 //! Credentials and access control for a secure run: one user name and random
 //! password per identity (world, each agent, operator, observer), a router
 //! configuration with Zenoh's user/password authentication and access-control
-//! rules ([`scentswarm_common::access`]), and one Zenoh client configuration per
+//! rules ([`scentswarm_protocol::access`]), and one Zenoh client configuration per
 //! identity. Files holding a password are written with mode 0600 in a 0700
 //! directory; no password is ever printed or logged.
 //!
@@ -12,9 +12,9 @@
 use anyhow::Context;
 use clap::Args;
 use rand::RngExt;
-use scentswarm_common::access::{Identity, access_control};
-use scentswarm_common::keys::RunName;
-use scentswarm_common::scenario::VehicleId;
+use scentswarm_model::scenario::VehicleId;
+use scentswarm_protocol::access::{Identity, access_control};
+use scentswarm_protocol::keys::RunName;
 use scentswarm_world::scenario_args::{self, ScenarioArgs};
 use serde_json::json;
 use std::fmt::Write as _;

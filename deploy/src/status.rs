@@ -2,10 +2,10 @@
 
 use anyhow::bail;
 use clap::Args;
-use scentswarm_common::keys::{self, RunName};
-use scentswarm_common::protocol::{AgentState, WorldState};
 use scentswarm_net::query::{get_json, get_one, open_asking};
 use scentswarm_net::session::DEFAULT_ENDPOINT;
+use scentswarm_protocol::keys::{self, RunName};
+use scentswarm_protocol::{AgentState, WorldState};
 use std::io::{self, Write};
 use std::process::ExitCode;
 use std::time::Duration;

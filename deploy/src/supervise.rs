@@ -11,7 +11,7 @@ use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use scentswarm_common::scenario::VehicleId;
+use scentswarm_model::scenario::VehicleId;
 use std::process::Child;
 use std::time::{Duration, Instant};
 

@@ -12,15 +12,15 @@ use crate::ui::{progress_bar, summary_text};
 use crate::world_proc::{SupervisedWorld, WorldPoll, WorldSpawner};
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
-use scentswarm_common::access::Identity;
-use scentswarm_common::controller::ControllerKind;
-use scentswarm_common::keys::{self, RunName};
-use scentswarm_common::protocol::WorldState;
-use scentswarm_common::scenario::file::to_toml;
-use scentswarm_common::scenario::{Scenario, VehicleId};
+use scentswarm_model::controller::ControllerKind;
+use scentswarm_model::scenario::file::to_toml;
+use scentswarm_model::scenario::{Scenario, VehicleId};
 use scentswarm_net::query::get_one;
 use scentswarm_net::runtime::{self, LEAN_ZENOH_RUNTIME};
 use scentswarm_net::session::{self, ClientOptions};
+use scentswarm_protocol::WorldState;
+use scentswarm_protocol::access::Identity;
+use scentswarm_protocol::keys::{self, RunName};
 use scentswarm_world::RunMetrics;
 use scentswarm_world::scenario_args::{self, ScenarioArgs};
 use std::path::{Path, PathBuf};
@@ -522,7 +522,7 @@ fn header(a: &UpArgs, plan: &Plan, agents: usize) {
         eprintln!(
             "on simulated ATmega328P chips (fuzzy-fixed, serial link at {} baud): vehicles {}; firmware {} \
              ({} B of flash, {} B of RAM)",
-            scentswarm_common::serial::BAUD,
+            scentswarm_model::serial::BAUD,
             ids.join(", "),
             fw.elf.display(),
             fw.flash_bytes(),

@@ -21,7 +21,7 @@ use foxglove::schemas::{
     Timestamp, Vector3, line_primitive, log,
 };
 use foxglove::{Context, Encode, FoxgloveError, PartialMetadata, RawChannel, Schema};
-use scentswarm_common::protocol::{Frame, FrameMetrics, Scene, VehicleStatus};
+use scentswarm_protocol::{Frame, FrameMetrics, Scene, VehicleStatus};
 use serde::Serialize;
 use std::sync::Arc;
 

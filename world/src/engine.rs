@@ -16,13 +16,13 @@ use crate::events::Event;
 use crate::failsafe::{Arrival, Failsafe, Lanes, Miss};
 use crate::grid::SpatialGrid;
 use crate::metrics::MetricsAccumulator;
-use scentswarm_common::kinematics::Heading;
-use scentswarm_common::kinematics::transition_from;
-use scentswarm_common::noise::NoiseStream;
-use scentswarm_common::protocol::{Frame, FrameVehicle, VehicleStatus};
-use scentswarm_common::scenario::{Scenario, VehicleId};
-use scentswarm_common::sensing::contact_with;
-use scentswarm_common::{Measurement, Point, Pose, VehicleParams, WheelSpeeds};
+use scentswarm_model::kinematics::Heading;
+use scentswarm_model::kinematics::transition_from;
+use scentswarm_model::noise::NoiseStream;
+use scentswarm_model::scenario::{Scenario, VehicleId};
+use scentswarm_model::sensing::contact_with;
+use scentswarm_model::{Measurement, Point, Pose, VehicleParams, WheelSpeeds};
+use scentswarm_protocol::{Frame, FrameVehicle, VehicleStatus};
 use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
 
@@ -39,7 +39,7 @@ pub struct World {
     params: VehicleParams,
     goal: Point,
     sample_period_s: f64,
-    noise_model: scentswarm_common::noise::NoiseModel,
+    noise_model: scentswarm_model::noise::NoiseModel,
     ids: Vec<VehicleId>,
     poses: Vec<Pose>,
     headings: Vec<Heading>,
@@ -105,7 +105,7 @@ struct Probe<'a> {
     poses: &'a [Pose],
     headings: &'a [Heading],
     grid: &'a SpatialGrid,
-    noise_model: &'a scentswarm_common::noise::NoiseModel,
+    noise_model: &'a scentswarm_model::noise::NoiseModel,
     limits: Limits,
 }
 
@@ -803,9 +803,9 @@ impl World {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use scentswarm_common::controller::ControllerKind;
-    use scentswarm_common::noise::NoiseModel;
-    use scentswarm_common::scenario::{VehicleSpec, builtin};
+    use scentswarm_model::controller::ControllerKind;
+    use scentswarm_model::noise::NoiseModel;
+    use scentswarm_model::scenario::{VehicleSpec, builtin};
 
     fn two(a: Pose, b: Pose) -> Scenario {
         let mut s = builtin::single();
@@ -916,8 +916,8 @@ mod tests {
         w.advance(&mut |_| {});
         w.advance(&mut |_| {});
         let r = s.params.wheel_base_m;
-        let want = scentswarm_common::kinematics::transition(
-            &scentswarm_common::kinematics::transition(&s.vehicles[0].pose, u, r, 1.0),
+        let want = scentswarm_model::kinematics::transition(
+            &scentswarm_model::kinematics::transition(&s.vehicles[0].pose, u, r, 1.0),
             u,
             r,
             1.0,

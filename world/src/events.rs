@@ -3,8 +3,8 @@
 //! the boundary's (faults, agents joining and leaving, messages dropped) share
 //! this one enum because they share one file; neither side knows the other.
 
-use scentswarm_common::faults::{DropReason, FaultKind, Link};
-use scentswarm_common::scenario::VehicleId;
+use scentswarm_model::faults::{DropReason, FaultKind, Link};
+use scentswarm_model::scenario::VehicleId;
 use serde::{Deserialize, Serialize};
 
 /// Something that happened during a run, as written to events.jsonl.

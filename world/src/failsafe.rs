@@ -3,9 +3,9 @@
 //! stops it and flags it stale; the next command resumes it. One state machine
 //! for the simulation and the world process alike.
 
-use scentswarm_common::noise::NoiseDistribution;
-use scentswarm_common::scenario::{FailsafePolicy, Scenario};
-use scentswarm_common::{Measurement, WheelSpeeds};
+use scentswarm_model::noise::NoiseDistribution;
+use scentswarm_model::scenario::{FailsafePolicy, Scenario};
+use scentswarm_model::{Measurement, WheelSpeeds};
 use serde::{Deserialize, Serialize};
 
 /// What reached the world for one vehicle in one sample.
@@ -233,7 +233,7 @@ mod tests {
     fn seen(range_m: Option<f64>) -> Measurement {
         Measurement {
             goal_bearing: 0.0,
-            contact: range_m.map(|range_m| scentswarm_common::NeighbourContact {
+            contact: range_m.map(|range_m| scentswarm_model::NeighbourContact {
                 range_m,
                 bearing: 0.0,
             }),
@@ -242,7 +242,7 @@ mod tests {
 
     #[test]
     fn clearance_holds_what_the_range_leaves_room_for_and_no_more() {
-        let mut s = scentswarm_common::scenario::builtin::multi();
+        let mut s = scentswarm_model::scenario::builtin::multi();
         s.failsafe = FailsafePolicy::Clearance {
             max_hold_samples: 4,
         };

@@ -12,11 +12,11 @@
 use crate::events::Event;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use scentswarm_common::faults::{
+use scentswarm_model::faults::{
     DropReason, Fate, FaultFields, FaultInjector, FaultSpec, Link, Transition,
 };
-use scentswarm_common::protocol::{FaultCounters, FaultEntry, Freshness, TickGate};
-use scentswarm_common::scenario::VehicleId;
+use scentswarm_model::scenario::VehicleId;
+use scentswarm_protocol::{FaultCounters, FaultEntry, Freshness, TickGate};
 use serde::{Deserialize, Serialize};
 
 /// A message in flight: (sample it arrives at, sample it belongs to, payload).
@@ -265,8 +265,8 @@ impl FaultyLinks {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use scentswarm_common::faults::FaultKind;
-    use scentswarm_common::scenario::file;
+    use scentswarm_model::faults::FaultKind;
+    use scentswarm_model::scenario::file;
 
     fn specs(faults: &str) -> Vec<FaultSpec> {
         let text = format!(

@@ -9,7 +9,7 @@
 //! chunks of cells, and the grid is the one the serial sort builds, on any
 //! number of threads.
 
-use scentswarm_common::Point;
+use scentswarm_model::Point;
 use std::sync::atomic::{AtomicU32, Ordering::Relaxed};
 
 /// Cells per chunk of the spread prefix sum.

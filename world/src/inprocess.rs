@@ -13,12 +13,12 @@ use crate::failsafe::Arrival;
 use crate::faulty::FaultyLinks;
 use crate::intake::CommandIntake;
 use crate::stepper::Boundary;
-use scentswarm_common::Measurement;
-use scentswarm_common::controller::{ControlLaw, VehicleController};
-use scentswarm_common::keys::RunName;
-use scentswarm_common::protocol::{FaultCounters, Received, Responder};
-use scentswarm_common::scenario::{Scenario, VehicleId};
-use scentswarm_common::wire::{self, Sense};
+use scentswarm_model::Measurement;
+use scentswarm_model::controller::{ControlLaw, VehicleController};
+use scentswarm_model::scenario::{Scenario, VehicleId};
+use scentswarm_protocol::keys::RunName;
+use scentswarm_protocol::wire::{self, Sense};
+use scentswarm_protocol::{FaultCounters, Received, Responder};
 
 /// The control law a scenario's vehicles share.
 pub fn control_law(s: &Scenario) -> ControlLaw {

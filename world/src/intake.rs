@@ -7,10 +7,10 @@
 //! checks and stores.
 
 use crate::faulty::FaultyLinks;
-use scentswarm_common::WheelSpeeds;
-use scentswarm_common::keys::{self, RunName};
-use scentswarm_common::protocol::{Freshness, LinkCounters, TickGate};
-use scentswarm_common::wire::{self, Cmd};
+use scentswarm_model::WheelSpeeds;
+use scentswarm_protocol::keys::{self, RunName};
+use scentswarm_protocol::wire::{self, Cmd};
+use scentswarm_protocol::{Freshness, LinkCounters, TickGate};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
@@ -250,7 +250,7 @@ impl CommandIntake {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use scentswarm_common::wire::{Sense, WIRE_VERSION, encode};
+    use scentswarm_protocol::wire::{Sense, WIRE_VERSION, encode};
 
     fn inbox(late: bool) -> CommandIntake {
         CommandIntake::new("r".parse().expect("valid"), &[4, 9], 0.45, late)

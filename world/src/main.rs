@@ -2,9 +2,9 @@
 //! distributed run; by default it is also the Zenoh router the agents connect to.
 
 use clap::{Parser, ValueEnum};
-use scentswarm_common::keys::RunName;
 use scentswarm_net::router::{self, Network};
 use scentswarm_net::session::{ClientOptions, DEFAULT_ENDPOINT};
+use scentswarm_protocol::keys::RunName;
 use scentswarm_world::node::checkpoint::{CHECKPOINT_FILE, Checkpoint};
 use scentswarm_world::node::{self, Clock, Outcome, WorldOptions};
 use scentswarm_world::scenario_args::{self, ScenarioArgs};
@@ -72,7 +72,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
     let (scenario, run_name, out, resume) = match &args.resume {
         Some(dir) => {
             let c = Checkpoint::read(dir)?;
-            let scenario = scentswarm_common::scenario::file::parse(
+            let scenario = scentswarm_model::scenario::file::parse(
                 &dir.join(CHECKPOINT_FILE).display().to_string(),
                 &c.scenario_toml,
                 "resumed",

@@ -19,7 +19,7 @@ use crate::events::Event;
 use crate::records::{Item, RunStream, Timeline};
 use anyhow::{Context as _, anyhow, bail};
 use foxglove::{Context, McapCompression, McapWriteOptions, McapWriterHandle};
-use scentswarm_common::protocol::{Frame, Scene, VehicleStatus};
+use scentswarm_protocol::{Frame, Scene, VehicleStatus};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;

@@ -1,8 +1,8 @@
 //! Run metrics (spec §4): convergence, separation and collisions, smoothness,
 //! overshoot and link losses, accumulated sample by sample.
 
-pub use scentswarm_common::protocol::Summary;
-use scentswarm_common::{Point, Pose, WheelSpeeds};
+use scentswarm_model::{Point, Pose, WheelSpeeds};
+pub use scentswarm_protocol::Summary;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 

@@ -146,7 +146,7 @@ mod tests {
     use crate::Simulation;
     use crate::events::Event;
     use crate::record::Recorder;
-    use scentswarm_common::scenario::builtin;
+    use scentswarm_model::scenario::builtin;
     use std::io;
 
     /// Every pose, held command, measurement and event of a run, as bits.
@@ -172,7 +172,7 @@ mod tests {
         }
     }
 
-    fn run(s: &scentswarm_common::scenario::Scenario, threads: usize) -> (Bits, String) {
+    fn run(s: &scentswarm_model::scenario::Scenario, threads: usize) -> (Bits, String) {
         super::with_threads(threads, || {
             assert_eq!(
                 super::worth_it(s.vehicles.len()),
@@ -189,7 +189,7 @@ mod tests {
     }
 
     /// The same run on 1, 2 and 3 threads, compared bit for bit.
-    fn same_on_any_threads(s: &scentswarm_common::scenario::Scenario) -> Bits {
+    fn same_on_any_threads(s: &scentswarm_model::scenario::Scenario) -> Bits {
         let one = run(s, 1);
         assert!(!one.0.0.is_empty() && one.0.0.len() > 7 * s.vehicles.len());
         for threads in [2, 3] {
@@ -290,7 +290,7 @@ mod tests {
             i: usize,
             k: u64,
             t: f64,
-            m: &scentswarm_common::Measurement,
+            m: &scentswarm_model::Measurement,
             a: &mut crate::failsafe::Arrival,
         ) {
             self.0.deliver(i, k, t, m, a);
@@ -308,7 +308,7 @@ mod tests {
 
     #[test]
     fn a_sample_in_one_pass_is_the_three_steps_one_after_the_other() {
-        use scentswarm_common::controller::ControllerKind;
+        use scentswarm_model::controller::ControllerKind;
         let mut s = builtin::random(super::FROM as u32 + 900).expect("scenario");
         s.duration_s = 6.0;
         // Vehicles nobody answers for, so the failsafe stops some in the pass.
@@ -340,8 +340,8 @@ mod tests {
 
     #[test]
     fn a_lossy_run_spread_over_threads_stops_and_resumes_the_same_vehicles() {
-        use scentswarm_common::faults::{Effect, FaultSpec, Probability};
-        use scentswarm_common::scenario::FailsafePolicy;
+        use scentswarm_model::faults::{Effect, FaultSpec, Probability};
+        use scentswarm_model::scenario::FailsafePolicy;
         let mut s = builtin::random(super::FROM as u32 + 700).expect("scenario");
         s.duration_s = 8.0;
         s.cmd_timeout_samples = 2;

@@ -6,7 +6,7 @@
 use crate::error::RecordError;
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use scentswarm_common::Point;
+use scentswarm_model::Point;
 use std::path::Path;
 use std::sync::OnceLock;
 

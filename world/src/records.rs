@@ -10,10 +10,10 @@
 
 use crate::events::Event;
 use anyhow::{Context, bail};
-use scentswarm_common::faults::DropReason;
-use scentswarm_common::protocol::{Frame, FrameVehicle, Scene, VehicleStatus};
-use scentswarm_common::scenario::{Scenario, file};
-use scentswarm_common::sensing::{Measurement, NeighbourContact};
+use scentswarm_model::faults::DropReason;
+use scentswarm_model::scenario::{Scenario, file};
+use scentswarm_model::sensing::{Measurement, NeighbourContact};
+use scentswarm_protocol::{Frame, FrameVehicle, Scene, VehicleStatus};
 use std::collections::{HashMap, HashSet, VecDeque};
 use std::path::Path;
 
@@ -469,7 +469,7 @@ pub fn set_neighbours(f: &mut Frame) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use scentswarm_common::scenario::VehicleId;
+    use scentswarm_model::scenario::VehicleId;
 
     fn frame(tick: u64, xs: &[f64]) -> Frame {
         Frame {
@@ -530,7 +530,7 @@ mod tests {
         tl.event(Event::MessageDropped {
             t: 4.0,
             id: id(0),
-            link: scentswarm_common::faults::Link::Sense,
+            link: scentswarm_model::faults::Link::Sense,
             reason: DropReason::Partition,
             fault: 0,
         });

@@ -3,9 +3,9 @@
 
 use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
-use scentswarm_common::controller::ControllerKind;
-use scentswarm_common::noise::NoiseModel;
-use scentswarm_common::scenario::{Overrides, Scenario, builtin, file};
+use scentswarm_model::controller::ControllerKind;
+use scentswarm_model::noise::NoiseModel;
+use scentswarm_model::scenario::{Overrides, Scenario, builtin, file};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 

@@ -7,9 +7,9 @@ use crate::inprocess::{Faulty, InProcess};
 use crate::metrics::RunMetrics;
 use crate::record::Recorder;
 use crate::stepper::Stepper;
-use scentswarm_common::controller::VehicleController;
-use scentswarm_common::protocol::FaultCounters;
-use scentswarm_common::scenario::Scenario;
+use scentswarm_model::controller::VehicleController;
+use scentswarm_model::scenario::Scenario;
+use scentswarm_protocol::FaultCounters;
 use std::io;
 
 #[derive(Debug)]

@@ -20,8 +20,8 @@ use crate::events::Event;
 use crate::failsafe::Arrival;
 use crate::metrics::RunMetrics;
 use crate::record::Recorder;
-use scentswarm_common::Measurement;
-use scentswarm_common::scenario::Scenario;
+use scentswarm_model::Measurement;
+use scentswarm_model::scenario::Scenario;
 use serde::{Deserialize, Serialize};
 use std::io;
 

@@ -1,4 +1,4 @@
-"""PROTOCOL.md's test vectors (common/protocol-vectors.json, shared with the
+"""PROTOCOL.md's test vectors (common/protocol/protocol-vectors.json, shared with the
 Rust tests) through the Python codec and responder."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import pytest
 from scentswarm_agent import wire
 from scentswarm_agent.protocol import Responder, measurement_of
 
-VECTORS = json.loads((Path(__file__).resolve().parents[3] / "common" / "protocol-vectors.json").read_text())
+VECTORS = json.loads((Path(__file__).resolve().parents[3] / "common" / "protocol" / "protocol-vectors.json").read_text())
 
 
 def same(a: float, b: float) -> bool:

@@ -3,7 +3,7 @@
 //! stops (SIGINT or SIGTERM), how it logs, and the check of `ZENOH_RUNTIME`
 //! (Zenoh panics at first use on a bad value, so it is checked at start).
 //!
-//! `scentswarm-common` stays free of I/O; the world, the agents and the
+//! `scentswarm-model` and `scentswarm-protocol` stay free of I/O; the world, the agents and the
 //! command line all open their sessions through this crate, so none of them
 //! depends on another for it.
 

@@ -4,8 +4,8 @@
 use super::Results;
 use anyhow::Context;
 use plotters::style::RGBColor;
-use scentswarm_common::controller::ControllerKind;
-use scentswarm_common::controller::fuzzy::{BEARING_TERMS, RANGE_TERMS, Triangle};
+use scentswarm_model::controller::ControllerKind;
+use scentswarm_model::controller::fuzzy::{BEARING_TERMS, RANGE_TERMS, Triangle};
 use scentswarm_world::plot::{self, Chart, Mark, Series};
 use scentswarm_world::record::PathHistory;
 use std::path::Path;

@@ -12,7 +12,7 @@
 
 use anyhow::anyhow;
 use foxglove::{Context, WebSocketServer, WebSocketServerHandle};
-use scentswarm_common::protocol::{Frame, Scene, VehicleStatus};
+use scentswarm_protocol::{Frame, Scene, VehicleStatus};
 use scentswarm_world::channels::Channels;
 use scentswarm_world::events::Severity;
 use std::net::SocketAddr;

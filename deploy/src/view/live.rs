@@ -7,9 +7,9 @@
 
 use super::bridge::Bridge;
 use super::frame::ViewFrame;
-use scentswarm_common::keys::{self, RunName};
-use scentswarm_common::protocol::{Frame, Scene, WorldState};
 use scentswarm_net::query::get_one;
+use scentswarm_protocol::keys::{self, RunName};
+use scentswarm_protocol::{Frame, Scene, WorldState};
 use serde_json::json;
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Duration;

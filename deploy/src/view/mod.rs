@@ -12,9 +12,9 @@ pub mod server;
 
 use anyhow::Context;
 use clap::Args;
-use scentswarm_common::keys::RunName;
 use scentswarm_net::query::open_asking;
 use scentswarm_net::session::DEFAULT_ENDPOINT;
+use scentswarm_protocol::keys::RunName;
 use std::future::Future;
 use std::io::Write;
 use std::net::SocketAddr;

@@ -6,7 +6,7 @@
 //! are on disk are shown.
 
 use super::frame::ViewFrame;
-use scentswarm_common::protocol::{Frame, Scene};
+use scentswarm_protocol::{Frame, Scene};
 use scentswarm_world::Event;
 use scentswarm_world::records::{Item, RunRecords};
 use serde::Serialize;

@@ -98,9 +98,9 @@ fn avr_outputs_match_scentswarm_eval_within_bars() {
 #[test]
 #[ignore = "needs a host C compiler and the AVR tools' C sources (installed by .ci/run)"]
 fn fuzzy_fixed_equals_the_exported_c_on_every_input() {
-    use scentswarm_common::VehicleParams;
-    use scentswarm_common::controller::FuzzyFixed;
-    use scentswarm_common::controller::fuzzy_c::FixedInputs;
+    use scentswarm_model::VehicleParams;
+    use scentswarm_model::controller::FuzzyFixed;
+    use scentswarm_model::controller::fuzzy_c::FixedInputs;
     let dir = tempfile::tempdir().expect("temp dir");
     scentswarm_deploy::avr::prepare(dir.path()).expect("the C files");
     let c = scentswarm_deploy::avr::host_outputs(dir.path()).expect("the host C runs");

@@ -3,11 +3,11 @@
 //! on all 2^24 inputs they stay within 2 mm/s of the floating-point controller
 //! (within rounding at the 75 grid points). Needs only the host's C compiler.
 
-use scentswarm_common::controller::fuzzy_c::{FixedInputs, HEADER_FILE, SOURCE_FILE};
 use scentswarm_deploy::avr::{
     MAX_ERROR_MM_S, float_controller, grid_inputs, host_index, host_max_error, host_outputs,
     prepare, reference_mm_s,
 };
+use scentswarm_model::controller::fuzzy_c::{FixedInputs, HEADER_FILE, SOURCE_FILE};
 use std::process::Command;
 
 fn scentswarm(args: &[&str]) -> std::process::Output {

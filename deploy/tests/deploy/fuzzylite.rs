@@ -14,7 +14,7 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use scentswarm_common::controller::fuzzy::{BEARING_TERMS, FuzzyInputs, RANGE_TERMS};
+use scentswarm_model::controller::fuzzy::{BEARING_TERMS, FuzzyInputs, RANGE_TERMS};
 use std::path::Path;
 use std::process::{Command, Stdio};
 

@@ -1,11 +1,11 @@
 //! Two rules of the model that the stepper must keep: sensing ties go to the
 //! lowest id (spec §2), and the world's checkpoint does not grow with the run.
 
-use scentswarm_common::Pose;
-use scentswarm_common::controller::ControllerKind;
-use scentswarm_common::keys::RunName;
-use scentswarm_common::noise::NoiseModel;
-use scentswarm_common::scenario::{Overrides, Scenario, VehicleId, VehicleSpec, builtin};
+use scentswarm_model::Pose;
+use scentswarm_model::controller::ControllerKind;
+use scentswarm_model::noise::NoiseModel;
+use scentswarm_model::scenario::{Overrides, Scenario, VehicleId, VehicleSpec, builtin};
+use scentswarm_protocol::keys::RunName;
 use scentswarm_world::World;
 use scentswarm_world::faulty::FaultyLinks;
 use scentswarm_world::inprocess::InProcess;
@@ -78,7 +78,7 @@ fn checkpoint_bytes(samples: u64) -> (usize, usize) {
     let ids: Vec<u32> = s.vehicles.iter().map(|v| v.id.0).collect();
     let run: RunName = "ckpt".parse().expect("run name");
     let intake = CommandIntake::new(run.clone(), &ids, s.params.v_max_m_s, false);
-    let toml = scentswarm_common::scenario::file::to_toml(&s);
+    let toml = scentswarm_model::scenario::file::to_toml(&s);
     let bytes = Checkpoint {
         run: run.as_str(),
         scenario_toml: toml.as_str(),

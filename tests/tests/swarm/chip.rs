@@ -6,10 +6,10 @@
 //! fail if the tools are missing.
 
 use crate::support::{Proc, bin, free_port, run_name, wait_for};
-use scentswarm_common::controller::fuzzy_c::FixedInputs;
-use scentswarm_common::controller::{ControllerKind, FuzzyFixed};
-use scentswarm_common::scenario::builtin;
-use scentswarm_common::{Measurement, NeighbourContact, VehicleParams};
+use scentswarm_model::controller::fuzzy_c::FixedInputs;
+use scentswarm_model::controller::{ControllerKind, FuzzyFixed};
+use scentswarm_model::scenario::builtin;
+use scentswarm_model::{Measurement, NeighbourContact, VehicleParams};
 use scentswarm_world::Simulation;
 use scentswarm_world::record::TrajectoryCsv;
 use std::path::Path;

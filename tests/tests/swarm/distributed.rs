@@ -4,9 +4,9 @@
 
 use crate::support::*;
 use nix::sys::signal::Signal;
-use scentswarm_common::faults::FaultKind;
-use scentswarm_common::scenario::{Overrides, builtin};
-use scentswarm_common::wire::{self, Cmd, Sense, WIRE_VERSION};
+use scentswarm_model::faults::FaultKind;
+use scentswarm_model::scenario::{Overrides, builtin};
+use scentswarm_protocol::wire::{self, Cmd, Sense, WIRE_VERSION};
 use scentswarm_world::Simulation;
 use scentswarm_world::record::TrajectoryCsv;
 use std::time::Duration;
@@ -525,7 +525,7 @@ fn a_faulty_lockstep_run_over_processes_equals_the_in_process_simulation() {
     let file = dir.path().join("faulty.toml");
     std::fs::write(&file, &text).expect("write");
     let scenario =
-        scentswarm_common::scenario::file::load(&file).expect("the faulty scenario loads");
+        scentswarm_model::scenario::file::load(&file).expect("the faulty scenario loads");
     let out = dir.path().join("run");
     let (run, port) = (run_name("faulty"), free_port());
     let listen = format!("tcp/127.0.0.1:{port}");
@@ -867,7 +867,7 @@ fn a_world_killed_with_sigkill_and_resumed_leaves_a_whole_trajectory() {
     );
     // Every sample once, and the very trajectory of an uninterrupted run.
     let mut s = builtin::multi();
-    s.apply(&scentswarm_common::scenario::Overrides {
+    s.apply(&scentswarm_model::scenario::Overrides {
         duration_s: Some(1200.0),
         ..Default::default()
     })

@@ -2,8 +2,8 @@
 //! partitions stop vehicles within `cmd_timeout` and heal, duplicates and
 //! corrupted messages are counted and never applied.
 
-use scentswarm_common::faults::{Direction, Effect, FaultSpec, Probability, Target, Window};
-use scentswarm_common::scenario::{Scenario, builtin, file};
+use scentswarm_model::faults::{Direction, Effect, FaultSpec, Probability, Target, Window};
+use scentswarm_model::scenario::{Scenario, builtin, file};
 use scentswarm_world::record::{Recorder, TrajectoryCsv};
 use scentswarm_world::{Event, Simulation};
 
@@ -158,8 +158,8 @@ fn corrupted_messages_are_counted_and_never_applied() {
 /// that the comparison in the guide stays honest.
 #[test]
 fn the_clearance_failsafe_holds_the_loss_frontier_that_hold_then_stop_does_not() {
-    use scentswarm_common::controller::ControllerKind;
-    use scentswarm_common::scenario::{FailsafePolicy, Overrides};
+    use scentswarm_model::controller::ControllerKind;
+    use scentswarm_model::scenario::{FailsafePolicy, Overrides};
     let points = [
         FaultSpec::loss(0.4).expect("a loss"),
         FaultSpec::burst_with_mean(0.3, 0.25).expect("a burst"),

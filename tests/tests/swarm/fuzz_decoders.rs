@@ -15,13 +15,13 @@
 
 use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use scentswarm_common::controller::ControlLaw;
-use scentswarm_common::keys::{self, RunName};
-use scentswarm_common::protocol::LinkCounters;
-use scentswarm_common::scenario::{VehicleId, builtin};
-use scentswarm_common::spawn::SpawnRecord;
-use scentswarm_common::wire::{self, Cmd, Sense, WIRE_VERSION};
-use scentswarm_common::{Measurement, NeighbourContact};
+use scentswarm_model::controller::ControlLaw;
+use scentswarm_model::scenario::{VehicleId, builtin};
+use scentswarm_model::{Measurement, NeighbourContact};
+use scentswarm_protocol::LinkCounters;
+use scentswarm_protocol::keys::{self, RunName};
+use scentswarm_protocol::spawn::SpawnRecord;
+use scentswarm_protocol::wire::{self, Cmd, Sense, WIRE_VERSION};
 use scentswarm_world::intake::{CommandIntake, Verdict};
 
 fn inputs() -> u64 {

@@ -8,8 +8,9 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 /// The library and binary sources of the workspace's crates, by crate.
-const CRATES: [&str; 5] = [
-    "common/src",
+const CRATES: [&str; 6] = [
+    "common/model/src",
+    "common/protocol/src",
     "common/net/src",
     "world/src",
     "agent/src",

@@ -1,10 +1,10 @@
 //! The paper's laws, checked on whole simulations: the stability lemma's bias
 //! sweep, convergence without collisions, and bit-for-bit determinism.
 
-use scentswarm_common::controller::ControllerKind;
-use scentswarm_common::noise::NoiseModel;
-use scentswarm_common::scenario::{Overrides, Scenario, builtin};
 use scentswarm_deploy::reproduce::bias_scenario;
+use scentswarm_model::controller::ControllerKind;
+use scentswarm_model::noise::NoiseModel;
+use scentswarm_model::scenario::{Overrides, Scenario, builtin};
 use scentswarm_world::record::{NullRecorder, TrajectoryCsv};
 use scentswarm_world::{RunMetrics, Simulation};
 
@@ -123,7 +123,7 @@ fn a_vehicles_noise_does_not_depend_on_the_others() {
     // the measured bearing minus the true one, which is the noise itself.
     let truth = |s: &Scenario| {
         let v = s.vehicles[0].pose;
-        scentswarm_common::sensing::goal_bearing(&v, v.point_p(s.params.a_m), s.goal)
+        scentswarm_model::sensing::goal_bearing(&v, v.point_p(s.params.a_m), s.goal)
     };
     let noise_full = first_phi(&full) - truth(&full);
     let noise_alone = first_phi(&alone) - truth(&alone);

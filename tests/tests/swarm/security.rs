@@ -8,7 +8,7 @@
 //! fail.
 
 use crate::support::*;
-use scentswarm_common::wire::{self, Cmd, Sense, WIRE_VERSION};
+use scentswarm_protocol::wire::{self, Cmd, Sense, WIRE_VERSION};
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};

@@ -230,7 +230,7 @@ fn a_combined_nemesis_for_minutes_leaves_a_checked_run_and_nothing_grows() {
     )
     .expect("json");
     let baseline = {
-        let s = scentswarm_common::scenario::file::load(&scenario).expect("the scenario");
+        let s = scentswarm_model::scenario::file::load(&scenario).expect("the scenario");
         scentswarm_world::Simulation::new(&s)
             .run(&mut scentswarm_world::record::NullRecorder, &mut |_, _| {})
             .expect("in process")

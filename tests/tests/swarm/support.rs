@@ -6,7 +6,7 @@
 
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
-pub use scentswarm_common::protocol::{Frame, Phase, VehicleStatus, WorldState};
+pub use scentswarm_protocol::{Frame, Phase, VehicleStatus, WorldState};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
@@ -60,8 +60,8 @@ pub fn assert_checked(dir: &Path) {
 /// trajectory.csv of `multi` over `duration_s` seconds, in process: what a
 /// lockstep run without faults must give byte for byte.
 pub fn multi_trajectory(duration_s: f64) -> Vec<u8> {
-    let mut s = scentswarm_common::scenario::builtin::multi();
-    s.apply(&scentswarm_common::scenario::Overrides {
+    let mut s = scentswarm_model::scenario::builtin::multi();
+    s.apply(&scentswarm_model::scenario::Overrides {
         duration_s: Some(duration_s),
         ..Default::default()
     })

@@ -23,7 +23,7 @@ mod tally;
 
 use crate::events::Event;
 use anyhow::{Context, bail};
-use scentswarm_common::scenario::{Scenario, file};
+use scentswarm_model::scenario::{Scenario, file};
 use std::fmt;
 use std::path::Path;
 

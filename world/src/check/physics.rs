@@ -5,8 +5,8 @@ use super::samples::{Row, Table};
 use super::{Found, Lined};
 use crate::engine::CONTACT_CHECK_INTERVAL_S;
 use crate::events::Event;
-use scentswarm_common::kinematics::{Heading, Pose, transition_from};
-use scentswarm_common::scenario::Scenario;
+use scentswarm_model::kinematics::{Heading, Pose, transition_from};
+use scentswarm_model::scenario::Scenario;
 use std::collections::HashSet;
 
 /// How far a recorded pose may sit from its exact transition, m (and rad).

@@ -2,9 +2,9 @@
 //! every missing, repeated, misplaced or malformed row a violation.
 
 use super::Found;
-use scentswarm_common::WheelSpeeds;
-use scentswarm_common::kinematics::Pose;
-use scentswarm_common::scenario::Scenario;
+use scentswarm_model::WheelSpeeds;
+use scentswarm_model::kinematics::Pose;
+use scentswarm_model::scenario::Scenario;
 use std::collections::HashMap;
 use std::path::Path;
 

@@ -4,7 +4,7 @@
 use super::samples::Table;
 use super::{Found, Lined};
 use crate::events::Event;
-use scentswarm_common::scenario::Scenario;
+use scentswarm_model::scenario::Scenario;
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;

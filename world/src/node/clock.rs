@@ -3,7 +3,7 @@
 //! time divided by a speed factor.
 
 use super::shared::{Shared, lock};
-use scentswarm_common::protocol::ClockKind;
+use scentswarm_protocol::ClockKind;
 use std::future::Future;
 use std::pin::Pin;
 use std::time::{Duration, Instant};

@@ -3,9 +3,9 @@
 //! callback only decodes, checks and stores; the sample loop does the rest.
 
 use super::shared::{Shared, lock};
-use scentswarm_common::keys::{self, RunName};
-use scentswarm_common::protocol::{FaultList, FaultProfile, SpawnRecord};
-use scentswarm_common::scenario::Scenario;
+use scentswarm_model::scenario::Scenario;
+use scentswarm_protocol::keys::{self, RunName};
+use scentswarm_protocol::{FaultList, FaultProfile, SpawnRecord};
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use zenoh::Wait;

@@ -26,9 +26,9 @@ use checkpoint::{Checkpoint, NodeRecord};
 pub use clock::Clock;
 use clock::Waited;
 use live::LivePublisher;
-use scentswarm_common::keys::RunName;
-use scentswarm_common::protocol::Phase;
-use scentswarm_common::scenario::Scenario;
+use scentswarm_model::scenario::Scenario;
+use scentswarm_protocol::Phase;
+use scentswarm_protocol::keys::RunName;
 use shared::{Shared, lock};
 use state::{RoundTrips, StateBoard};
 use std::future::Future;
@@ -137,7 +137,7 @@ pub async fn run(
     let (run, s) = (&options.run, &options.scenario);
     let _declared = declare::declare(&session, run, s, &shared).await?;
     let mut node = Node {
-        scenario_toml: scentswarm_common::scenario::file::to_toml(s),
+        scenario_toml: scentswarm_model::scenario::file::to_toml(s),
         boundary: ZenohBoundary::new(&session, run, s, Arc::clone(&shared)).await?,
         live: LivePublisher::new(&session, run, s, Arc::clone(&shared)).await?,
         board: StateBoard::new(

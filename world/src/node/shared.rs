@@ -2,8 +2,8 @@
 
 use crate::faulty::FaultyLinks;
 use crate::intake::CommandIntake;
-use scentswarm_common::faults::FaultSpec;
-use scentswarm_common::scenario::VehicleId;
+use scentswarm_model::faults::FaultSpec;
+use scentswarm_model::scenario::VehicleId;
 use std::sync::atomic::AtomicU64;
 use std::sync::{Mutex, MutexGuard, PoisonError};
 use tokio::sync::Notify;

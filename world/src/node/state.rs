@@ -8,8 +8,8 @@ use super::live::pose_report;
 use super::shared::{Shared, lock};
 use crate::engine::World;
 use hdrhistogram::Histogram;
-use scentswarm_common::protocol::{ClockKind, Phase, Scene, Timing, VehicleReport, WorldState};
-use scentswarm_common::scenario::Scenario;
+use scentswarm_model::scenario::Scenario;
+use scentswarm_protocol::{ClockKind, Phase, Scene, Timing, VehicleReport, WorldState};
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 

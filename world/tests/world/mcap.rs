@@ -9,9 +9,9 @@ use scentswarm_world::record::RunRecorder;
 use std::path::Path;
 
 use foxglove::schemas::{FrameTransforms, Log, SceneUpdate};
-use scentswarm_common::scenario::file;
+use scentswarm_model::scenario::file;
 
-fn lossy() -> scentswarm_common::scenario::Scenario {
+fn lossy() -> scentswarm_model::scenario::Scenario {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../deploy/scenarios/lossy-multi.toml"

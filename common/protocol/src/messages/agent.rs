@@ -1,7 +1,7 @@
 //! What an agent answers on `swarm/{run}/agent/{id}/state`.
 
-use crate::controller::{ChipReport, ControllerKind};
 use crate::wire::{Cmd, Sense};
+use scentswarm_model::controller::{ChipReport, ControllerKind};
 use serde::{Deserialize, Serialize};
 
 /// Message counters of one agent.

@@ -3,25 +3,16 @@
 //! the spawn record), built by its publisher and read back by `status`,
 //! `fault`, `up`, the viewers and the tests through the same types. The binary
 //! half (Sense and Cmd) is [`crate::wire`]; every key is [`crate::keys`].
-//!
-//! [`TickGate`] is the one rule both ends of a link apply to ticks: take only
-//! what is newer than the last taken; [`Responder`] is an agent's whole half
-//! of the protocol without the network.
 
 mod agent;
 mod faults;
 mod frame;
-mod gate;
-mod responder;
 mod world;
 
-pub use crate::controller::ChipReport;
-pub use crate::spawn::SpawnRecord;
 pub use agent::{AgentCounters, AgentState, CmdReport, EkfState, SenseReport};
 pub use faults::{FaultEntry, FaultList, FaultProfile, ProfileError};
 pub use frame::{Close, Frame, FrameMetrics, FrameVehicle, Scene, VehicleStatus, near_miss_m};
-pub use gate::{Freshness, TickGate};
-pub use responder::{Received, Responder, measurement_of};
+pub use scentswarm_model::controller::ChipReport;
 pub use world::{
     ClockKind, FaultCounters, LinkCounters, Phase, PoseReport, Summary, Timing, VehicleReport,
     WorldState,

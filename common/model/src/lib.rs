@@ -12,29 +12,24 @@
 //! - [`controller`]: the exact, fuzzy and Kalman controllers.
 //! - [`scenario`]: scenario files and the built-in scenarios.
 //! - [`stability`]: the paper's stability lemma, as a computable matrix.
-//! - [`keys`]: every Zenoh key expression of the system (spec §5).
-//! - [`wire`]: the binary Sense and Cmd messages and their strict decoder.
-//! - [`spawn`]: what an agent is told about its vehicle when it starts.
-//! - [`protocol`]: the JSON messages (world and agent state, fault lists, the
-//!   frame), typed, and the newer-only rule on ticks.
 //! - [`faults`]: the network faults and each message's fate under them.
+//! - [`serial`]: the bytes between a vehicle's host and the chip that runs its
+//!   fixed-point controller.
+//!
+//! What crosses the network (keys, the wire format, the JSON messages) is the
+//! protocol's, in `scentswarm-protocol`.
 
-pub mod access;
 pub mod angle;
 pub mod controller;
 pub mod faults;
-pub mod keys;
 pub mod kinematics;
 pub mod math;
 pub mod noise;
 pub mod params;
-pub mod protocol;
 pub mod scenario;
 pub mod sensing;
 pub mod serial;
-pub mod spawn;
 pub mod stability;
-pub mod wire;
 
 pub use kinematics::{Point, Pose, WheelSpeeds};
 pub use params::VehicleParams;

@@ -1,8 +1,8 @@
 //! What the world answers on `swarm/{run}/world/state` and publishes on
 //! `swarm/{run}/world/pose/{id}`.
 
-use crate::faults::{Fate, Link};
-use crate::protocol::FaultEntry;
+use crate::FaultEntry;
+use scentswarm_model::faults::{Fate, Link};
 use serde::{Deserialize, Serialize};
 
 /// Swarm-wide figures.
@@ -108,7 +108,8 @@ impl FaultCounters {
                     Link::Sense => self.sense_dropped += 1,
                     Link::Cmd => self.cmd_dropped += 1,
                 }
-                self.corrupted += u64::from(reason == crate::faults::DropReason::Corrupt);
+                self.corrupted +=
+                    u64::from(reason == scentswarm_model::faults::DropReason::Corrupt);
             }
             Fate::Deliver { delay, copies } => {
                 self.delayed += u64::from(delay > 0);

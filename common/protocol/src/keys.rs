@@ -4,7 +4,7 @@
 //! `{run}` names a run so that several can share a router; it is a [`RunName`],
 //! validated so it cannot smuggle `/`, wildcards or other key-expression syntax.
 
-use crate::scenario::VehicleId;
+use scentswarm_model::scenario::VehicleId;
 use std::fmt;
 use std::str::FromStr;
 use thiserror::Error;
@@ -70,19 +70,19 @@ pub fn cmd_all(run: &RunName) -> String {
 }
 
 /// `swarm/{run}/world/state`: queryable on the world; JSON
-/// [`crate::protocol::WorldState`] (t, tick, poses, metrics so far, faults,
+/// [`crate::WorldState`] (t, tick, poses, metrics so far, faults,
 /// per-link counters), on query.
 pub fn world_state(run: &RunName) -> String {
     format!("{ROOT}/{run}/world/state")
 }
 
-/// `swarm/{run}/world/frame`: JSON [`crate::protocol::Frame`], the whole swarm in
+/// `swarm/{run}/world/frame`: JSON [`crate::Frame`], the whole swarm in
 /// one message, world → anyone, every sample while someone subscribes.
 pub fn world_frame(run: &RunName) -> String {
     format!("{ROOT}/{run}/world/frame")
 }
 
-/// `swarm/{run}/world/pose/{id}`: JSON [`crate::protocol::PoseReport`], world →
+/// `swarm/{run}/world/pose/{id}`: JSON [`crate::PoseReport`], world →
 /// anyone, every sample while someone subscribes.
 pub fn world_pose(run: &RunName, id: VehicleId) -> String {
     format!("{ROOT}/{run}/world/pose/{id}")
@@ -105,7 +105,7 @@ pub fn world_spawn_all(run: &RunName) -> String {
 }
 
 /// `swarm/{run}/agent/{id}/state`: queryable on agent `id`; JSON
-/// [`crate::protocol::AgentState`] (controller, last Sense, last Cmd, EKF estimate
+/// [`crate::AgentState`] (controller, last Sense, last Cmd, EKF estimate
 /// and covariance, counters), on query.
 pub fn agent_state(run: &RunName, id: VehicleId) -> String {
     format!("{ROOT}/{run}/agent/{id}/state")
@@ -127,8 +127,8 @@ pub fn alive_all(run: &RunName) -> String {
 }
 
 /// `swarm/{run}/ctl/faults`: anyone → world; a put of JSON
-/// [`crate::protocol::FaultProfile`] sets the fault list, a get reads it as
-/// [`crate::protocol::FaultList`].
+/// [`crate::FaultProfile`] sets the fault list, a get reads it as
+/// [`crate::FaultList`].
 pub fn ctl_faults(run: &RunName) -> String {
     format!("{ROOT}/{run}/ctl/faults")
 }

@@ -2,11 +2,11 @@
 //! (published only while someone subscribes): what a live view draws, so a
 //! viewer of 500 vehicles gets one message a sample instead of 500.
 
-use crate::controller::ControllerKind;
-use crate::kinematics::Point;
-use crate::params::VehicleParams;
-use crate::scenario::Scenario;
-use crate::sensing::Measurement;
+use scentswarm_model::controller::ControllerKind;
+use scentswarm_model::kinematics::Point;
+use scentswarm_model::params::VehicleParams;
+use scentswarm_model::scenario::Scenario;
+use scentswarm_model::sensing::Measurement;
 use serde::{Deserialize, Serialize};
 
 /// What stays the same for a whole run, as a viewer needs it to draw one:

@@ -5,10 +5,10 @@
 //! again; anything else is counted and dropped. The agent process and the
 //! simulation's in-process agents both answer through this one type.
 
-use crate::protocol::{AgentCounters, Freshness, TickGate};
-use crate::scenario::VehicleId;
 use crate::wire::{self, Cmd, Sense, WIRE_VERSION};
-use crate::{Measurement, NeighbourContact, WheelSpeeds, angle};
+use crate::{AgentCounters, Freshness, TickGate};
+use scentswarm_model::scenario::VehicleId;
+use scentswarm_model::{Measurement, NeighbourContact, WheelSpeeds, angle};
 
 /// What a Sense that arrived asks of the agent.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,7 +1,7 @@
 //! The fault list of a running world: what a get on `swarm/{run}/ctl/faults`
 //! answers ([`FaultList`]) and what a put there carries ([`FaultProfile`]).
 
-use crate::faults::{FaultFields, FaultSpec};
+use scentswarm_model::faults::{FaultFields, FaultSpec};
 use serde::{Deserialize, Serialize};
 
 /// One fault of the list, as the world reports it.
@@ -46,7 +46,7 @@ pub enum ProfileError {
         /// Its index.
         index: usize,
         /// What is wrong.
-        source: crate::faults::FaultError,
+        source: scentswarm_model::faults::FaultError,
     },
 }
 
@@ -93,7 +93,7 @@ impl FaultList {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::faults::{Effect, Target};
+    use scentswarm_model::faults::{Effect, Target};
 
     #[test]
     fn puts_are_checked_and_lists_read_back() {

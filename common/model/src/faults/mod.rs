@@ -22,7 +22,7 @@
 //! - a delayed message arrives `samples` (+ up to `jitter_samples`) samples late;
 //!   an agent takes a Sense only if it is newer than the last it took, and the
 //!   world takes a command (even a late one) only if it is newer than the last
-//!   it applied ([`crate::protocol::TickGate`]);
+//!   it applied (the protocol's `TickGate`);
 //! - a duplicated message arrives twice; the second copy is rejected as already
 //!   seen.
 

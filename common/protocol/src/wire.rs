@@ -39,7 +39,7 @@ pub struct Sense {
 
 impl Sense {
     /// The Sense of vehicle `id` at sample `tick` (time `t`) carrying `m`.
-    pub fn of(id: u32, tick: u64, t: f64, m: &crate::Measurement) -> Self {
+    pub fn of(id: u32, tick: u64, t: f64, m: &scentswarm_model::Measurement) -> Self {
         Self {
             version: WIRE_VERSION,
             id,
@@ -287,8 +287,8 @@ mod tests {
     /// The vectors of PROTOCOL.md, shared with the Python agent's tests.
     mod vectors {
         use super::*;
-        use crate::protocol::measurement_of;
-        use crate::scenario::VehicleId;
+        use crate::measurement_of;
+        use scentswarm_model::scenario::VehicleId;
         use serde_json::Value;
 
         fn kind(e: &DecodeError) -> &'static str {

@@ -1,11 +1,13 @@
 //! The spawn record: everything an agent needs to run its vehicle's controller,
 //! served by the world at `swarm/{run}/world/spawn/{id}` as JSON.
 
-use crate::controller::{AndMethod, ControlLaw, ControllerKind, KalmanConfig, VehicleController};
-use crate::kinematics::Pose;
-use crate::params::VehicleParams;
-use crate::scenario::{Scenario, VehicleId};
 use crate::wire::WIRE_VERSION;
+use scentswarm_model::controller::{
+    AndMethod, ControlLaw, ControllerKind, KalmanConfig, VehicleController,
+};
+use scentswarm_model::kinematics::Pose;
+use scentswarm_model::params::VehicleParams;
+use scentswarm_model::scenario::{Scenario, VehicleId};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -115,7 +117,7 @@ impl SpawnRecord {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenario::builtin;
+    use scentswarm_model::scenario::builtin;
 
     #[test]
     fn json_round_trips_bit_for_bit() {
@@ -173,12 +175,12 @@ mod tests {
                 .filter_map(|v| v.as_str().map(str::to_string))
                 .collect()
         };
-        let mut kinds: Vec<String> = crate::controller::ControllerKind::BUILT_IN
+        let mut kinds: Vec<String> = scentswarm_model::controller::ControllerKind::BUILT_IN
             .iter()
             .map(|k| k.name().to_string())
             .collect();
         kinds.push(
-            crate::controller::ControllerKind::External
+            scentswarm_model::controller::ControllerKind::External
                 .name()
                 .to_string(),
         );

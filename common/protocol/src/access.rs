@@ -15,7 +15,7 @@
 //! at the receiver's.
 
 use crate::keys::{self, RunName};
-use crate::scenario::VehicleId;
+use scentswarm_model::scenario::VehicleId;
 use serde::Serialize;
 
 /// One party of a secure run, authenticated by its user name.
