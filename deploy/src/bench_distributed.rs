@@ -16,6 +16,7 @@ use scentswarm_net::router::{self, Network};
 use scentswarm_net::runtime::LEAN_ZENOH_RUNTIME;
 use scentswarm_protocol::keys::{self, RunName};
 use scentswarm_protocol::wire;
+use scentswarm_records::{RunDir, rundir};
 use scentswarm_world::node::state::percentile;
 use std::path::PathBuf;
 use std::process::Child;
@@ -433,7 +434,7 @@ fn protocol_run(
     .iter()
     .map(|s| s.to_string())
     .collect();
-    let log = dir.path().join("world.log");
+    let log = dir.path().join(rundir::WORLD_LOG);
     let mut w = procs::spawn(&world, &args, &[], Some(&log))?;
     std::thread::sleep(Duration::from_millis(300));
     let stop = Arc::new(AtomicBool::new(false));
@@ -487,15 +488,13 @@ fn protocol_run(
             tail.lines().rev().take(10).collect::<Vec<_>>().join("\n")
         );
     }
-    let timing: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(out.join("timing.json"))
-            .context("the world wrote no timing.json")?,
-    )?;
-    let f = |k: &str| timing[k].as_f64().unwrap_or(f64::NAN);
+    let timing = RunDir::new(&out)
+        .read_timing()
+        .context("the world wrote no timing.json")?;
     let figures = Figures {
-        p50_ms: f("p50_ms"),
-        p99_ms: f("p99_ms"),
-        ticks_per_s: f("ticks_per_s"),
+        p50_ms: timing.p50_ms,
+        p99_ms: timing.p99_ms,
+        ticks_per_s: timing.ticks_per_s,
         memory,
         cpu_us_per_tick: (f64::NAN, f64::NAN),
     };

@@ -11,9 +11,10 @@ use crate::ui::progress_bar;
 use anyhow::Context;
 use scentswarm_model::controller::ControllerKind;
 use scentswarm_model::scenario::{Overrides, Scenario, builtin};
+use scentswarm_records::RunDir;
+use scentswarm_records::RunRecorder;
+use scentswarm_records::mcap::{Compression, DEFAULT_COMPRESSION, export};
 use scentswarm_world::Simulation;
-use scentswarm_world::mcap::{Compression, DEFAULT_COMPRESSION, MCAP_FILE, export};
-use scentswarm_world::record::RunRecorder;
 use std::path::Path;
 use std::time::Instant;
 
@@ -57,7 +58,7 @@ pub fn run(n: u32, samples: u64, rounds: usize, controller: ControllerKind) -> a
     for _ in 0..rounds {
         for (k, (_, c)) in VARIANTS.iter().enumerate() {
             times[k].push(record(&s, &dir, *c)?);
-            sizes[k] = std::fs::metadata(dir.join(MCAP_FILE)).map_or(0, |m| m.len());
+            sizes[k] = std::fs::metadata(RunDir::new(&dir).mcap()).map_or(0, |m| m.len());
             bar.inc(1);
         }
     }

@@ -1,8 +1,8 @@
 //! `scentswarm check RUNDIR`: judges a run directory's history (see
-//! [`scentswarm_world::check`]) and exits non-zero with one line per violation.
+//! [`scentswarm_records::check`]) and exits non-zero with one line per violation.
 
 use clap::Args;
-use scentswarm_world::check::{self, Verdict};
+use scentswarm_records::check::{self, Verdict};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 

@@ -10,7 +10,8 @@ use scentswarm_model::VehicleParams;
 use scentswarm_model::controller::fuzzy_c;
 use scentswarm_model::controller::fuzzy_export::{to_fis, to_fll};
 use scentswarm_model::controller::{AndMethod, ExactController, FuzzyController};
-use scentswarm_world::mcap::{Compression, MCAP_FILE, export as export_mcap};
+use scentswarm_records::RunDir;
+use scentswarm_records::mcap::{Compression, export as export_mcap};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -89,7 +90,7 @@ fn mcap(a: &ExportArgs) -> anyhow::Result<ExitCode> {
             "--format mcap exports a run directory: scentswarm export --format mcap RUNDIR [--out FILE]"
         );
     };
-    let out = a.out.clone().unwrap_or_else(|| dir.join(MCAP_FILE));
+    let out = a.out.clone().unwrap_or_else(|| RunDir::new(dir).mcap());
     let started = std::time::Instant::now();
     let samples = export_mcap(dir, &out, a.compression.into())?;
     let bytes = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);

@@ -2,10 +2,11 @@
 //! one's log (the reason it gave, if it gave one), and refuses to call such a
 //! run a success: a swarm missing vehicles is not the swarm the user asked for.
 
+use anyhow::bail;
 use scentswarm_model::scenario::VehicleId;
 use scentswarm_protocol::{Phase, WorldState};
+use scentswarm_records::{Event, events, rundir};
 use std::collections::BTreeSet;
-use std::io::BufRead;
 use std::path::Path;
 
 /// Most ids listed in one sentence; the rest are counted.
@@ -13,26 +14,19 @@ const LISTED: usize = 20;
 
 /// The ids in `ids` that have no `agent_joined` line in `events.jsonl`.
 pub fn never_joined(events: &Path, ids: &[VehicleId]) -> anyhow::Result<Vec<VehicleId>> {
-    let file = std::fs::File::open(events)
-        .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", events.display()))?;
+    if !events.is_file() {
+        bail!("cannot read {}: no such file", events.display());
+    }
     let mut joined = BTreeSet::new();
-    for line in std::io::BufReader::new(file).lines() {
-        let line = line?;
-        // Most lines are other events: only those naming the event are parsed.
-        if !line.contains("\"agent_joined\"") {
-            continue;
-        }
-        if let Ok(v) = serde_json::from_str::<serde_json::Value>(&line)
-            && v["event"] == "agent_joined"
-            && let Some(id) = v["id"].as_u64()
-        {
+    events::for_each(events, u64::MAX, |_, e| {
+        if let Event::AgentJoined { id, .. } = e {
             joined.insert(id);
         }
-    }
+    })?;
     Ok(ids
         .iter()
         .copied()
-        .filter(|id| !joined.contains(&u64::from(id.0)))
+        .filter(|id| !joined.contains(id))
         .collect())
 }
 
@@ -65,7 +59,7 @@ pub fn explain(logs: &Path, ids: &[VehicleId]) -> String {
         list(ids)
     );
     for id in ids.iter().take(LISTED) {
-        let log = logs.join(format!("agent-{}.log", id.0));
+        let log = logs.join(rundir::agent_log_name(id.0));
         text.push_str(&format!("\n  agent {}: {}", id.0, last_word(&log)));
     }
     text
@@ -111,7 +105,7 @@ mod tests {
         let events = dir.path().join("events.jsonl");
         std::fs::write(
             &events,
-            "{\"t\":0.0,\"event\":\"agent_joined\",\"id\":0}\n{\"t\":0.0,\"event\":\"message_dropped\",\"id\":1}\n{\"t\":2.0,\"event\":\"agent_joined\",\"id\":2}\n",
+            "{\"t\":0.0,\"event\":\"agent_joined\",\"id\":0}\n{\"t\":0.0,\"event\":\"message_dropped\",\"id\":1,\"link\":\"sense\",\"reason\":\"loss\",\"fault\":0}\n{\"t\":2.0,\"event\":\"agent_joined\",\"id\":2}\n",
         )
         .expect("write");
         let ids: Vec<VehicleId> = (0..4).map(VehicleId).collect();

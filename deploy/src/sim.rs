@@ -3,8 +3,8 @@
 use crate::ui::{progress_bar, summary_text};
 use anyhow::Context;
 use clap::Args;
+use scentswarm_records::RunRecorder;
 use scentswarm_world::Simulation;
-use scentswarm_world::record::RunRecorder;
 use scentswarm_world::scenario_args::{self, ScenarioArgs};
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -1,8 +1,8 @@
 //! What the commands show a person: progress bars and a run's summary.
 
 use indicatif::{ProgressBar, ProgressState, ProgressStyle};
-use scentswarm_world::RunMetrics;
-use scentswarm_world::metrics::Summary;
+use scentswarm_records::RunMetrics;
+use scentswarm_records::metrics::Summary;
 
 /// A progress bar over the samples of a run (hidden when stderr is not a terminal).
 pub fn progress_bar(total: u64, what: &str) -> ProgressBar {

@@ -21,7 +21,7 @@ use scentswarm_net::session::{self, ClientOptions};
 use scentswarm_protocol::WorldState;
 use scentswarm_protocol::access::Identity;
 use scentswarm_protocol::keys::{self, RunName};
-use scentswarm_world::RunMetrics;
+use scentswarm_records::RunDir;
 use scentswarm_world::scenario_args::{self, ScenarioArgs};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ExitCode, ExitStatus};
@@ -391,17 +391,18 @@ fn prepare(a: &UpArgs) -> anyhow::Result<Plan> {
             PathBuf::from("runs").join(format!("{}-{secs}", a.run))
         }
     };
-    let logs = out.join("logs");
+    let run_dir = RunDir::new(&out);
+    let logs = run_dir.logs();
     std::fs::create_dir_all(&logs)
         .with_context(|| format!("cannot create the run directory {}", out.display()))?;
-    let scenario_file = out.join("scenario.toml");
+    let scenario_file = run_dir.scenario();
     std::fs::write(&scenario_file, to_toml(&scenario))
         .with_context(|| format!("cannot write {}", scenario_file.display()))?;
     let endpoint = format!("tcp/127.0.0.1:{}", a.port);
     let secure = if a.secure {
         let ids: Vec<_> = scenario.vehicles.iter().map(|v| v.id).collect();
         Some(secure::write(
-            &out.join("secure"),
+            &run_dir.secure(),
             &a.run,
             &ids,
             std::slice::from_ref(&endpoint),
@@ -421,7 +422,7 @@ fn prepare(a: &UpArgs) -> anyhow::Result<Plan> {
     let avr = if chips.is_empty() {
         None
     } else {
-        let dir = out.join("avr");
+        let dir = run_dir.avr();
         eprintln!(
             "building the ATmega328P firmware and its simulator into {} ...",
             dir.display()
@@ -447,7 +448,7 @@ fn prepare(a: &UpArgs) -> anyhow::Result<Plan> {
 /// How to start the world again from its checkpoint (its log goes on in world.log).
 fn world_spawner(a: &UpArgs, plan: &Plan) -> anyhow::Result<WorldSpawner> {
     let (fresh, resumed) = (world_args(a, plan, false)?, world_args(a, plan, true)?);
-    let (bin, log) = (plan.world_bin.clone(), plan.logs.join("world.log"));
+    let (bin, log) = (plan.world_bin.clone(), RunDir::new(&plan.out).world_log());
     Ok(Box::new(move |resume| {
         let args = if resume { &resumed } else { &fresh };
         procs::spawn(&bin, args, &[], Some(&log))
@@ -467,8 +468,11 @@ fn agent_spawner(a: &UpArgs, plan: &Plan) -> anyhow::Result<supervise::Spawner> 
             (v.id, f.map(|f| f.client_config(Identity::Agent(v.id))))
         })
         .collect();
-    let (run_name, logs_dir, endpoint) =
-        (a.run.to_string(), plan.logs.clone(), plan.endpoint.clone());
+    let (run_name, run_dir, endpoint) = (
+        a.run.to_string(),
+        RunDir::new(&plan.out),
+        plan.endpoint.clone(),
+    );
     let agent_bin = plan.agent_bin.clone();
     let chips = plan.avr.clone();
     Ok(Box::new(move |id| {
@@ -488,7 +492,7 @@ fn agent_spawner(a: &UpArgs, plan: &Plan) -> anyhow::Result<supervise::Spawner> 
         {
             args.extend(["--avr".into(), arg(&fw.elf)?]);
         }
-        let log = logs_dir.join(format!("agent-{id}.log"));
+        let log = run_dir.agent_log(id.0);
         procs::spawn(&agent_bin, &args, &[("ZENOH_RUNTIME", &zr)], Some(&log))
     }))
 }
@@ -571,7 +575,7 @@ async fn watch(
         steps,
         &plan.scenario,
     );
-    let supervisor_log = plan.logs.join("supervisor.log");
+    let supervisor_log = RunDir::new(&plan.out).supervisor_log();
     let observer = session::open_client(&client_of(plan, Identity::Observer)).await;
     // The nemesis changes faults as the operator does.
     let operator = if nemesis.needs_faults() {
@@ -643,9 +647,8 @@ async fn watch(
 /// The summary and the exit code, from the world's records and exit status.
 fn conclude(plan: &Plan, ended: &Ended, restarts: u32) -> anyhow::Result<ExitCode> {
     let (status, interrupted) = (ended.status, ended.interrupted);
-    let metrics: Option<RunMetrics> = std::fs::read_to_string(plan.out.join("metrics.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok());
+    let run_dir = RunDir::new(&plan.out);
+    let metrics = run_dir.read_metrics().ok();
     if let Some(m) = &metrics {
         print!("{}", summary_text(m));
     }
@@ -663,7 +666,7 @@ fn conclude(plan: &Plan, ended: &Ended, restarts: u32) -> anyhow::Result<ExitCod
             .map_or(String::new(), |w| format!("; not resumed: {w}"));
         bail!(
             "the world failed ({status}){why}:\n{}",
-            tail(&plan.logs.join("world.log"), 10)
+            tail(&run_dir.world_log(), 10)
         );
     }
     if restarts > 0 {
@@ -672,13 +675,13 @@ fn conclude(plan: &Plan, ended: &Ended, restarts: u32) -> anyhow::Result<ExitCod
         );
     }
     // Judge the run's records as `scentswarm check` does.
-    let verdict = scentswarm_world::check::check(&plan.out)?;
+    let verdict = scentswarm_records::check::check(&plan.out)?;
     for line in verdict.lines() {
         eprintln!("{line}");
     }
     println!("{}", crate::check::summary(&plan.out, &verdict));
     let ids: Vec<VehicleId> = plan.scenario.vehicles.iter().map(|v| v.id).collect();
-    let missing = crate::joined::never_joined(&plan.out.join("events.jsonl"), &ids)?;
+    let missing = crate::joined::never_joined(&run_dir.events(), &ids)?;
     if !missing.is_empty() {
         bail!(
             "{}
@@ -726,7 +729,7 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
             }
             None => None,
         };
-        let world_log = plan.logs.join("world.log");
+        let world_log = RunDir::new(&plan.out).world_log();
         let mut world = procs::spawn(
             &plan.world_bin,
             &world_args(a, &plan, false)?,

@@ -11,7 +11,8 @@
 use crate::supervise::RestartPolicy;
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
-use scentswarm_world::node::checkpoint::{CHECKPOINT_FILE, Checkpoint};
+use scentswarm_records::RunDir;
+use scentswarm_world::node::checkpoint::Checkpoint;
 use std::path::PathBuf;
 use std::process::{Child, ExitStatus};
 use std::time::{Duration, Instant};
@@ -107,7 +108,7 @@ impl SupervisedWorld {
 
     /// The checkpoint's next sample, if it can be read.
     fn checkpoint_tick(&self) -> Option<u64> {
-        if !self.dir.join(CHECKPOINT_FILE).is_file() {
+        if !RunDir::new(&self.dir).checkpoint().is_file() {
             return None;
         }
         Checkpoint::read(&self.dir)

@@ -12,7 +12,6 @@
 //! The world knows nothing of controllers or the network: commands reach it
 //! through [`crate::stepper`]'s boundaries.
 
-use crate::events::Event;
 use crate::failsafe::{Arrival, Failsafe, Lanes, Miss};
 use crate::grid::SpatialGrid;
 use crate::metrics::MetricsAccumulator;
@@ -22,15 +21,12 @@ use scentswarm_model::noise::NoiseStream;
 use scentswarm_model::scenario::{Scenario, VehicleId};
 use scentswarm_model::sensing::contact_with;
 use scentswarm_model::{Measurement, Point, Pose, VehicleParams, WheelSpeeds};
-use scentswarm_protocol::{Frame, FrameVehicle, VehicleStatus};
+use scentswarm_records::sample::NO_NEIGHBOUR;
+use scentswarm_records::{Event, LinkLoss, SampleRef};
 use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
 
-/// The neighbour index of a vehicle that sensed none.
-const NO_NEIGHBOUR: u32 = u32::MAX;
-
-/// Interval at which body discs are checked along the arcs, seconds (spec §4).
-pub const CONTACT_CHECK_INTERVAL_S: f64 = 0.05;
+use scentswarm_model::params::CONTACT_CHECK_INTERVAL_S;
 
 /// Ground truth and sensing for every vehicle of a run (serialisable whole, for
 /// the world's checkpoints; the grid and the close pairs are rebuilt each sample).
@@ -295,15 +291,6 @@ impl Applying<'_> {
     }
 }
 
-/// Whether this sample's Sense or Cmd of a vehicle was lost on the link.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-pub struct LinkLoss {
-    /// The Sense did not reach the vehicle.
-    pub sample: bool,
-    /// No Cmd came back in time.
-    pub command: bool,
-}
-
 impl World {
     /// The world at t = 0 for a scenario.
     pub fn new(s: &Scenario) -> Self {
@@ -396,33 +383,18 @@ impl World {
         &self.lost
     }
 
-    /// This sample as a frame (what `world/frame` publishes and run.mcap
-    /// records), with each vehicle's link status from `status(index)`.
-    pub fn frame(&self, status: impl Fn(usize) -> VehicleStatus) -> Frame {
-        let vehicles = (0..self.ids.len())
-            .map(|i| {
-                let (pose, p, u, lost) =
-                    (self.poses[i], self.points[i], self.held[i], self.lost[i]);
-                FrameVehicle {
-                    id: self.ids[i].0,
-                    x_c: pose.x_c,
-                    y_c: pose.y_c,
-                    theta: pose.theta,
-                    x_p: p.x,
-                    y_p: p.y,
-                    u: [u.left, u.right],
-                    neighbour: self.neighbour(i).map(|j| self.ids[j].0),
-                    sense: self.measurements[i],
-                    status: status(i),
-                    sense_lost: lost.sample,
-                    cmd_lost: lost.command,
-                }
-            })
-            .collect();
-        Frame {
+    /// This sample, borrowed column by column: what the records are written from.
+    pub fn sample(&self) -> SampleRef<'_> {
+        SampleRef {
             tick: self.tick(),
             t: self.time_s(),
-            vehicles,
+            ids: &self.ids,
+            poses: &self.poses,
+            points: &self.points,
+            held: &self.held,
+            measurements: &self.measurements,
+            neighbours: &self.neighbours,
+            losses: &self.lost,
         }
     }
 

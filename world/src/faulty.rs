@@ -9,7 +9,6 @@
 //! of their own, so the fault streams stay aligned) and the receiver's strict
 //! decoder rejects them by their checksum.
 
-use crate::events::Event;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use scentswarm_model::faults::{
@@ -17,6 +16,7 @@ use scentswarm_model::faults::{
 };
 use scentswarm_model::scenario::VehicleId;
 use scentswarm_protocol::{FaultCounters, FaultEntry, Freshness, TickGate};
+use scentswarm_records::Event;
 use serde::{Deserialize, Serialize};
 
 /// A message in flight: (sample it arrives at, sample it belongs to, payload).

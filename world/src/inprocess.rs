@@ -8,7 +8,6 @@
 //! [`CommandIntake`] the world process uses.
 
 use crate::engine::World;
-use crate::events::Event;
 use crate::failsafe::Arrival;
 use crate::faulty::FaultyLinks;
 use crate::intake::CommandIntake;
@@ -19,6 +18,7 @@ use scentswarm_model::scenario::{Scenario, VehicleId};
 use scentswarm_protocol::keys::RunName;
 use scentswarm_protocol::wire::{self, Sense};
 use scentswarm_protocol::{FaultCounters, Received, Responder};
+use scentswarm_records::Event;
 
 /// The control law a scenario's vehicles share.
 pub fn control_law(s: &Scenario) -> ControlLaw {

@@ -8,28 +8,19 @@
 //! [`stepper::Boundary`]: in process ([`inprocess`], used by [`sim::Simulation`])
 //! or over Zenoh ([`node`], the world process).
 
-pub mod channels;
-pub mod check;
 pub mod engine;
-pub mod error;
-pub mod events;
 pub mod failsafe;
 pub mod faulty;
 pub mod grid;
 pub mod inprocess;
 pub mod intake;
-pub mod mcap;
 pub mod metrics;
 pub mod node;
 pub mod parallel;
-pub mod plot;
 pub mod record;
-pub mod records;
 pub mod scenario_args;
 pub mod sim;
 pub mod stepper;
 
 pub use engine::World;
-pub use events::Event;
-pub use metrics::{RunMetrics, Summary};
 pub use sim::Simulation;

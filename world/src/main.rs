@@ -5,7 +5,8 @@ use clap::{Parser, ValueEnum};
 use scentswarm_net::router::{self, Network};
 use scentswarm_net::session::{ClientOptions, DEFAULT_ENDPOINT};
 use scentswarm_protocol::keys::RunName;
-use scentswarm_world::node::checkpoint::{CHECKPOINT_FILE, Checkpoint};
+use scentswarm_records::RunDir;
+use scentswarm_world::node::checkpoint::Checkpoint;
 use scentswarm_world::node::{self, Clock, Outcome, WorldOptions};
 use scentswarm_world::scenario_args::{self, ScenarioArgs};
 use std::net::SocketAddr;
@@ -73,7 +74,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
         Some(dir) => {
             let c = Checkpoint::read(dir)?;
             let scenario = scentswarm_model::scenario::file::parse(
-                &dir.join(CHECKPOINT_FILE).display().to_string(),
+                &RunDir::new(dir).checkpoint().display().to_string(),
                 &c.scenario_toml,
                 "resumed",
             )?;

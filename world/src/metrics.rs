@@ -1,46 +1,14 @@
 //! Run metrics (spec §4): convergence, separation and collisions, smoothness,
-//! overshoot and link losses, accumulated sample by sample.
+//! overshoot and link losses, accumulated sample by sample into the
+//! [`RunMetrics`] that metrics.json holds.
 
 use scentswarm_model::{Point, Pose, WheelSpeeds};
-pub use scentswarm_protocol::Summary;
+use scentswarm_protocol::Summary;
+use scentswarm_records::metrics::{
+    ARRIVAL_RADIUS_M, RunMetrics, SUCCESS_DISTANCE_RATIO, VehicleMetrics,
+};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
-
-/// Distance from the goal that counts as arrived, metres.
-pub const ARRIVAL_RADIUS_M: f64 = 2.0;
-/// Success needs the mean final distance to be at most this share of the mean initial one.
-pub const SUCCESS_DISTANCE_RATIO: f64 = 0.25;
-
-/// Per-vehicle figures.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct VehicleMetrics {
-    /// Distance of P to the goal at t = 0, m.
-    pub initial_distance_m: f64,
-    /// Distance of P to the goal at the end, m.
-    pub final_distance_m: f64,
-    /// First sample time with P within 2 m of the goal, s.
-    pub time_to_2m_s: Option<f64>,
-    /// Length of P's path (chords between samples), m.
-    pub path_length_m: f64,
-    /// Total |Δθ| over the run, rad.
-    pub total_turn_rad: f64,
-    /// Mean over samples of ½(|Δu1| + |Δu2|), m/s.
-    pub mean_abs_du_m_s: f64,
-    /// Mean ½(|Δu1| + |Δu2|) over the samples before first arrival (the whole run if none), m/s.
-    pub approach_mean_abs_du_m_s: f64,
-    /// |Δθ| per metre of P's path before first arrival (the whole run if none), rad/m.
-    pub approach_turn_per_metre_rad_m: f64,
-    /// max over t of (P(t) − g)·d̂₀, d̂₀ the unit vector from P(0) to the goal, m.
-    pub overshoot_m: f64,
-    /// RMS distance to the goal from first arrival on, m.
-    pub rms_after_arrival_m: Option<f64>,
-    /// Samples lost on the way to the vehicle.
-    pub lost_samples: u64,
-    /// Commands lost on the way to the world.
-    pub lost_commands: u64,
-    /// Times the world stopped the vehicle for want of commands.
-    pub stale_stops: u64,
-}
 
 /// Smoothness sums over the samples before first arrival.
 #[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
@@ -82,15 +50,6 @@ pub struct MetricsAccumulator {
     collided_pairs: BTreeSet<(u32, u32)>,
     collision_events: u64,
     last_t: f64,
-}
-
-/// What metrics.json holds.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RunMetrics {
-    /// Swarm-wide figures.
-    pub summary: Summary,
-    /// Per-vehicle figures, in scenario order, with ids.
-    pub vehicles: Vec<(u32, VehicleMetrics)>,
 }
 
 /// An `Option<f64>` as a presence flag and a value, whether present or not: the
@@ -221,14 +180,6 @@ impl MetricsAccumulator {
     /// Pairs that have collided so far.
     pub fn collisions(&self) -> usize {
         self.collided_pairs.len()
-    }
-
-    /// Mean distance of P to the goal now, m.
-    pub fn mean_distance_m(&self) -> f64 {
-        if self.vehicles.is_empty() {
-            return 0.0;
-        }
-        self.vehicles.iter().map(|v| v.current).sum::<f64>() / self.vehicles.len() as f64
     }
 
     pub(crate) fn observe_separation(&mut self, d: f64) {

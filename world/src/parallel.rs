@@ -144,9 +144,9 @@ pub fn awake<T>(f: impl FnOnce() -> T) -> T {
 #[cfg(test)]
 mod tests {
     use crate::Simulation;
-    use crate::events::Event;
     use crate::record::Recorder;
     use scentswarm_model::scenario::builtin;
+    use scentswarm_records::Event;
     use std::io;
 
     /// Every pose, held command, measurement and event of a run, as bits.

@@ -4,12 +4,12 @@
 
 use crate::engine::World;
 use crate::inprocess::{Faulty, InProcess};
-use crate::metrics::RunMetrics;
 use crate::record::Recorder;
 use crate::stepper::Stepper;
 use scentswarm_model::controller::VehicleController;
 use scentswarm_model::scenario::Scenario;
 use scentswarm_protocol::FaultCounters;
+use scentswarm_records::RunMetrics;
 use std::io;
 
 #[derive(Debug)]

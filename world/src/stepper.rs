@@ -16,12 +16,12 @@
 //! holds by construction and stays tested.
 
 use crate::engine::World;
-use crate::events::Event;
 use crate::failsafe::Arrival;
-use crate::metrics::RunMetrics;
 use crate::record::Recorder;
 use scentswarm_model::Measurement;
 use scentswarm_model::scenario::Scenario;
+use scentswarm_records::Event;
+use scentswarm_records::RunMetrics;
 use serde::{Deserialize, Serialize};
 use std::io;
 

@@ -44,3 +44,8 @@ impl Default for VehicleParams {
         }
     }
 }
+
+/// Interval at which body discs are checked for contact along the exact
+/// arcs between samples, seconds (spec §4): the world's collision count and
+/// the checker's recomputation use the same steps.
+pub const CONTACT_CHECK_INTERVAL_S: f64 = 0.05;

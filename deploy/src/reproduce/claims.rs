@@ -6,7 +6,7 @@ use super::{Results, SCENARIOS, SWEEP_DURATION_S};
 use crate::report::{Row, Verdict, markdown};
 use crate::stats::{Estimate, estimate};
 use scentswarm_model::controller::ControllerKind;
-use scentswarm_world::metrics::Summary;
+use scentswarm_records::metrics::Summary;
 use serde::Serialize;
 use std::fmt::Write as _;
 

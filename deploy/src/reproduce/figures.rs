@@ -6,8 +6,8 @@ use anyhow::Context;
 use plotters::style::RGBColor;
 use scentswarm_model::controller::ControllerKind;
 use scentswarm_model::controller::fuzzy::{BEARING_TERMS, RANGE_TERMS, Triangle};
-use scentswarm_world::plot::{self, Chart, Mark, Series};
-use scentswarm_world::record::PathHistory;
+use scentswarm_records::PathHistory;
+use scentswarm_records::pictures::{self, Chart, Mark, Series};
 use std::path::Path;
 
 const C_EXACT: ControllerKind = ControllerKind::Exact;
@@ -204,7 +204,7 @@ pub(super) fn write_figures(
     ));
 
     for (file, _, chart) in &figs {
-        plot::write_chart(&out.join(file), chart)?;
+        pictures::write_chart(&out.join(file), chart)?;
     }
     Ok(figs.into_iter().map(|(f, c, _)| (f, c)).collect())
 }

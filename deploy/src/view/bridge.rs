@@ -1,6 +1,6 @@
 //! The live run over the Foxglove WebSocket protocol (`view --foxglove ADDR`,
 //! `up --foxglove ADDR`): Foxglove or Lichtblick connect to `ws://ADDR` and get
-//! the channels of run.mcap ([`scentswarm_world::channels`]) as the world's
+//! the channels of run.mcap ([`scentswarm_records::mcap::topics`]) as the world's
 //! frames arrive. Served by the Foxglove SDK's server (subprotocol
 //! `foxglove.sdk.v1`), on a context of its own.
 //!
@@ -13,8 +13,8 @@
 use anyhow::anyhow;
 use foxglove::{Context, WebSocketServer, WebSocketServerHandle};
 use scentswarm_protocol::{Frame, Scene, VehicleStatus};
-use scentswarm_world::channels::Channels;
-use scentswarm_world::events::Severity;
+use scentswarm_records::events::Severity;
+use scentswarm_records::mcap::topics::Channels;
 use std::net::SocketAddr;
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{SystemTime, UNIX_EPOCH};

@@ -7,8 +7,9 @@
 
 use super::frame::ViewFrame;
 use scentswarm_protocol::{Frame, Scene};
-use scentswarm_world::Event;
-use scentswarm_world::records::{Item, RunRecords};
+use scentswarm_records::Event;
+use scentswarm_records::replay::RunRecords;
+use scentswarm_records::timeline::Item;
 use serde::Serialize;
 use std::collections::HashMap;
 use std::path::Path;

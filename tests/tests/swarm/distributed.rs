@@ -7,8 +7,8 @@ use nix::sys::signal::Signal;
 use scentswarm_model::faults::FaultKind;
 use scentswarm_model::scenario::{Overrides, builtin};
 use scentswarm_protocol::wire::{self, Cmd, Sense, WIRE_VERSION};
+use scentswarm_records::TrajectoryCsv;
 use scentswarm_world::Simulation;
-use scentswarm_world::record::TrajectoryCsv;
 use std::time::Duration;
 
 fn world_args<'a>(run: &'a str, port: &'a str, out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
@@ -910,7 +910,7 @@ fn a_world_killed_with_sigkill_and_resumed_leaves_a_whole_trajectory() {
         "samples of run.mcap"
     );
     let again = dir.path().join("again.mcap");
-    scentswarm_world::mcap::export(&out, &again, scentswarm_world::mcap::DEFAULT_COMPRESSION)
+    scentswarm_records::mcap::export(&out, &again, scentswarm_records::mcap::DEFAULT_COMPRESSION)
         .expect("export");
     assert!(
         std::fs::read(&again).expect("export") == mcap,

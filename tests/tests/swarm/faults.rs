@@ -4,8 +4,10 @@
 
 use scentswarm_model::faults::{Direction, Effect, FaultSpec, Probability, Target, Window};
 use scentswarm_model::scenario::{Scenario, builtin, file};
-use scentswarm_world::record::{Recorder, TrajectoryCsv};
-use scentswarm_world::{Event, Simulation};
+use scentswarm_records::Event;
+use scentswarm_records::TrajectoryCsv;
+use scentswarm_world::Simulation;
+use scentswarm_world::record::Recorder;
 
 /// Records the events beside a trajectory in memory.
 struct Both {
@@ -15,7 +17,7 @@ struct Both {
 
 impl Recorder for Both {
     fn sample(&mut self, w: &scentswarm_world::World) -> std::io::Result<()> {
-        self.csv.sample(w)
+        self.csv.sample(&w.sample())
     }
     fn event(&mut self, e: &Event) -> std::io::Result<()> {
         self.events.push(e.clone());

@@ -8,10 +8,11 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 /// The library and binary sources of the workspace's crates, by crate.
-const CRATES: [&str; 6] = [
+const CRATES: [&str; 7] = [
     "common/model/src",
     "common/protocol/src",
     "common/net/src",
+    "world/records/src",
     "world/src",
     "agent/src",
     "deploy/src",

@@ -5,8 +5,10 @@ use scentswarm_deploy::reproduce::bias_scenario;
 use scentswarm_model::controller::ControllerKind;
 use scentswarm_model::noise::NoiseModel;
 use scentswarm_model::scenario::{Overrides, Scenario, builtin};
-use scentswarm_world::record::{NullRecorder, TrajectoryCsv};
-use scentswarm_world::{RunMetrics, Simulation};
+use scentswarm_records::RunMetrics;
+use scentswarm_records::TrajectoryCsv;
+use scentswarm_world::Simulation;
+use scentswarm_world::record::NullRecorder;
 
 fn run(s: &Scenario) -> RunMetrics {
     Simulation::new(s)

@@ -48,7 +48,7 @@ pub fn run_name(tag: &str) -> String {
 /// Judges a finished run directory as `scentswarm check` does: every sample
 /// once, exact transitions, every collision reported, counters, faults.
 pub fn assert_checked(dir: &Path) {
-    let v = scentswarm_world::check::check(dir).expect("the run's records read");
+    let v = scentswarm_records::check::check(dir).expect("the run's records read");
     assert!(
         v.passed(),
         "{} breaks check's rules:\n{}",
@@ -66,7 +66,7 @@ pub fn multi_trajectory(duration_s: f64) -> Vec<u8> {
         ..Default::default()
     })
     .expect("overrides");
-    let mut csv = scentswarm_world::record::TrajectoryCsv::new(Vec::new()).expect("header");
+    let mut csv = scentswarm_records::TrajectoryCsv::new(Vec::new()).expect("header");
     scentswarm_world::Simulation::new(&s)
         .run(&mut csv, &mut |_, _| {})
         .expect("in memory");

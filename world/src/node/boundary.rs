@@ -3,7 +3,6 @@
 //! the clock's end of the sample is handed to the stepper.
 
 use super::shared::{Shared, lock};
-use crate::events::Event;
 use crate::failsafe::Arrival;
 use crate::faulty::{FaultyLinks, Outgoing};
 use crate::stepper::Boundary;
@@ -11,6 +10,7 @@ use scentswarm_model::Measurement;
 use scentswarm_model::scenario::{Scenario, VehicleId};
 use scentswarm_protocol::keys::{self, RunName};
 use scentswarm_protocol::wire::{self, Sense};
+use scentswarm_records::Event;
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use zenoh::Wait;

@@ -17,11 +17,10 @@ use crate::faulty::FaultyLinks;
 use crate::intake::IntakeRecord;
 use crate::stepper::Stepper;
 use anyhow::{Context, bail};
+use scentswarm_records::RunDir;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// File name of the checkpoint in the run directory.
-pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 /// Format version; another version is refused.
 const CHECKPOINT_VERSION: u32 = 2;
 
@@ -67,8 +66,8 @@ impl<S: Serialize, N: Serialize, T: Serialize> Checkpoint<S, N, T> {
 
     /// Writes it into `dir` atomically (temporary file, then rename).
     pub fn write(&self, dir: &Path) -> anyhow::Result<()> {
-        let path = dir.join(CHECKPOINT_FILE);
-        let tmp: PathBuf = dir.join(format!("{CHECKPOINT_FILE}.tmp"));
+        let path = RunDir::new(dir).checkpoint();
+        let tmp: PathBuf = path.with_extension("bin.tmp");
         std::fs::write(&tmp, self.encode()?)
             .with_context(|| format!("cannot write {}", tmp.display()))?;
         std::fs::rename(&tmp, &path)
@@ -79,7 +78,7 @@ impl<S: Serialize, N: Serialize, T: Serialize> Checkpoint<S, N, T> {
 impl Checkpoint {
     /// Reads the checkpoint of run directory `dir`.
     pub fn read(dir: &Path) -> anyhow::Result<Self> {
-        let path = dir.join(CHECKPOINT_FILE);
+        let path = RunDir::new(dir).checkpoint();
         let bytes = std::fs::read(&path).with_context(|| {
             format!(
                 "cannot read {} (is {} the directory of a world run?)",

@@ -6,11 +6,11 @@
 
 use super::shared::{Shared, lock};
 use crate::engine::World;
-use crate::events::Event;
 use crate::record::Recorder;
 use scentswarm_model::scenario::Scenario;
 use scentswarm_protocol::keys::{self, RunName};
 use scentswarm_protocol::{Frame, PoseReport, VehicleStatus};
+use scentswarm_records::Event;
 use std::io;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -104,7 +104,7 @@ impl LivePublisher {
     fn frame(&self, w: &World) -> Frame {
         let faults = lock(&self.shared.faults);
         let intake = lock(&self.shared.intake);
-        w.frame(|i| {
+        w.sample().frame(|i| {
             if !intake.is_alive(i) {
                 VehicleStatus::Gone
             } else if faults.as_ref().is_some_and(|f| f.cuts_off(i, w.tick())) {

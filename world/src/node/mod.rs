@@ -17,8 +17,7 @@ mod shared;
 pub mod state;
 
 use crate::intake::CommandIntake;
-use crate::metrics::RunMetrics;
-use crate::record::{Both, RunRecorder};
+use crate::record::Both;
 use crate::stepper::Stepper;
 use anyhow::Context;
 use boundary::ZenohBoundary;
@@ -29,6 +28,8 @@ use live::LivePublisher;
 use scentswarm_model::scenario::Scenario;
 use scentswarm_protocol::Phase;
 use scentswarm_protocol::keys::RunName;
+use scentswarm_records::RunMetrics;
+use scentswarm_records::{RunDir, RunRecorder, rundir};
 use shared::{Shared, lock};
 use state::{RoundTrips, StateBoard};
 use std::future::Future;
@@ -243,12 +244,10 @@ impl Node {
         interrupted: bool,
     ) -> anyhow::Result<Outcome> {
         self.publish_state(&stepper, Phase::Finished)?;
-        let path = self.options.out.join("timing.json");
-        std::fs::write(
-            &path,
-            serde_json::to_string_pretty(&self.trips.timing())? + "\n",
-        )
-        .with_context(|| format!("cannot write {}", path.display()))?;
+        rundir::write_json(
+            &RunDir::new(&self.options.out).timing(),
+            &self.trips.timing(),
+        )?;
         let mut left = Vec::new();
         self.boundary
             .liveliness_events(stepper.world().time_s(), &mut left);

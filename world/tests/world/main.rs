@@ -1,5 +1,7 @@
 //! The world crate's one integration-test binary: the `world` binary's errors
-//! (`cli`) and run.mcap against the run's records (`mcap`).
+//! (`cli`), run.mcap against the run's records (`mcap`), and the checker on
+//! real and doctored runs (`check`).
 
+mod check;
 mod cli;
 mod mcap;

@@ -3,9 +3,10 @@
 //! leave nothing under the requested name.
 
 use foxglove::Decode;
+use scentswarm_records::RunRecorder;
+use scentswarm_records::mcap::{Compression, DEFAULT_COMPRESSION, export, part_path};
+use scentswarm_records::rundir::MCAP as MCAP_FILE;
 use scentswarm_world::Simulation;
-use scentswarm_world::mcap::{Compression, DEFAULT_COMPRESSION, MCAP_FILE, export, part_path};
-use scentswarm_world::record::RunRecorder;
 use std::path::Path;
 
 use foxglove::schemas::{FrameTransforms, Log, SceneUpdate};

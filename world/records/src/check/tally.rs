@@ -4,6 +4,7 @@
 use super::samples::Table;
 use super::{Found, Lined};
 use crate::events::Event;
+use crate::rundir::RunDir;
 use scentswarm_model::scenario::Scenario;
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
@@ -11,7 +12,7 @@ use std::path::Path;
 
 /// Every event of `dir`'s events.jsonl with its line; an unreadable line is a violation.
 pub(crate) fn read_events(dir: &Path, found: &mut Found) -> Vec<Lined> {
-    let path = dir.join("events.jsonl");
+    let path = RunDir::new(dir).events();
     let text = match std::fs::read_to_string(&path) {
         Ok(t) => t,
         Err(e) => {
@@ -110,7 +111,7 @@ pub(crate) fn judge_metrics(
     events: &[Lined],
     found: &mut Found,
 ) {
-    let path = dir.join("metrics.json");
+    let path = RunDir::new(dir).metrics();
     let json: Value = match std::fs::read_to_string(&path)
         .map_err(|e| e.to_string())
         .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))

@@ -1,5 +1,5 @@
 //! `run.mcap`: a run for Foxglove, Lichtblick, Rerun and the `mcap` tools, with
-//! the channels of [`crate::channels`] and the resolved scenario as the
+//! the channels of [`topics`] and the resolved scenario as the
 //! metadata record `scenario`.
 //!
 //! A run writes it as it goes ([`McapRecorder`], on a thread of its own so the
@@ -13,10 +13,13 @@
 //! Log times are the run's start time (the modification time of its
 //! scenario.toml, written when the run began) plus simulated time.
 
-use crate::channels::Channels;
-use crate::engine::World;
+pub mod topics;
+
 use crate::events::Event;
-use crate::records::{Item, RunStream, Timeline};
+use crate::replay::RunStream;
+use crate::rundir::{self, RunDir};
+use crate::sample::SampleRef;
+use crate::timeline::{Item, Timeline};
 use anyhow::{Context as _, anyhow, bail};
 use foxglove::{Context, McapCompression, McapWriteOptions, McapWriterHandle};
 use scentswarm_protocol::{Frame, Scene, VehicleStatus};
@@ -28,9 +31,7 @@ use std::sync::Arc;
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::thread::JoinHandle;
 use std::time::UNIX_EPOCH;
-
-/// File name of the recording in a run directory.
-pub const MCAP_FILE: &str = "run.mcap";
+use topics::Channels;
 
 /// Compression of the file's chunks: Zstandard at level 1, chosen by
 /// `scentswarm bench mcap` (on a 1 000-vehicle run it writes a file 30% smaller
@@ -60,7 +61,7 @@ impl Compression {
 
 /// The run's start, Unix ns: when its scenario.toml was written.
 pub fn start_ns(dir: &Path) -> anyhow::Result<u64> {
-    let path = dir.join("scenario.toml");
+    let path = RunDir::new(dir).scenario();
     let modified = std::fs::metadata(&path)
         .and_then(|m| m.modified())
         .with_context(|| format!("cannot read the time of {}", path.display()))?;
@@ -124,7 +125,7 @@ impl McapLog {
         writer
             .write_metadata(
                 "scenario",
-                meta(&[("scenario.toml", scenario_toml.to_string())]),
+                meta(&[(rundir::SCENARIO, scenario_toml.to_string())]),
             )
             .and_then(|()| {
                 writer.write_metadata(
@@ -274,7 +275,7 @@ impl McapRecorder {
         let (tx, rx) = channel();
         let d = dir.to_path_buf();
         let worker = std::thread::Builder::new()
-            .name("run.mcap".into())
+            .name(rundir::MCAP.into())
             .spawn(move || write(&d, start, &rx));
         let (tx, worker) = match worker {
             Ok(w) => (Some(tx), Some(w)),
@@ -299,13 +300,13 @@ impl McapRecorder {
         worker
             .join()
             .map_err(|_| anyhow!("the thread writing run.mcap failed"))??;
-        Ok(self.dir.join(MCAP_FILE))
+        Ok(RunDir::new(&self.dir).mcap())
     }
 
     /// Takes the world's sample (the statuses come from the events, as in a
     /// replay, by the timeline).
-    pub fn sample(&self, w: &World) {
-        self.send(Msg::Frame(w.frame(|_| VehicleStatus::Running)));
+    pub fn sample(&self, s: &SampleRef<'_>) {
+        self.send(Msg::Frame(s.frame(|_| VehicleStatus::Running)));
     }
 
     /// Takes the run's next event.
@@ -323,7 +324,8 @@ impl McapRecorder {
 
 /// The writer thread: the file from the records (on resume) and what arrives.
 fn write(dir: &Path, start: Start, rx: &Receiver<Msg>) -> anyhow::Result<()> {
-    let part = part_path(&dir.join(MCAP_FILE));
+    let path = RunDir::new(dir).mcap();
+    let part = part_path(&path);
     let start_ns = start_ns(dir)?;
     let (mut log, mut timeline) = match start {
         Start::Fresh {
@@ -359,7 +361,6 @@ fn write(dir: &Path, start: Start, rx: &Receiver<Msg>) -> anyhow::Result<()> {
     }
     timeline.finish(&mut |item| log.item(&item));
     log.close(&part)?;
-    let path = dir.join(MCAP_FILE);
     std::fs::rename(&part, &path)
         .with_context(|| format!("cannot move {} to {}", part.display(), path.display()))
 }

@@ -22,7 +22,8 @@ mod samples;
 mod tally;
 
 use crate::events::Event;
-use anyhow::{Context, bail};
+use crate::rundir::{self, RunDir};
+use anyhow::Context;
 use scentswarm_model::scenario::{Scenario, file};
 use std::fmt;
 use std::path::Path;
@@ -112,16 +113,9 @@ impl Found<'_> {
 /// Judges run directory `dir`. An error means the records cannot be read at
 /// all (no such directory, no scenario); everything else is a violation.
 pub fn check(dir: &Path) -> anyhow::Result<Verdict> {
-    if !dir.is_dir() {
-        bail!("{}: no such run directory", dir.display());
-    }
-    let scenario_path = dir.join("scenario.toml");
-    if !scenario_path.is_file() {
-        bail!(
-            "{} has no scenario.toml: it is not a run directory (sim, up and world write one)",
-            dir.display()
-        );
-    }
+    let run = RunDir::new(dir);
+    run.require(&[rundir::SCENARIO])?;
+    let scenario_path = run.scenario();
     let scenario: Scenario = file::load(&scenario_path)
         .with_context(|| format!("cannot read {}", scenario_path.display()))?;
     let mut violations = Vec::new();
@@ -172,6 +166,3 @@ fn found<'a>(kind: &'static str, out: &'a mut Vec<Violation>) -> Found<'a> {
 
 /// An event's line in events.jsonl (from 1) with the event.
 pub(crate) type Lined = (usize, Event);
-
-#[cfg(test)]
-mod tests;

@@ -388,7 +388,7 @@ impl Channels {
     pub fn event(&mut self, line: usize, e: &Event) {
         let ns = log_time_ns(self.start_ns, e.t());
         let (kind, severity, text) = e.describe();
-        self.log_line(ns, severity, text, kind, "events.jsonl", line);
+        self.log_line(ns, severity, text, kind, crate::rundir::EVENTS, line);
     }
 
     /// Logs a message of the bridge's own (no line of events.jsonl) on `/events`.

@@ -1,7 +1,13 @@
 //! trajectory.csv read row by row into one slot per vehicle per sample, with
-//! every missing, repeated, misplaced or malformed row a violation.
+//! every missing, repeated, misplaced or malformed row a violation. The
+//! checker reads the records on its own, by column position, on purpose: it
+//! shares no reading code with the writer it judges, only the format's
+//! header.
 
 use super::Found;
+use crate::rundir::RunDir;
+use crate::trajectory::{TRAJECTORY_COLUMNS, TRAJECTORY_HEADER};
+use anyhow::{Context, bail};
 use scentswarm_model::WheelSpeeds;
 use scentswarm_model::kinematics::Pose;
 use scentswarm_model::scenario::Scenario;
@@ -74,9 +80,9 @@ fn field(rec: &csv::StringRecord, i: usize, line: usize) -> Result<f64, String> 
 
 /// A row's tick, vehicle id and contents.
 fn parse(rec: &csv::StringRecord, line: usize, period: f64) -> Result<(u64, u32, Row), String> {
-    if rec.len() != 14 {
+    if rec.len() != TRAJECTORY_COLUMNS {
         return Err(format!(
-            "trajectory.csv line {line} has {} fields, not 14",
+            "trajectory.csv line {line} has {} fields, not {TRAJECTORY_COLUMNS}",
             rec.len()
         ));
     }
@@ -108,6 +114,24 @@ fn parse(rec: &csv::StringRecord, line: usize, period: f64) -> Result<(u64, u32,
     Ok((k as u64, id, row))
 }
 
+/// A reader of trajectory.csv at `path` past its header, which it checks;
+/// rows may have any number of fields (each is judged).
+fn open(path: &Path) -> anyhow::Result<csv::Reader<std::fs::File>> {
+    let file =
+        std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut reader = csv::ReaderBuilder::new().flexible(true).from_reader(file);
+    let header = reader
+        .headers()
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    if header.iter().collect::<Vec<_>>().join(",") != TRAJECTORY_HEADER {
+        bail!(
+            "{}: the header is not trajectory.csv's ({TRAJECTORY_HEADER})",
+            path.display()
+        );
+    }
+    Ok(reader)
+}
+
 /// Reads `dir`'s trajectory.csv. `finished` is the sample count that
 /// run_finished gives: the table then holds exactly that many samples.
 pub(crate) fn read(
@@ -116,8 +140,8 @@ pub(crate) fn read(
     finished: Option<u64>,
     found: &mut Found,
 ) -> anyhow::Result<Table> {
-    let path = dir.join("trajectory.csv");
-    let mut reader = crate::records::open_trajectory(&path, true, u64::MAX)?;
+    let path = RunDir::new(dir).trajectory();
+    let mut reader = open(&path)?;
     let mut table = Table {
         slots: Vec::new(),
         index: scenario

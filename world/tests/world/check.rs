@@ -1,12 +1,14 @@
-//! The checker on a real run (with a collision and faults) and on copies of it
-//! doctored one way each: every kind of violation must be found.
+//! The checker (`scentswarm_records::check`) on a real run (with a collision
+//! and faults) and on copies of it doctored one way each: every kind of
+//! violation must be found.
 
-use super::*;
-use crate::record::RunRecorder;
-use crate::sim::Simulation;
+use scentswarm_model::scenario::file;
+use scentswarm_records::RunRecorder;
+use scentswarm_records::check::{Verdict, check};
+use scentswarm_world::Simulation;
 use serde_json::Value;
 use std::fs;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Thirty fuzzy vehicles close on a ring under bursty loss with a long hold:
 /// seed 3 has three collisions; a partition starts and ends.

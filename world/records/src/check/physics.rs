@@ -3,9 +3,9 @@
 
 use super::samples::{Row, Table};
 use super::{Found, Lined};
-use crate::engine::CONTACT_CHECK_INTERVAL_S;
 use crate::events::Event;
 use scentswarm_model::kinematics::{Heading, Pose, transition_from};
+use scentswarm_model::params::CONTACT_CHECK_INTERVAL_S;
 use scentswarm_model::scenario::Scenario;
 use std::collections::HashSet;
 

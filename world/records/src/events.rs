@@ -207,3 +207,47 @@ impl Event {
         }
     }
 }
+
+/// Hands every event of events.jsonl at `path`, in its first `len` bytes
+/// (`u64::MAX`: all), to `each` with its line (from 1), holding one line at a
+/// time; returns the events read. No file is no events. A last line that is
+/// not an event (an interrupted run's, cut short) ends the log; any other is
+/// an error naming its line.
+pub fn for_each(
+    path: &std::path::Path,
+    len: u64,
+    mut each: impl FnMut(usize, Event),
+) -> anyhow::Result<usize> {
+    use anyhow::Context;
+    use std::io::{BufRead, Read};
+    let Ok(file) = std::fs::File::open(path) else {
+        return Ok(0);
+    };
+    let (mut read, mut line_no) = (0, 0);
+    let mut bad: Option<(usize, serde_json::Error)> = None;
+    for line in std::io::BufReader::new(file.take(len)).lines() {
+        let line = line.with_context(|| format!("cannot read {}", path.display()))?;
+        line_no += 1;
+        if line.trim().is_empty() {
+            continue;
+        }
+        if let Some((n, e)) = bad.take() {
+            anyhow::bail!("{} line {n}: not an event: {e}", path.display());
+        }
+        match serde_json::from_str(&line) {
+            Ok(e) => {
+                read += 1;
+                each(line_no, e);
+            }
+            Err(e) => bad = Some((line_no, e)),
+        }
+    }
+    Ok(read)
+}
+
+/// Every event of events.jsonl at `path` in its first `len` bytes, as [`for_each`] reads them.
+pub fn read(path: &std::path::Path, len: u64) -> anyhow::Result<Vec<Event>> {
+    let mut events = Vec::new();
+    for_each(path, len, |_, e| events.push(e))?;
+    Ok(events)
+}

@@ -1,0 +1,311 @@
+//! `trajectory.csv`: one [`TrajectoryRow`] per vehicle per sample, its one
+//! writer ([`TrajectoryCsv`]) and its one reader ([`TrajectoryReader`], by
+//! column name). Numbers are written in Rust's shortest round-trip form, so a
+//! row read back holds the very bits the world held.
+
+use crate::sample::SampleRef;
+use serde::{Deserialize, Serialize};
+use std::fs::File;
+use std::io::{self, Read, Write};
+use std::path::{Path, PathBuf};
+
+/// The header of trajectory.csv: [`TrajectoryRow`]'s fields, in order.
+pub const TRAJECTORY_HEADER: &str =
+    "t,id,x_c,y_c,theta,x_p,y_p,u1,u2,phi,range,alpha,sense_lost,cmd_lost";
+
+/// The number of columns of trajectory.csv.
+pub const TRAJECTORY_COLUMNS: usize = 14;
+
+/// One vehicle at one sample.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TrajectoryRow {
+    /// Sample time kT, s.
+    pub t: f64,
+    /// Vehicle id.
+    pub id: u32,
+    /// Centre C, m.
+    pub x_c: f64,
+    /// Centre C, m.
+    pub y_c: f64,
+    /// Heading, rad.
+    pub theta: f64,
+    /// Controlled point P, m.
+    pub x_p: f64,
+    /// Controlled point P, m.
+    pub y_p: f64,
+    /// Left wheel speed held over the coming interval, m/s.
+    pub u1: f64,
+    /// Right wheel speed held over the coming interval, m/s.
+    pub u2: f64,
+    /// Measured goal bearing, rad (with the noise).
+    pub phi: f64,
+    /// Measured range to the neighbour, m; empty when none was in range.
+    pub range: Option<f64>,
+    /// Measured bearing of the neighbour, rad; empty when none was in range.
+    pub alpha: Option<f64>,
+    /// This sample's Sense was lost (0 or 1).
+    #[serde(with = "flag")]
+    pub sense_lost: bool,
+    /// This sample's Cmd was lost (0 or 1).
+    #[serde(with = "flag")]
+    pub cmd_lost: bool,
+}
+
+/// A 0/1 column (any non-zero number reads as 1).
+mod flag {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &bool, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_u8(u8::from(*v))
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<bool, D::Error> {
+        Ok(f64::deserialize(d)? != 0.0)
+    }
+}
+
+impl TrajectoryRow {
+    /// Writes the row as one line of trajectory.csv.
+    pub fn write_to(&self, out: &mut impl Write) -> io::Result<()> {
+        let r = self;
+        write!(
+            out,
+            "{},{},{},{},{},{},{},{},{},{},",
+            r.t, r.id, r.x_c, r.y_c, r.theta, r.x_p, r.y_p, r.u1, r.u2, r.phi
+        )?;
+        match (r.range, r.alpha) {
+            (Some(range), Some(alpha)) => write!(out, "{range},{alpha},")?,
+            _ => write!(out, ",,")?,
+        }
+        writeln!(out, "{},{}", u8::from(r.sense_lost), u8::from(r.cmd_lost))
+    }
+}
+
+/// Writes trajectory.csv rows: one per vehicle per sample.
+#[derive(Debug)]
+pub struct TrajectoryCsv<W: Write> {
+    out: W,
+}
+
+impl<W: Write> TrajectoryCsv<W> {
+    /// Writes the header and returns the writer.
+    pub fn new(mut out: W) -> io::Result<Self> {
+        writeln!(out, "{TRAJECTORY_HEADER}")?;
+        Ok(Self { out })
+    }
+
+    /// Appends to a trajectory that already has its header.
+    pub fn continuing(out: W) -> Self {
+        Self { out }
+    }
+
+    /// Writes every vehicle's row of one sample.
+    pub fn sample(&mut self, s: &SampleRef<'_>) -> io::Result<()> {
+        for i in 0..s.len() {
+            s.row(i).write_to(&mut self.out)?;
+        }
+        Ok(())
+    }
+
+    /// Flushes what is buffered.
+    pub fn flush(&mut self) -> io::Result<()> {
+        self.out.flush()
+    }
+
+    /// Flushes and returns the underlying writer.
+    pub fn into_inner(mut self) -> io::Result<W> {
+        self.out.flush()?;
+        Ok(self.out)
+    }
+}
+
+/// Why trajectory.csv could not be read: the file, the row (its line, the
+/// header being row 1) where known, and what is wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}{}: {message}", path.display(), row.map_or(String::new(), |r| format!(" row {r}")))]
+pub struct TrajectoryError {
+    /// The file.
+    pub path: PathBuf,
+    /// The row, counting the header as row 1.
+    pub row: Option<u64>,
+    /// What is wrong.
+    pub message: String,
+}
+
+/// What the next line of trajectory.csv holds.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Line {
+    /// A whole row.
+    Row(TrajectoryRow),
+    /// A row with too few or too many fields (an interrupted run's last line
+    /// may be cut short): `fields` is how many it has.
+    Short {
+        /// The fields it has.
+        fields: usize,
+    },
+}
+
+/// Reads trajectory.csv row by row, by column name, in bounded memory.
+pub struct TrajectoryReader {
+    path: PathBuf,
+    reader: csv::Reader<io::Take<File>>,
+    headers: csv::StringRecord,
+    record: csv::StringRecord,
+    row: u64,
+}
+
+impl std::fmt::Debug for TrajectoryReader {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TrajectoryReader")
+            .field("path", &self.path)
+            .field("row", &self.row)
+            .finish_non_exhaustive()
+    }
+}
+
+impl TrajectoryReader {
+    /// Opens `path`, reading at most its first `len` bytes (`u64::MAX`: all),
+    /// and checks its header.
+    pub fn open(path: &Path, len: u64) -> Result<Self, TrajectoryError> {
+        let err = |row, message: String| TrajectoryError {
+            path: path.to_path_buf(),
+            row,
+            message,
+        };
+        let file = File::open(path).map_err(|e| err(None, format!("cannot read it: {e}")))?;
+        let mut reader = csv::ReaderBuilder::new()
+            .flexible(true)
+            .from_reader(file.take(len));
+        let headers = reader
+            .headers()
+            .map_err(|e| err(Some(1), e.to_string()))?
+            .clone();
+        if headers.iter().collect::<Vec<_>>().join(",") != TRAJECTORY_HEADER {
+            return Err(err(
+                None,
+                format!("the header is not trajectory.csv's ({TRAJECTORY_HEADER})"),
+            ));
+        }
+        Ok(Self {
+            path: path.to_path_buf(),
+            reader,
+            headers,
+            record: csv::StringRecord::new(),
+            row: 1,
+        })
+    }
+
+    /// The row last read (the header is row 1).
+    pub fn row(&self) -> u64 {
+        self.row
+    }
+
+    /// The next line; `None` at the end (or where the file cannot be read on).
+    pub fn next_line(&mut self) -> Option<Result<Line, TrajectoryError>> {
+        match self.reader.read_record(&mut self.record) {
+            Ok(true) => {}
+            Ok(false) | Err(_) => return None,
+        }
+        self.row += 1;
+        if self.record.len() != TRAJECTORY_COLUMNS {
+            return Some(Ok(Line::Short {
+                fields: self.record.len(),
+            }));
+        }
+        Some(
+            self.record
+                .deserialize::<TrajectoryRow>(Some(&self.headers))
+                .map(Line::Row)
+                .map_err(|e| TrajectoryError {
+                    path: self.path.clone(),
+                    row: Some(self.row),
+                    message: field_error(&e, &self.headers),
+                }),
+        )
+    }
+}
+
+/// A deserialising error as "column NAME: what".
+fn field_error(e: &csv::Error, headers: &csv::StringRecord) -> String {
+    match e.kind() {
+        csv::ErrorKind::Deserialize { err, .. } => {
+            let column = err
+                .field()
+                .and_then(|i| headers.get(i as usize))
+                .unwrap_or("?");
+            format!("column {column}: {}", err.kind())
+        }
+        _ => e.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row() -> TrajectoryRow {
+        TrajectoryRow {
+            t: 3.0,
+            id: 7,
+            x_c: -20.5,
+            y_c: 0.1 + 0.2,
+            theta: 1e-17,
+            x_p: 1e16,
+            y_p: -0.0,
+            u1: 0.45,
+            u2: -0.45,
+            phi: 6.0,
+            range: Some(2.5),
+            alpha: Some(0.0),
+            sense_lost: true,
+            cmd_lost: false,
+        }
+    }
+
+    #[test]
+    fn the_header_is_the_rows_fields_in_order() {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.serialize(row()).expect("serialises");
+        let text = String::from_utf8(w.into_inner().expect("bytes")).expect("utf-8");
+        assert_eq!(text.lines().next(), Some(TRAJECTORY_HEADER));
+        assert_eq!(TRAJECTORY_HEADER.split(',').count(), TRAJECTORY_COLUMNS);
+    }
+
+    #[test]
+    fn a_row_written_reads_back_bit_for_bit_with_and_without_a_contact() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let path = dir.path().join("trajectory.csv");
+        let alone = TrajectoryRow {
+            range: None,
+            alpha: None,
+            ..row()
+        };
+        let mut out = Vec::new();
+        writeln!(out, "{TRAJECTORY_HEADER}").expect("header");
+        row().write_to(&mut out).expect("row");
+        alone.write_to(&mut out).expect("row");
+        std::fs::write(&path, &out).expect("write");
+        let mut r = TrajectoryReader::open(&path, u64::MAX).expect("opens");
+        for want in [row(), alone] {
+            let Some(Ok(Line::Row(got))) = r.next_line() else {
+                panic!("a row")
+            };
+            assert_eq!(format!("{got:?}"), format!("{want:?}"));
+            assert_eq!(got.y_p.to_bits(), want.y_p.to_bits());
+        }
+        assert!(r.next_line().is_none());
+    }
+
+    #[test]
+    fn a_bad_number_names_its_row_and_column() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let path = dir.path().join("trajectory.csv");
+        let text = format!("{TRAJECTORY_HEADER}\n0,1,x,0,0,0,0,0,0,0,,,0,0\n0,1,0\n");
+        std::fs::write(&path, text).expect("write");
+        let mut r = TrajectoryReader::open(&path, u64::MAX).expect("opens");
+        let e = r.next_line().expect("a line").expect_err("x is no number");
+        assert_eq!(e.row, Some(2));
+        assert!(e.to_string().contains("row 2: column x_c"), "{e}");
+        assert_eq!(r.next_line(), Some(Ok(Line::Short { fields: 3 })));
+    }
+}
