@@ -5,9 +5,8 @@
 use crate::error::RecordError;
 use crate::events::{self, Event};
 use crate::pictures::PathSet;
-use crate::recorder::Sink;
 use crate::rundir::RunDir;
-use crate::sample::SampleRef;
+use crate::sample::{SampleRef, Sink};
 use crate::trajectory::{Line, TrajectoryReader};
 use scentswarm_model::Point;
 use serde::{Deserialize, Serialize};

@@ -12,7 +12,7 @@ use crate::metrics::RunMetrics;
 use crate::paths::PathHistory;
 use crate::pictures;
 use crate::rundir::{self, RunDir};
-use crate::sample::SampleRef;
+use crate::sample::{SampleRef, Sink};
 use crate::trajectory::TrajectoryCsv;
 use scentswarm_model::Point;
 use scentswarm_model::scenario::{Scenario, file::to_toml};
@@ -23,14 +23,6 @@ use std::path::Path;
 
 /// Most vehicles drawn in paths.svg/png; larger runs draw an even subset and say so.
 pub const MAX_PLOTTED_VEHICLES: usize = 500;
-
-/// Receives every sample and event of a run, as its records hold them.
-pub trait Sink {
-    /// Called once per sample, after the commands for it are held.
-    fn sample(&mut self, sample: &SampleRef<'_>) -> io::Result<()>;
-    /// Called for every event.
-    fn event(&mut self, event: &Event) -> io::Result<()>;
-}
 
 impl<W: Write> Sink for TrajectoryCsv<W> {
     fn sample(&mut self, s: &SampleRef<'_>) -> io::Result<()> {

@@ -1,11 +1,12 @@
 //! One sample of the whole swarm as the world holds it, borrowed column by
 //! column (nothing is copied): what every record of a run is written from.
 
-use crate::trajectory::TrajectoryRow;
+use crate::events::Event;
 use scentswarm_model::scenario::VehicleId;
 use scentswarm_model::{Measurement, Point, Pose, WheelSpeeds};
 use scentswarm_protocol::{Frame, FrameVehicle, VehicleStatus};
 use serde::{Deserialize, Serialize};
+use std::io;
 
 /// The neighbour index of a vehicle that sensed none.
 pub const NO_NEIGHBOUR: u32 = u32::MAX;
@@ -61,33 +62,6 @@ impl SampleRef<'_> {
         (j != NO_NEIGHBOUR).then_some(j as usize)
     }
 
-    /// Vehicle `i`'s row of trajectory.csv.
-    pub fn row(&self, i: usize) -> TrajectoryRow {
-        let (pose, p, u, m, lost) = (
-            self.poses[i],
-            self.points[i],
-            self.held[i],
-            self.measurements[i],
-            self.losses[i],
-        );
-        TrajectoryRow {
-            t: self.t,
-            id: self.ids[i].0,
-            x_c: pose.x_c,
-            y_c: pose.y_c,
-            theta: pose.theta,
-            x_p: p.x,
-            y_p: p.y,
-            u1: u.left,
-            u2: u.right,
-            phi: m.goal_bearing,
-            range: m.contact.map(|c| c.range_m),
-            alpha: m.contact.map(|c| c.bearing),
-            sense_lost: lost.sample,
-            cmd_lost: lost.command,
-        }
-    }
-
     /// This sample as a frame (what `world/frame` publishes and run.mcap
     /// records), with each vehicle's link status from `status(index)`.
     pub fn frame(&self, status: impl Fn(usize) -> VehicleStatus) -> Frame {
@@ -117,4 +91,12 @@ impl SampleRef<'_> {
             vehicles,
         }
     }
+}
+
+/// Receives every sample and event of a run, as its records hold them.
+pub trait Sink {
+    /// Called once per sample, after the commands for it are held.
+    fn sample(&mut self, sample: &SampleRef<'_>) -> io::Result<()>;
+    /// Called for every event.
+    fn event(&mut self, event: &Event) -> io::Result<()>;
 }

@@ -65,6 +65,33 @@ mod flag {
 }
 
 impl TrajectoryRow {
+    /// Vehicle `i`'s row in sample `s`.
+    pub fn of(s: &SampleRef<'_>, i: usize) -> Self {
+        let (pose, p, u, m, lost) = (
+            s.poses[i],
+            s.points[i],
+            s.held[i],
+            s.measurements[i],
+            s.losses[i],
+        );
+        Self {
+            t: s.t,
+            id: s.ids[i].0,
+            x_c: pose.x_c,
+            y_c: pose.y_c,
+            theta: pose.theta,
+            x_p: p.x,
+            y_p: p.y,
+            u1: u.left,
+            u2: u.right,
+            phi: m.goal_bearing,
+            range: m.contact.map(|c| c.range_m),
+            alpha: m.contact.map(|c| c.bearing),
+            sense_lost: lost.sample,
+            cmd_lost: lost.command,
+        }
+    }
+
     /// Writes the row as one line of trajectory.csv.
     pub fn write_to(&self, out: &mut impl Write) -> io::Result<()> {
         let r = self;
@@ -102,7 +129,7 @@ impl<W: Write> TrajectoryCsv<W> {
     /// Writes every vehicle's row of one sample.
     pub fn sample(&mut self, s: &SampleRef<'_>) -> io::Result<()> {
         for i in 0..s.len() {
-            s.row(i).write_to(&mut self.out)?;
+            TrajectoryRow::of(s, i).write_to(&mut self.out)?;
         }
         Ok(())
     }
