@@ -28,8 +28,10 @@ use scentswarm_protocol::spawn::SpawnRecord;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// The flags every agent takes.
-#[derive(Debug, Clone, Args)]
+/// The flags every agent takes, ours or anyone's that follows PROTOCOL.md
+/// (the Python agent takes the same): parsed and rendered here, the one
+/// place that spells them.
+#[derive(Debug, Clone, PartialEq, Args)]
 pub struct AgentArgs {
     /// The run (the `{run}` of every key).
     #[arg(long)]
@@ -45,8 +47,88 @@ pub struct AgentArgs {
     pub zenoh_config: Option<PathBuf>,
     /// How long to wait for the router at start, s (0: for ever). Once connected,
     /// the agent rides out router restarts whatever this is.
-    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u64).range(0..=86_400))]
+    #[arg(long, default_value_t = DEFAULT_CONNECT_TIMEOUT_S, value_parser = clap::value_parser!(u64).range(0..=86_400))]
     pub connect_timeout_s: u64,
+}
+
+impl AgentArgs {
+    /// Vehicle `id` of run `run` on the router at `connect`, every other flag at its default.
+    pub fn new(run: RunName, id: u32, connect: impl Into<String>) -> Self {
+        Self {
+            run,
+            id,
+            connect: vec![connect.into()],
+            zenoh_config: None,
+            connect_timeout_s: DEFAULT_CONNECT_TIMEOUT_S,
+        }
+    }
+
+    /// The flags that parse back into these arguments; a wait for the router
+    /// at its default is left out (so the same line starts the Python agent).
+    pub fn to_args(&self) -> Vec<String> {
+        let mut v = vec![
+            "--run".to_string(),
+            self.run.to_string(),
+            "--id".into(),
+            self.id.to_string(),
+        ];
+        for c in &self.connect {
+            v.extend(["--connect".into(), c.clone()]);
+        }
+        if let Some(f) = &self.zenoh_config {
+            v.extend(["--zenoh-config".into(), f.to_string_lossy().into_owned()]);
+        }
+        if self.connect_timeout_s != DEFAULT_CONNECT_TIMEOUT_S {
+            v.extend([
+                "--connect-timeout-s".into(),
+                self.connect_timeout_s.to_string(),
+            ]);
+        }
+        v
+    }
+}
+
+/// How long an agent waits for its router at start by default, s.
+pub const DEFAULT_CONNECT_TIMEOUT_S: u64 = 60;
+
+/// The `agent` binary's flags: every agent's, and the chip's.
+#[derive(Debug, Clone, PartialEq, Args)]
+pub struct BuiltInArgs {
+    /// Every agent's flags.
+    #[command(flatten)]
+    pub agent: AgentArgs,
+    /// Run the controller on a simulated ATmega328P: this firmware (ELF, from
+    /// `scentswarm export --format avr-firmware`) under simavr. The vehicle's
+    /// controller in the scenario must be fuzzy-fixed (`scentswarm up --avr IDS`
+    /// sets it).
+    #[arg(long, value_name = "FIRMWARE.elf")]
+    pub avr: Option<PathBuf>,
+    /// The chip simulator (default: scentswarm-simavr beside the firmware).
+    #[arg(long, value_name = "PATH", requires = "avr")]
+    pub simavr: Option<PathBuf>,
+}
+
+impl BuiltInArgs {
+    /// The flags that parse back into these arguments.
+    pub fn to_args(&self) -> Vec<String> {
+        let mut v = self.agent.to_args();
+        if let Some(f) = &self.avr {
+            v.extend(["--avr".into(), f.to_string_lossy().into_owned()]);
+        }
+        if let Some(f) = &self.simavr {
+            v.extend(["--simavr".into(), f.to_string_lossy().into_owned()]);
+        }
+        v
+    }
+}
+
+/// The `agent` binary: one vehicle with a built-in controller.
+#[derive(Debug, Parser)]
+#[command(name = "agent", version)]
+pub struct BuiltInCommand {
+    /// Its flags.
+    #[command(flatten)]
+    pub args: BuiltInArgs,
 }
 
 #[derive(Debug, Parser)]
@@ -98,6 +180,35 @@ pub fn run<C: Controller>(
     })
 }
 
+/// Runs the `agent` binary with these flags: the built-in controller the
+/// spawn record names, or (`--avr`) the fixed-point fuzzy controller on a
+/// simulated chip, whose reply frames `corrupt` (N, byte, bit) spoils from
+/// the N-th Sense on (for tests of the serial link; `None` in the binary).
+pub fn run_built_in(args: &BuiltInArgs, corrupt: Option<(u64, u8, u8)>) -> anyhow::Result<()> {
+    use crate::chip::{ChipController, ChipOptions};
+    let Some(firmware) = &args.avr else {
+        return run(
+            &args.agent,
+            &node::built_in_implementation(),
+            Mode::Drive(node::built_in),
+        );
+    };
+    let o = ChipOptions {
+        firmware: firmware.clone(),
+        simulator: args.simavr.clone(),
+    };
+    let implementation = format!(
+        "avr atmega328p {} via {}",
+        firmware.display(),
+        node::built_in_implementation()
+    );
+    run(
+        &args.agent,
+        &implementation,
+        Mode::Drive(move |spawn: &_| ChipController::start(&o, spawn, corrupt)),
+    )
+}
+
 /// Drives the vehicle until shutdown; a session gone deaf (the world ticks on,
 /// nothing reaches the agent) is closed and a new one opened, keeping the
 /// controller and its state.
@@ -138,6 +249,34 @@ pub fn main<C: Controller>(
         Err(e) => {
             eprintln!("agent {}: {e:#}", args.agent.id);
             ExitCode::FAILURE
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rendered_flags_parse_back_to_the_same_arguments() {
+        let parse = |v: Vec<String>| {
+            BuiltInCommand::try_parse_from(std::iter::once("agent".to_string()).chain(v))
+                .unwrap_or_else(|e| panic!("{e}"))
+                .args
+        };
+        let plain = BuiltInArgs {
+            agent: AgentArgs::new("r".parse().expect("name"), 3, "tcp/127.0.0.1:7447"),
+            avr: None,
+            simavr: None,
+        };
+        let mut all = plain.clone();
+        all.agent.connect.push("udp/127.0.0.1:9".into());
+        all.agent.zenoh_config = Some("agent-3.json5".into());
+        all.agent.connect_timeout_s = 0;
+        all.avr = Some("fw dir/firmware.elf".into());
+        all.simavr = Some("sim".into());
+        for a in [plain, all] {
+            assert_eq!(parse(a.to_args()), a);
         }
     }
 }

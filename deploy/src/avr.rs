@@ -16,7 +16,7 @@
 //! file and on the whole firmware.
 
 use crate::args::AndArg;
-use crate::eval::{EvalArgs, EvalController, eval_csv};
+use crate::report::eval::{EvalArgs, EvalController, eval_csv};
 use anyhow::{Context, bail, ensure};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

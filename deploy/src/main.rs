@@ -1,12 +1,12 @@
 //! `scentswarm`: run, reproduce, evaluate, export and benchmark the swarm.
 
 use clap::Parser;
-use scentswarm_deploy::cli::Cli;
+use scentswarm_cli::cli::Cli;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match scentswarm_deploy::run(cli) {
+    match scentswarm_cli::run(cli) {
         Ok(code) => code,
         // Output piped into `head` and the like: the reader has what it wanted.
         Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,

@@ -8,6 +8,7 @@
 //! [`stepper::Boundary`]: in process ([`inprocess`], used by [`sim::Simulation`])
 //! or over Zenoh ([`node`], the world process).
 
+pub mod cli;
 pub mod engine;
 pub mod failsafe;
 pub mod faulty;

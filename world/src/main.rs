@@ -1,75 +1,19 @@
 //! `world`: ground truth, sensing, the zero-order hold and the records of one
 //! distributed run; by default it is also the Zenoh router the agents connect to.
 
-use clap::{Parser, ValueEnum};
+use clap::Parser;
 use scentswarm_net::router::{self, Network};
-use scentswarm_net::session::{ClientOptions, DEFAULT_ENDPOINT};
+use scentswarm_net::session::ClientOptions;
 use scentswarm_protocol::keys::RunName;
 use scentswarm_records::RunDir;
+use scentswarm_world::cli::{WorldArgs, WorldCommand};
 use scentswarm_world::node::checkpoint::Checkpoint;
-use scentswarm_world::node::{self, Clock, Outcome, WorldOptions};
-use scentswarm_world::scenario_args::{self, ScenarioArgs};
-use std::net::SocketAddr;
-use std::path::PathBuf;
+use scentswarm_world::node::{self, Outcome, WorldOptions};
+use scentswarm_world::scenario_args;
 use std::process::ExitCode;
 use std::time::Duration;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum ClockArg {
-    /// Wait for every live agent's answer to each tick (up to --deadline-ms).
-    Lockstep,
-    /// One sample per sample period of wall time, divided by --speed.
-    Realtime,
-}
-
-/// The world of a scentswarm run: publishes every vehicle's Sense, applies the Cmds.
-#[derive(Debug, Parser)]
-#[command(name = "world", version)]
-struct Args {
-    #[command(flatten)]
-    scenario: ScenarioArgs,
-    /// Run name: the `{run}` of every key.
-    #[arg(long, default_value = "demo")]
-    run: RunName,
-    /// Run directory to write.
-    #[arg(long, required_unless_present = "resume")]
-    out: Option<PathBuf>,
-    /// Go on with the killed run of this run directory from its checkpoint (the
-    /// scenario, run name and records come from there).
-    #[arg(long, conflicts_with = "out")]
-    resume: Option<PathBuf>,
-    /// Clock.
-    #[arg(long, value_enum, default_value_t = ClockArg::Lockstep)]
-    clock: ClockArg,
-    /// Speed factor of the realtime clock (simulated seconds per second).
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
-    speed: f64,
-    /// Longest wait for one lockstep tick's answers, ms.
-    #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(1..=600_000))]
-    deadline_ms: u64,
-    /// How long to wait for every agent before the first sample, s.
-    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u64).range(0..=86_400))]
-    join_timeout_s: u64,
-    /// Endpoints the embedded router listens on.
-    #[arg(long, default_value = DEFAULT_ENDPOINT)]
-    listen: Vec<String>,
-    /// Join these routers as a client instead of being the router.
-    #[arg(long)]
-    connect: Vec<String>,
-    /// A Zenoh JSON5 configuration file: the embedded router's, or the world's
-    /// own client configuration with --connect.
-    #[arg(long)]
-    zenoh_config: Option<PathBuf>,
-    /// The Zenoh client configuration of the world's own session on its embedded
-    /// router (in a secure run: its credentials).
-    #[arg(long)]
-    session_config: Option<PathBuf>,
-    /// Serve Zenoh's REST API on this address (embedded router only), e.g. 127.0.0.1:8000.
-    #[arg(long)]
-    rest: Option<SocketAddr>,
-}
-
-fn run(args: Args) -> anyhow::Result<ExitCode> {
+fn run(args: WorldArgs) -> anyhow::Result<ExitCode> {
     let (scenario, run_name, out, resume) = match &args.resume {
         Some(dir) => {
             let c = Checkpoint::read(dir)?;
@@ -93,19 +37,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
             None,
         ),
     };
-    let clock = match args.clock {
-        ClockArg::Lockstep => Clock::Lockstep {
-            deadline: Duration::from_millis(args.deadline_ms),
-        },
-        ClockArg::Realtime => {
-            anyhow::ensure!(
-                args.speed.is_finite() && args.speed > 0.0 && args.speed <= 1e6,
-                "--speed must be greater than 0 and at most 1000000, got {}",
-                args.speed
-            );
-            Clock::Realtime { speed: args.speed }
-        }
-    };
+    let clock = args.clock()?;
     let network = if args.connect.is_empty() {
         Network::Embedded {
             listen: args.listen.clone(),
@@ -161,7 +93,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
+    let args = WorldCommand::parse().args;
     scentswarm_net::logging::init("warn,scentswarm_world=info");
     match run(args) {
         Ok(code) => code,

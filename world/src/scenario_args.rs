@@ -9,31 +9,6 @@ use scentswarm_model::scenario::{Overrides, Scenario, builtin, file};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-/// Which controller (for flags).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum ControllerArg {
-    /// Exact potential field (paper §3).
-    Exact,
-    /// 75-rule Sugeno fuzzy (paper §4).
-    Fuzzy,
-    /// Exact law on an EKF estimate (paper §7).
-    Kalman,
-    /// The fuzzy controller as the exported 8-bit C computes it (inputs
-    /// quantised to bytes, whole mm/s out): the twin of a vehicle on a chip.
-    FuzzyFixed,
-}
-
-impl From<ControllerArg> for ControllerKind {
-    fn from(c: ControllerArg) -> Self {
-        match c {
-            ControllerArg::Exact => ControllerKind::Exact,
-            ControllerArg::Fuzzy => ControllerKind::Fuzzy,
-            ControllerArg::Kalman => ControllerKind::Kalman,
-            ControllerArg::FuzzyFixed => ControllerKind::FuzzyFixed,
-        }
-    }
-}
-
 /// Noise presets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum NoiseArg {
@@ -43,15 +18,16 @@ pub enum NoiseArg {
     None,
 }
 
-/// Picks a scenario and adjusts it.
-#[derive(Debug, Clone, Args)]
+/// Picks a scenario and adjusts it: the flags `sim`, `up` and `world` share,
+/// parsed and rendered here (the one place that spells them).
+#[derive(Debug, Clone, PartialEq, Args)]
 pub struct ScenarioArgs {
     /// A built-in scenario (single, multi, ring, random) or a scenario TOML file.
     #[arg(long, default_value = "multi")]
     pub scenario: String,
     /// Run every vehicle with this controller.
     #[arg(long, value_enum)]
-    pub controller: Option<ControllerArg>,
+    pub controller: Option<ControllerKind>,
     /// Number of vehicles (ring, random, or a file with a `[layout]`).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub agents: Option<u32>,
@@ -64,6 +40,48 @@ pub struct ScenarioArgs {
     /// Simulated duration in seconds (a whole number of sample periods).
     #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
+}
+
+impl ScenarioArgs {
+    /// Just a scenario: a built-in name or a file, unchanged.
+    pub fn named(scenario: impl Into<String>) -> Self {
+        Self {
+            scenario: scenario.into(),
+            controller: None,
+            agents: None,
+            seed: None,
+            noise: None,
+            duration: None,
+        }
+    }
+
+    /// The flags that parse back into these arguments.
+    pub fn to_args(&self) -> Vec<String> {
+        let mut v = vec!["--scenario".to_string(), self.scenario.clone()];
+        if let Some(c) = self.controller {
+            v.extend(["--controller".into(), c.name().into()]);
+        }
+        if let Some(n) = self.agents {
+            v.extend(["--agents".into(), n.to_string()]);
+        }
+        if let Some(s) = self.seed {
+            v.extend(["--seed".into(), s.to_string()]);
+        }
+        if let Some(n) = self.noise {
+            v.extend(["--noise".into(), value_name(n)]);
+        }
+        if let Some(d) = self.duration {
+            v.extend(["--duration".into(), d.to_string()]);
+        }
+        v
+    }
+}
+
+/// How the command line spells `v`.
+pub fn value_name(v: impl ValueEnum) -> String {
+    v.to_possible_value()
+        .map(|p| p.get_name().to_string())
+        .unwrap_or_default()
 }
 
 /// Files for `scentswarm validate`.
@@ -93,7 +111,7 @@ pub fn load(name_or_path: &str) -> anyhow::Result<Scenario> {
 pub fn resolve(a: &ScenarioArgs) -> anyhow::Result<Scenario> {
     let mut s = load(&a.scenario)?;
     let overrides = Overrides {
-        controller: a.controller.map(Into::into),
+        controller: a.controller,
         agents: a.agents,
         seed: a.seed,
         noise: a.noise.map(|n| match n {

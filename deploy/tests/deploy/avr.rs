@@ -8,7 +8,7 @@
 //! binutils-avr libsimavr-dev libelf-dev pkg-config`; `.ci/run` installs them and
 //! runs this with `--ignored`, and it fails if they are absent.
 
-use scentswarm_deploy::avr::{
+use scentswarm_cli::avr::{
     MAX_CYCLES, MAX_ERROR_MM_S, MAX_FLASH_BYTES, MAX_RAM_BYTES, parse_eval_output,
 };
 use std::io::Write;
@@ -102,12 +102,12 @@ fn fuzzy_fixed_equals_the_exported_c_on_every_input() {
     use scentswarm_model::controller::FuzzyFixed;
     use scentswarm_model::controller::fuzzy_c::FixedInputs;
     let dir = tempfile::tempdir().expect("temp dir");
-    scentswarm_deploy::avr::prepare(dir.path()).expect("the C files");
-    let c = scentswarm_deploy::avr::host_outputs(dir.path()).expect("the host C runs");
+    scentswarm_cli::avr::prepare(dir.path()).expect("the C files");
+    let c = scentswarm_cli::avr::host_outputs(dir.path()).expect("the host C runs");
     let twin = FuzzyFixed::for_params(VehicleParams::default()).expect("the table");
     let mut differ = Vec::new();
     for x in FixedInputs::all() {
-        let want = c[scentswarm_deploy::avr::host_index(x)];
+        let want = c[scentswarm_cli::avr::host_index(x)];
         let got = twin.evaluate(x);
         if got != want && differ.len() < 10 {
             differ.push(format!("{x:?}: C {want:?}, twin {got:?}"));

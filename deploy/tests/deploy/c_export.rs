@@ -3,7 +3,7 @@
 //! on all 2^24 inputs they stay within 2 mm/s of the floating-point controller
 //! (within rounding at the 75 grid points). Needs only the host's C compiler.
 
-use scentswarm_deploy::avr::{
+use scentswarm_cli::avr::{
     MAX_ERROR_MM_S, float_controller, grid_inputs, host_index, host_max_error, host_outputs,
     prepare, reference_mm_s,
 };

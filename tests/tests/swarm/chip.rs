@@ -214,11 +214,15 @@ fn a_corrupted_reply_is_caught_and_the_failsafe_stops_the_vehicle() {
                 "--avr",
                 elf_s,
             ];
-            if id == 9 {
+            // Vehicle 9's agent is the bench agent, whose chip wire is corrupted.
+            let program = if id == 9 {
                 args.extend(["--avr-corrupt-from", "10:4:2"]);
-            }
+                bin("bench-agent")
+            } else {
+                bin("agent")
+            };
             Proc::start(
-                &bin("agent"),
+                &program,
                 &args,
                 Some(&dir.path().join(format!("agent{id}.log"))),
             )

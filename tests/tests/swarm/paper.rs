@@ -1,7 +1,7 @@
 //! The paper's laws, checked on whole simulations: the stability lemma's bias
 //! sweep, convergence without collisions, and bit-for-bit determinism.
 
-use scentswarm_deploy::reproduce::bias_scenario;
+use scentswarm_cli::report::reproduce::bias_scenario;
 use scentswarm_model::controller::ControllerKind;
 use scentswarm_model::noise::NoiseModel;
 use scentswarm_model::scenario::{Overrides, Scenario, builtin};

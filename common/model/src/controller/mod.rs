@@ -30,8 +30,11 @@ pub use fuzzy::{AndMethod, FuzzyController};
 pub use fuzzy_fixed::FuzzyFixed;
 pub use kalman::{KalmanConfig, KalmanFilter};
 
-/// Which controller a vehicle runs.
+/// Which controller a vehicle runs (`--controller` on the command line, where
+/// `external` is no choice: it is a scenario's word for a vehicle left to the
+/// user's own agent).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum ControllerKind {
     /// The exact potential-field controller (paper §3).
@@ -48,6 +51,7 @@ pub enum ControllerKind {
     /// A controller of someone else's: no built-in agent runs it and it cannot
     /// run in process; an agent of the user's own drives the vehicle (the spawn
     /// record still carries the parameters). PROTOCOL.md.
+    #[cfg_attr(feature = "clap", value(skip))]
     External,
 }
 

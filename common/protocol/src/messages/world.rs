@@ -194,13 +194,14 @@ impl Phase {
     }
 }
 
-/// The world's clock.
+/// The world's clock (`--clock` on the command line).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum ClockKind {
-    /// The world waits for every live agent's answer to each tick.
+    /// The world waits for every live agent's answer to each tick (up to a deadline).
     Lockstep,
-    /// One sample per sample period of wall time, scaled.
+    /// One sample per sample period of wall time, divided by the speed factor.
     Realtime,
 }
 

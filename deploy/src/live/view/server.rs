@@ -7,7 +7,7 @@
 
 use super::live::Hub;
 use super::replay::Replay;
-use crate::fault;
+use crate::live::fault;
 use axum::Router;
 use axum::extract::{Path, Query, State};
 use axum::http::{StatusCode, header};
@@ -31,37 +31,37 @@ const ASSETS: &[(&str, &str, &str)] = &[
     (
         "/",
         "text/html; charset=utf-8",
-        include_str!("../../view/index.html"),
+        include_str!("../../../view/index.html"),
     ),
     (
         "/style.css",
         "text/css; charset=utf-8",
-        include_str!("../../view/style.css"),
+        include_str!("../../../view/style.css"),
     ),
     (
         "/app.js",
         "text/javascript; charset=utf-8",
-        include_str!("../../view/app.js"),
+        include_str!("../../../view/app.js"),
     ),
     (
         "/draw.js",
         "text/javascript; charset=utf-8",
-        include_str!("../../view/draw.js"),
+        include_str!("../../../view/draw.js"),
     ),
     (
         "/plots.js",
         "text/javascript; charset=utf-8",
-        include_str!("../../view/plots.js"),
+        include_str!("../../../view/plots.js"),
     ),
     (
         "/panel.js",
         "text/javascript; charset=utf-8",
-        include_str!("../../view/panel.js"),
+        include_str!("../../../view/panel.js"),
     ),
     (
         "/favicon.ico",
         "image/svg+xml",
-        include_str!("../../view/favicon.svg"),
+        include_str!("../../../view/favicon.svg"),
     ),
 ];
 

@@ -4,37 +4,30 @@
 //! cleanly on Ctrl-C (SIGINT or SIGTERM) or at the scenario's end, and prints the
 //! summary. Logs go to `DIR/logs/`.
 
-use crate::nemesis::{ChaosArg, Nemesis};
-use crate::procs;
-use crate::secure::{self, SecureFiles};
-use crate::supervise::{self, RestartPolicy, Supervisor};
+use crate::launch::nemesis::{ChaosArg, Nemesis};
+use crate::launch::procs;
+use crate::launch::secure::{self, SecureFiles};
+use crate::launch::supervise::{self, RestartPolicy, Supervisor};
+use crate::launch::world_proc::{SupervisedWorld, WorldPoll, WorldSpawner};
 use crate::ui::{progress_bar, summary_text};
-use crate::world_proc::{SupervisedWorld, WorldPoll, WorldSpawner};
 use anyhow::{Context, bail};
-use clap::{Args, ValueEnum};
+use clap::Args;
+use scentswarm_agent::cli::{AgentArgs, BuiltInArgs};
 use scentswarm_model::controller::ControllerKind;
 use scentswarm_model::scenario::file::to_toml;
 use scentswarm_model::scenario::{Scenario, VehicleId};
 use scentswarm_net::query::get_one;
 use scentswarm_net::runtime::{self, LEAN_ZENOH_RUNTIME};
 use scentswarm_net::session::{self, ClientOptions};
-use scentswarm_protocol::WorldState;
 use scentswarm_protocol::access::Identity;
 use scentswarm_protocol::keys::{self, RunName};
+use scentswarm_protocol::{ClockKind, WorldState};
 use scentswarm_records::RunDir;
+use scentswarm_world::cli::WorldArgs;
 use scentswarm_world::scenario_args::{self, ScenarioArgs};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ExitCode, ExitStatus};
 use std::time::{Duration, Instant};
-
-/// The clock of a distributed run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum ClockArg {
-    /// The world waits for every live agent's answer to each tick.
-    Lockstep,
-    /// One sample per sample period of wall time, divided by --speed.
-    Realtime,
-}
 
 /// `scentswarm up`.
 #[derive(Debug, Args)]
@@ -43,8 +36,8 @@ pub struct UpArgs {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
     /// Clock.
-    #[arg(long, value_enum, default_value_t = ClockArg::Realtime)]
-    pub clock: ClockArg,
+    #[arg(long, value_enum, default_value_t = ClockKind::Realtime)]
+    pub clock: ClockKind,
     /// Speed factor of the realtime clock.
     #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
     pub speed: f64,
@@ -96,7 +89,7 @@ pub struct UpArgs {
     /// less of the vehicles cut off), `loss` (50–95% loss on such a subset),
     /// `delay` (1–3 samples); network faults last 5–30 simulated seconds.
     /// Nothing strikes in the run's last simulated minute.
-    #[arg(long, value_delimiter = ',', value_parser = crate::nemesis::parse_chaos)]
+    #[arg(long, value_delimiter = ',', value_parser = crate::launch::nemesis::parse_chaos)]
     pub chaos: Vec<ChaosArg>,
     /// A nemesis schedule written by hand: TOML `[[step]]`s with `at_s`
     /// (simulated), `kind`, and `ids`, `count`, `duration_s`, `probability`,
@@ -114,68 +107,30 @@ pub struct UpArgs {
     pub chaos_seed: u64,
 }
 
-/// Path as a flag value.
-fn arg(p: &Path) -> anyhow::Result<String> {
-    p.to_str()
-        .map(String::from)
-        .with_context(|| format!("the path {} is not UTF-8", p.display()))
-}
-
 /// The world's flags: a fresh run, or (`resume`) the same run going on from
 /// its checkpoint in the run directory.
 fn world_args(a: &UpArgs, plan: &Plan, resume: bool) -> anyhow::Result<Vec<String>> {
-    let (scenario_file, out, secure) = (&plan.scenario_file, &plan.out, plan.secure.as_ref());
-    let utf8 = |p: &Path| -> anyhow::Result<String> {
-        Ok(p.to_str()
-            .context("the run directory's path is not UTF-8")?
-            .into())
-    };
-    let mut v: Vec<String> = if resume {
-        vec!["--resume".into(), utf8(out)?]
-    } else {
-        vec![
-            "--scenario".into(),
-            utf8(scenario_file)?,
-            "--run".into(),
-            a.run.to_string(),
-            "--out".into(),
-            utf8(out)?,
-        ]
-    };
-    v.extend([
-        "--listen".into(),
-        format!("tcp/127.0.0.1:{}", a.port),
-        "--deadline-ms".into(),
-        a.deadline_ms.to_string(),
-    ]);
+    let scenario = ScenarioArgs::named(plan.scenario_file.to_string_lossy());
+    let mut w = WorldArgs::fresh(scenario, a.run.clone(), plan.out.clone());
+    w.listen = vec![format!("tcp/127.0.0.1:{}", a.port)];
+    w.deadline_ms = a.deadline_ms;
     if !plan.external.is_empty() {
         // Agents started by hand may take a while: the world waits up to a day.
-        v.extend(["--join-timeout-s".into(), "86400".into()]);
+        w.join_timeout_s = 86_400;
     }
-    match a.clock {
-        ClockArg::Lockstep => v.extend(["--clock".into(), "lockstep".into()]),
-        ClockArg::Realtime => v.extend([
-            "--clock".into(),
-            "realtime".into(),
-            "--speed".into(),
-            a.speed.to_string(),
-        ]),
-    }
-    if let Some(f) = secure {
-        v.extend([
-            "--zenoh-config".into(),
-            arg(&f.router_config())?,
-            "--session-config".into(),
-            arg(&f.client_config(Identity::World))?,
-        ]);
+    w.clock = a.clock;
+    w.speed = a.speed;
+    if let Some(f) = &plan.secure {
+        w.zenoh_config = Some(f.router_config());
+        w.session_config = Some(f.client_config(Identity::World));
     } else if !a.rest.eq_ignore_ascii_case("none") {
-        let addr: std::net::SocketAddr = a
-            .rest
-            .parse()
-            .map_err(|_| anyhow::anyhow!("--rest '{}': expected HOST:PORT or none", a.rest))?;
-        v.extend(["--rest".into(), addr.to_string()]);
+        w.rest = Some(
+            a.rest
+                .parse()
+                .map_err(|_| anyhow::anyhow!("--rest '{}': expected HOST:PORT or none", a.rest))?,
+        );
     }
-    Ok(v)
+    Ok(if resume { w.resumed() } else { w }.to_args())
 }
 
 /// The last lines of a log, for error messages.
@@ -256,7 +211,7 @@ fn bind_view(a: &UpArgs) -> anyhow::Result<Option<std::net::TcpListener>> {
     if a.view.eq_ignore_ascii_case("none") {
         return Ok(None);
     }
-    crate::view::bind(&a.view, "--view")
+    crate::live::view::bind(&a.view, "--view")
         .map(Some)
         .map_err(|e| anyhow::anyhow!("{e:#} (or --view none)"))
 }
@@ -266,7 +221,7 @@ fn bind_view(a: &UpArgs) -> anyhow::Result<Option<std::net::TcpListener>> {
 fn start_view(
     a: &UpArgs,
     plan: &Plan,
-    outlets: crate::view::Outlets,
+    outlets: crate::live::view::Outlets,
     stop: tokio::sync::oneshot::Receiver<()>,
 ) -> tokio::task::JoinHandle<()> {
     let options = client_of(plan, Identity::Operator);
@@ -274,7 +229,7 @@ fn start_view(
     tokio::spawn(async move {
         let served = match session::open_client(&options).await {
             Ok(s) => {
-                let r = crate::view::serve_live(outlets, s.clone(), run, true, async {
+                let r = crate::live::view::serve_live(outlets, s.clone(), run, true, async {
                     let _ = stop.await;
                 })
                 .await;
@@ -348,19 +303,23 @@ fn external_commands(a: &UpArgs, plan: &Plan, id: VehicleId) -> [String; 2] {
                 ControllerKind::Fuzzy => "fuzzy",
                 _ => "exact",
             });
-    let config = plan.secure.as_ref().map_or(String::new(), |f| {
-        format!(
-            " --zenoh-config {}",
-            f.client_config(Identity::Agent(id)).display()
-        )
-    });
-    let common = format!(
-        "--run {} --id {id} --connect {}{config}",
-        a.run, plan.endpoint
-    );
+    let mut agent = AgentArgs::new(a.run.clone(), id.0, plan.endpoint.clone());
+    agent.zenoh_config = plan
+        .secure
+        .as_ref()
+        .map(|f| f.client_config(Identity::Agent(id)));
+    let line = |program: &[&str], args: &[String]| {
+        let words = program
+            .iter()
+            .copied()
+            .chain(args.iter().map(String::as_str));
+        shlex::try_join(words).unwrap_or_else(|_| args.join(" "))
+    };
+    let mut python = agent.to_args();
+    python.extend(["--controller".into(), controller.into()]);
     [
-        format!("python -m scentswarm_agent {common} --controller {controller}"),
-        format!("{} {common}", plan.agent_bin.display()),
+        line(&["python", "-m", "scentswarm_agent"], &python),
+        line(&[&plan.agent_bin.to_string_lossy()], &agent.to_args()),
     ]
 }
 
@@ -392,6 +351,11 @@ fn prepare(a: &UpArgs) -> anyhow::Result<Plan> {
         }
     };
     let run_dir = RunDir::new(&out);
+    anyhow::ensure!(
+        out.to_str().is_some(),
+        "the run directory's path {} is not UTF-8",
+        out.display()
+    );
     let logs = run_dir.logs();
     std::fs::create_dir_all(&logs)
         .with_context(|| format!("cannot create the run directory {}", out.display()))?;
@@ -468,32 +432,32 @@ fn agent_spawner(a: &UpArgs, plan: &Plan) -> anyhow::Result<supervise::Spawner> 
             (v.id, f.map(|f| f.client_config(Identity::Agent(v.id))))
         })
         .collect();
-    let (run_name, run_dir, endpoint) = (
-        a.run.to_string(),
-        RunDir::new(&plan.out),
-        plan.endpoint.clone(),
-    );
+    let (run_name, run_dir, endpoint) =
+        (a.run.clone(), RunDir::new(&plan.out), plan.endpoint.clone());
     let agent_bin = plan.agent_bin.clone();
     let chips = plan.avr.clone();
     Ok(Box::new(move |id| {
-        let mut args = vec![
-            "--run".into(),
-            run_name.clone(),
-            "--id".into(),
-            id.to_string(),
-            "--connect".into(),
-            endpoint.clone(),
-        ];
-        if let Some((_, Some(f))) = agent_files.iter().find(|(v, _)| *v == id) {
-            args.extend(["--zenoh-config".into(), arg(f)?]);
-        }
-        if let Some((ids, fw)) = &chips
-            && ids.contains(&id)
-        {
-            args.extend(["--avr".into(), arg(&fw.elf)?]);
-        }
+        let mut agent = AgentArgs::new(run_name.clone(), id.0, endpoint.clone());
+        agent.zenoh_config = agent_files
+            .iter()
+            .find(|(v, _)| *v == id)
+            .and_then(|(_, f)| f.clone());
+        let avr = chips
+            .as_ref()
+            .filter(|(ids, _)| ids.contains(&id))
+            .map(|(_, fw)| fw.elf.clone());
+        let args = BuiltInArgs {
+            agent,
+            avr,
+            simavr: None,
+        };
         let log = run_dir.agent_log(id.0);
-        procs::spawn(&agent_bin, &args, &[("ZENOH_RUNTIME", &zr)], Some(&log))
+        procs::spawn(
+            &agent_bin,
+            &args.to_args(),
+            &[("ZENOH_RUNTIME", &zr)],
+            Some(&log),
+        )
     }))
 }
 
@@ -503,8 +467,8 @@ fn header(a: &UpArgs, plan: &Plan, agents: usize) {
         "run '{}': {agents} agents, {} clock; live state: swarm/{}/**{}",
         a.run,
         match a.clock {
-            ClockArg::Lockstep => "lockstep".to_string(),
-            ClockArg::Realtime => format!("realtime ×{}", a.speed),
+            ClockKind::Lockstep => "lockstep".to_string(),
+            ClockKind::Realtime => format!("realtime ×{}", a.speed),
         },
         a.run,
         if plan.rest_on {
@@ -564,7 +528,7 @@ async fn watch(
     agents: &mut Supervisor,
 ) -> anyhow::Result<Ended> {
     let steps = match &a.chaos_plan {
-        Some(f) => crate::nemesis::read_plan(f)?,
+        Some(f) => crate::launch::nemesis::read_plan(f)?,
         None => Vec::new(),
     };
     let mut nemesis = Nemesis::new(
@@ -587,7 +551,7 @@ async fn watch(
     let stop = scentswarm_net::shutdown_signal();
     tokio::pin!(stop);
     let mut tick = 0;
-    let mut start_watch = crate::joined::StartWatch::default();
+    let mut start_watch = crate::launch::joined::StartWatch::default();
     let (mut memory, mut polls) = (procs::Memory::default(), 0u32);
     let ended = loop {
         let mut said = match world.poll()? {
@@ -679,14 +643,14 @@ fn conclude(plan: &Plan, ended: &Ended, restarts: u32) -> anyhow::Result<ExitCod
     for line in verdict.lines() {
         eprintln!("{line}");
     }
-    println!("{}", crate::check::summary(&plan.out, &verdict));
+    println!("{}", crate::report::check::summary(&plan.out, &verdict));
     let ids: Vec<VehicleId> = plan.scenario.vehicles.iter().map(|v| v.id).collect();
-    let missing = crate::joined::never_joined(&run_dir.events(), &ids)?;
+    let missing = crate::launch::joined::never_joined(&run_dir.events(), &ids)?;
     if !missing.is_empty() {
         bail!(
             "{}
 the run is not the swarm asked for (logs in {})",
-            crate::joined::explain(&plan.logs, &missing),
+            crate::launch::joined::explain(&plan.logs, &missing),
             plan.logs.display()
         );
     }
@@ -709,7 +673,7 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
     if let Some(l) = &view {
         eprintln!(
             "view: {} (live view of run '{}')",
-            crate::view::url(l),
+            crate::live::view::url(l),
             a.run
         );
     }
@@ -720,7 +684,7 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
     rt.block_on(async {
         let foxglove = match &a.foxglove {
             Some(addr) => {
-                let b = crate::view::bridge::Bridge::start(addr, "--foxglove").await?;
+                let b = crate::live::view::bridge::Bridge::start(addr, "--foxglove").await?;
                 eprintln!(
                     "foxglove: {} (open it in Foxglove or Lichtblick)",
                     b.url(addr)
@@ -758,7 +722,7 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
         };
         let (stop_view, view_stopped) = tokio::sync::oneshot::channel();
         let view = (view.is_some() || foxglove.is_some()).then(|| {
-            let outlets = crate::view::Outlets {
+            let outlets = crate::live::view::Outlets {
                 page: view,
                 foxglove,
             };

@@ -11,8 +11,8 @@
 //! and every network fault ends before it: the run ends healed. Faults that have ended are pruned from the world's list, so
 //! a week of chaos does not grow the list, the world's state or its checkpoint.
 
-use crate::supervise::{Chaos, Supervisor};
-use crate::world_proc::SupervisedWorld;
+use crate::launch::supervise::{Chaos, Supervisor};
+use crate::launch::world_proc::SupervisedWorld;
 use anyhow::Context;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -68,7 +68,7 @@ pub struct ChaosArg {
 /// Parses `KIND` or `KIND=PERIOD` (e.g. `partition=45s`).
 pub fn parse_chaos(s: &str) -> anyhow::Result<ChaosArg> {
     let (name, every) = match s.split_once('=') {
-        Some((n, p)) => (n, Some(crate::supervise::parse_duration(p)?)),
+        Some((n, p)) => (n, Some(crate::launch::supervise::parse_duration(p)?)),
         None => (s, None),
     };
     let kind = ChaosKind::ALL
@@ -368,7 +368,7 @@ async fn add_fault(
     let Some(spec) = strike.spec(now_s, heal_by_s)? else {
         return Ok(None);
     };
-    let list = crate::fault::current(session, run).await?;
+    let list = crate::live::fault::current(session, run).await?;
     let mut faults: Vec<FaultSpec> = list
         .specs()?
         .into_iter()
@@ -390,7 +390,7 @@ async fn add_fault(
         spec.window.duration_s.unwrap_or_default()
     );
     faults.push(spec);
-    crate::fault::put(session, run, &faults).await?;
+    crate::live::fault::put(session, run, &faults).await?;
     Ok(Some(what))
 }
 

@@ -5,6 +5,11 @@
 //! `random` scenario on one thread, for each swarm size: samples 6 to 5 + `--samples`
 //! of fresh runs, repeated until at least two million vehicle-samples are timed.
 
+pub mod agent;
+pub mod distributed;
+pub mod floor;
+pub mod mcap;
+
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use rand::{RngExt, SeedableRng};
@@ -17,7 +22,6 @@ use scentswarm_model::scenario::{Overrides, Scenario, builtin};
 use scentswarm_model::{Measurement, NeighbourContact, Pose, VehicleParams};
 use scentswarm_world::Simulation;
 use scentswarm_world::record::NullRecorder;
-use scentswarm_world::scenario_args::ControllerArg;
 use std::hint::black_box;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -63,8 +67,8 @@ pub struct BenchArgs {
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub samples: Option<u64>,
     /// Controller of the simulated vehicles.
-    #[arg(long, value_enum, default_value_t = ControllerArg::Fuzzy)]
-    pub controller: ControllerArg,
+    #[arg(long, value_enum, default_value_t = ControllerKind::Fuzzy)]
+    pub controller: ControllerKind,
     /// Ticks per swarm size for `distributed` (after 10 warm-up ticks).
     #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u32).range(10..=100_000))]
     pub ticks: u32,
@@ -227,7 +231,7 @@ fn bench_sim(a: &BenchArgs) -> anyhow::Result<()> {
     let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
     println!(
         "\nin-process simulation, random scenario, {} controller, paper noise; one thread, and {cores} (spread from {} vehicles on); medians of at least {MIN_RUNS} runs each, taking turns",
-        ControllerKind::from(a.controller),
+        a.controller,
         scentswarm_world::parallel::FROM
     );
     println!(
@@ -244,7 +248,7 @@ fn bench_sim(a: &BenchArgs) -> anyhow::Result<()> {
         let mut s =
             builtin::random(n).with_context(|| format!("random scenario with {n} vehicles"))?;
         s.apply(&Overrides {
-            controller: Some(a.controller.into()),
+            controller: Some(a.controller),
             ..Overrides::default()
         })?;
         let (one, all) = time_sim_both(&s, samples, cores)?;
@@ -320,23 +324,23 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
         };
         if let Some(python) = &a.python {
             // Fail before the long part if the Python agent is not there.
-            crate::bench_distributed::check_python_agent(python)?;
+            crate::bench::distributed::check_python_agent(python)?;
         }
         if a.avr {
             crate::avr::check_tools()?;
         }
-        crate::bench_floor::run(&sizes, a.ticks, a.json)?;
+        crate::bench::floor::run(&sizes, a.ticks, a.json)?;
         if a.json {
             return Ok(ExitCode::SUCCESS);
         }
         match &a.python {
-            Some(python) => crate::bench_distributed::run_python(python, &[10, 100], a.ticks)?,
+            Some(python) => crate::bench::distributed::run_python(python, &[10, 100], a.ticks)?,
             None => println!(
                 "  (Python agents at N = 10 and 100: add --python PATH, an interpreter with `pip install ./agent/python`)"
             ),
         }
         if a.avr {
-            crate::bench_distributed::run_chips(&[10], a.ticks)?;
+            crate::bench::distributed::run_chips(&[10], a.ticks)?;
         } else {
             println!("  (ten agents on simulated ATmega328P chips: add --avr)");
         }
@@ -348,14 +352,14 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
             .copied()
             .filter(|_| a.agents.len() == 1)
             .unwrap_or(10);
-        crate::bench_distributed::run_flood(n, a.ticks.max(1000), a.flood_rate, 2000)?;
+        crate::bench::distributed::run_flood(n, a.ticks.max(1000), a.flood_rate, 2000)?;
     }
     if a.target == BenchTarget::View {
         let n = match a.agents.as_slice() {
             [n] => *n,
             _ => 100,
         };
-        crate::bench_distributed::run_view(n, a.ticks.max(1000), 4)?;
+        crate::bench::distributed::run_view(n, a.ticks.max(1000), 4)?;
     }
     if a.target == BenchTarget::Mcap {
         let n = match a.agents.as_slice() {
@@ -363,7 +367,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
             _ => 1000,
         };
         let samples = a.samples.unwrap_or(600);
-        crate::bench_mcap::run(n, samples, 3, a.controller.into())?;
+        crate::bench::mcap::run(n, samples, 3, a.controller)?;
     }
     if a.target == BenchTarget::Avr {
         return bench_avr(a);

@@ -8,7 +8,7 @@
 //! A world that keeps dying before its checkpoint moves on is a crash loop:
 //! after [`MAX_QUICK_FAILURES`] such deaths in a row `up` gives up and says so.
 
-use crate::supervise::RestartPolicy;
+use crate::launch::supervise::RestartPolicy;
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 use scentswarm_records::RunDir;
@@ -163,6 +163,6 @@ impl SupervisedWorld {
 
     /// Stops the world (SIGTERM, then SIGKILL after `grace`).
     pub fn stop(&mut self, grace: Duration) -> Option<ExitStatus> {
-        crate::procs::stop(&mut self.child, grace)
+        crate::launch::procs::stop(&mut self.child, grace)
     }
 }

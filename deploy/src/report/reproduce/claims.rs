@@ -3,8 +3,8 @@
 //! verdict as a value.
 
 use super::{Results, SCENARIOS, SWEEP_DURATION_S};
-use crate::report::{Row, Verdict, markdown};
-use crate::stats::{Estimate, estimate};
+use crate::report::stats::{Estimate, estimate};
+use crate::report::tables::{Row, Verdict, markdown};
 use scentswarm_model::controller::ControllerKind;
 use scentswarm_records::metrics::Summary;
 use serde::Serialize;

@@ -216,7 +216,7 @@ impl Supervisor {
         for a in &mut self.agents {
             a.restart_at = None;
         }
-        crate::procs::stop_all(&mut children, grace);
+        crate::launch::procs::stop_all(&mut children, grace);
     }
 }
 

@@ -9,15 +9,20 @@
 //! answers are in. Protocol: `world --clock lockstep` on `random` with N vehicles,
 //! the fuzzy controller and the paper's noise, recording everything as usual.
 
-use crate::procs;
+use crate::bench::agent::BenchAgentArgs;
+use crate::launch::procs;
 use anyhow::{Context, bail};
+use scentswarm_agent::cli::{AgentArgs, BuiltInArgs};
+use scentswarm_model::controller::ControllerKind;
 use scentswarm_model::scenario::VehicleId;
 use scentswarm_net::router::{self, Network};
 use scentswarm_net::runtime::LEAN_ZENOH_RUNTIME;
 use scentswarm_protocol::keys::{self, RunName};
 use scentswarm_protocol::wire;
 use scentswarm_records::{RunDir, rundir};
+use scentswarm_world::cli::WorldArgs;
 use scentswarm_world::node::state::percentile;
+use scentswarm_world::scenario_args::ScenarioArgs;
 use std::path::PathBuf;
 use std::process::Child;
 use std::sync::Arc;
@@ -83,45 +88,42 @@ pub enum Agents {
 
 impl Agents {
     /// The controller the scenario gives every vehicle.
-    fn controller(&self) -> &'static str {
+    fn controller(&self) -> ControllerKind {
         match self {
-            Agents::Twin | Agents::Chip(_) => "fuzzy-fixed",
-            _ => "fuzzy",
+            Agents::Twin | Agents::Chip(_) => ControllerKind::FuzzyFixed,
+            _ => ControllerKind::Fuzzy,
         }
     }
 }
 
 fn spawn_agents(run: &RunName, n: u32, port: u16, who: &Agents) -> anyhow::Result<Vec<Child>> {
     let endpoint = format!("tcp/127.0.0.1:{port}");
-    let (program, mut base): (PathBuf, Vec<String>) = match who {
-        Agents::Python(python) => (
-            python.clone(),
-            vec![
-                "-m".into(),
-                "scentswarm_agent".into(),
-                "--controller".into(),
-                "fuzzy".into(),
-            ],
-        ),
-        _ => (procs::beside("agent")?, Vec::new()),
+    let program = match who {
+        Agents::Python(python) => python.clone(),
+        Agents::Echo => procs::beside("bench-agent")?,
+        _ => procs::beside("agent")?,
     };
-    if *who == Agents::Echo {
-        base.push("--echo".into());
-    }
-    if let Agents::Chip(elf) = who {
-        base.extend(["--avr".into(), elf.to_str().context("utf-8 path")?.into()]);
-    }
     (0..n)
         .map(|id| {
-            let mut args = base.clone();
-            args.extend([
-                "--run".into(),
-                run.to_string(),
-                "--id".into(),
-                id.to_string(),
-                "--connect".into(),
-                endpoint.clone(),
-            ]);
+            let agent = BuiltInArgs {
+                agent: AgentArgs::new(run.clone(), id, endpoint.clone()),
+                avr: match who {
+                    Agents::Chip(elf) => Some(elf.clone()),
+                    _ => None,
+                },
+                simavr: None,
+            };
+            let args = match who {
+                Agents::Python(_) => {
+                    let mut v: Vec<String> = ["-m", "scentswarm_agent", "--controller", "fuzzy"]
+                        .map(String::from)
+                        .to_vec();
+                    v.extend(agent.agent.to_args());
+                    v
+                }
+                Agents::Echo => BenchAgentArgs::echo(agent).to_args(),
+                _ => agent.to_args(),
+            };
             procs::spawn(
                 &program,
                 &args,
@@ -411,29 +413,16 @@ fn protocol_run(
     let dir = tempfile::tempdir().context("temporary run directory")?;
     let out = dir.path().join("run");
     let world = procs::beside("world")?;
-    let args: Vec<String> = [
-        "--scenario",
-        "random",
-        "--agents",
-        &n.to_string(),
-        "--controller",
-        who.controller(),
-        "--duration",
-        &ticks.to_string(),
-        "--clock",
-        "lockstep",
-        "--run",
-        run.as_str(),
-        "--listen",
-        &format!("tcp/127.0.0.1:{port}"),
-        "--out",
-        out.to_str().context("utf-8 path")?,
-        "--join-timeout-s",
-        "120",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
+    let scenario = ScenarioArgs {
+        agents: Some(n),
+        controller: Some(who.controller()),
+        duration: Some(f64::from(ticks)),
+        ..ScenarioArgs::named("random")
+    };
+    let mut world_args = WorldArgs::fresh(scenario, run.clone(), out.clone());
+    world_args.listen = vec![format!("tcp/127.0.0.1:{port}")];
+    world_args.join_timeout_s = 120;
+    let args = world_args.to_args();
     let log = dir.path().join(rundir::WORLD_LOG);
     let mut w = procs::spawn(&world, &args, &[], Some(&log))?;
     std::thread::sleep(Duration::from_millis(300));

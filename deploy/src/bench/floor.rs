@@ -1,17 +1,21 @@
 //! `scentswarm bench distributed`'s table: at each N, the swarm, the bare Zenoh
-//! echo (both in [`crate::bench_distributed`]) and the raw-socket floor, one
+//! echo (both in [`crate::bench::distributed`]) and the raw-socket floor, one
 //! after the other in one run. The floor is what this machine can do for a
 //! lockstep tick of the same shape with no Zenoh at all: a hub (this process,
 //! one thread, epoll through `mio`) and N `agent --raw-echo` processes over TCP
 //! loopback with `TCP_NODELAY`; every tick the hub writes 64 bytes to each
 //! child and waits until every child has sent them back.
 
-use crate::bench_distributed::{Figures, bare_echo, protocol};
-use crate::procs;
+use crate::bench::agent::BenchAgentArgs;
+use crate::bench::distributed::{Figures, bare_echo, protocol};
+use crate::launch::procs;
 use anyhow::{Context, bail};
 use mio::net::TcpStream;
 use mio::{Events, Interest, Poll, Token};
+use scentswarm_agent::cli::{AgentArgs, BuiltInArgs};
 use scentswarm_agent::node::RAW_MESSAGE;
+use scentswarm_net::session::DEFAULT_ENDPOINT;
+use scentswarm_protocol::keys::RunName;
 use std::io::{ErrorKind, Read, Write};
 use std::process::Child;
 use std::time::{Duration, Instant};
@@ -122,12 +126,22 @@ fn tick(
 /// The floor with N children for `ticks` ticks (after 10 warm-up ticks).
 pub fn raw_floor(n: u32, ticks: u32) -> anyhow::Result<Figures> {
     let listener = std::net::TcpListener::bind("127.0.0.1:0").context("the raw hub's socket")?;
-    let hub = listener.local_addr()?.to_string();
-    let agent = procs::beside("agent")?;
+    let hub = listener.local_addr()?;
+    let agent = procs::beside("bench-agent")?;
+    let run: RunName = "raw".parse().context("run name")?;
     let mut children = (0..n)
         .map(|id| {
-            let args = ["--raw-echo", &hub, "--run", "raw", "--id", &id.to_string()];
-            procs::spawn(&agent, &args.map(String::from), &[], None)
+            let child = BuiltInArgs {
+                agent: AgentArgs::new(run.clone(), id, DEFAULT_ENDPOINT),
+                avr: None,
+                simavr: None,
+            };
+            procs::spawn(
+                &agent,
+                &BenchAgentArgs::raw(child, hub).to_args(),
+                &[],
+                None,
+            )
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
     let result = (|| {

@@ -6,8 +6,8 @@
 //! separation, final distance and time to 2 m: a table (`SWEEP.md`, `sweep.csv`)
 //! and plots.
 
-use crate::report::{self, Row, csv, markdown, run_jobs};
-use crate::stats::mean;
+use crate::report::stats::mean;
+use crate::report::tables::{self as report, Row, csv, markdown, run_jobs};
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
 use scentswarm_model::controller::ControllerKind;
@@ -17,7 +17,7 @@ use scentswarm_records::metrics::Summary;
 use scentswarm_records::pictures::{Chart, Mark, Series, write_chart};
 use scentswarm_world::Simulation;
 use scentswarm_world::record::NullRecorder;
-use scentswarm_world::scenario_args::{ControllerArg, load};
+use scentswarm_world::scenario_args::load;
 use serde::Serialize;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -54,7 +54,7 @@ pub struct LossArgs {
     pub scenario: String,
     /// Controllers to compare.
     #[arg(long, value_enum, value_delimiter = ',', default_value = "exact,fuzzy")]
-    pub controller: Vec<ControllerArg>,
+    pub controller: Vec<ControllerKind>,
     /// Loss levels (long-run share of messages lost, each direction).
     #[arg(
         long,
@@ -279,7 +279,7 @@ pub fn run(a: &SweepArgs) -> anyhow::Result<ExitCode> {
             for &b in &a.burst {
                 for &l in &a.levels {
                     for k in 0..a.seeds {
-                        jobs.push((ControllerKind::from(c), f, b, l, k));
+                        jobs.push((c, f, b, l, k));
                     }
                 }
             }

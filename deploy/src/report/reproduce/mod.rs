@@ -9,8 +9,8 @@
 mod claims;
 mod figures;
 
-use crate::report;
-use crate::stats::{Estimate, estimate};
+use crate::report::stats::{Estimate, estimate};
+use crate::report::tables as report;
 use anyhow::Context;
 use clap::Args;
 use scentswarm_model::controller::ControllerKind;
