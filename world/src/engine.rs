@@ -74,15 +74,24 @@ fn nearer(ids: &[VehicleId], d2: f64, j: usize, best: &(f64, Point, usize)) -> b
     d2 < best.0 || (d2 == best.0 && ids[j].0 < ids[best.2].0)
 }
 
-/// One vehicle's pose, heading, point P and figures, and its held command, as
-/// `advance` zips them.
-type OneVehicle<'a> = (
-    (
-        ((&'a mut Pose, &'a mut Heading), &'a mut Point),
-        &'a mut crate::metrics::VehicleAcc,
-    ),
-    &'a WheelSpeeds,
-);
+/// A run of consecutive vehicles' share of one advance: their poses,
+/// headings, points P and figures, which move, and the commands they hold.
+struct Moving<'a> {
+    poses: &'a mut [Pose],
+    headings: &'a mut [Heading],
+    points: &'a mut [Point],
+    figures: &'a mut [crate::metrics::VehicleAcc],
+    held: &'a [WheelSpeeds],
+}
+
+/// When a sample's commands are applied: its time and the wheels' limit.
+#[derive(Clone, Copy)]
+struct Now {
+    /// The sample's time, s.
+    t: f64,
+    /// The fastest a wheel may turn, m/s.
+    v_max: f64,
+}
 
 /// This sample's sensing limits, from the grid just built.
 #[derive(Clone, Copy)]
@@ -120,6 +129,8 @@ fn cut<'a, T>(rest: &mut &'a mut [T], len: usize) -> &'a mut [T] {
 /// measurements, neighbours, answerers and arrivals, and what applying changes.
 struct Chunk<'a, A> {
     first: usize,
+    /// Where its close pairs go (the first chunk reuses the last sample's vector).
+    close_pairs: Vec<(u32, u32)>,
     noise: &'a mut [NoiseStream],
     measurements: &'a mut [Measurement],
     neighbours: &'a mut [u32],
@@ -133,29 +144,29 @@ struct Chunk<'a, A> {
 }
 
 impl<A> Chunk<'_, A> {
-    /// Senses this chunk's vehicles into `out`; given `answer`, hands each
-    /// measurement to its answerer and applies what comes back at `at`
-    /// (time, v_max), with the events to `on_event` in order.
-    fn run<F>(
-        self,
-        probe: &Probe<'_>,
-        answer: Option<&F>,
-        at: (f64, f64),
-        out: &mut Sensed,
-        on_event: &mut dyn FnMut(Event),
-    ) where
+    /// Senses this chunk's vehicles; given `answer`, hands each measurement
+    /// to its answerer and applies what comes back `now`. Returns what
+    /// sensing gave and the events, in order.
+    fn run<F>(self, probe: &Probe<'_>, answer: Option<&F>, now: Now) -> (Sensed, Vec<Event>)
+    where
         F: Fn(&mut A, &Measurement) -> Arrival,
     {
+        let mut out = Sensed {
+            close_pairs: self.close_pairs,
+            instant_min: f64::INFINITY,
+        };
+        out.close_pairs.clear();
         probe.measure(
             self.first,
             self.noise,
             self.measurements,
             self.neighbours,
-            out,
+            &mut out,
         );
         self.lost.fill(LinkLoss::default());
+        let mut events = Vec::new();
         let Some(answer) = answer else {
-            return;
+            return (out, events);
         };
         let each = self.answerers.iter_mut().zip(&*self.measurements);
         for ((a, m), arrival) in each.zip(&mut *self.arrivals) {
@@ -170,7 +181,8 @@ impl<A> Chunk<'_, A> {
             figures: self.figures,
             failsafe: self.failsafe,
         }
-        .apply(at.0, at.1, on_event);
+        .apply(now, &mut |e| events.push(e));
+        (out, events)
     }
 }
 
@@ -256,8 +268,9 @@ struct Applying<'a> {
 }
 
 impl Applying<'_> {
-    /// [`World::apply`] for this run's vehicles, at time `t`.
-    fn apply(mut self, t: f64, v_max: f64, on_event: &mut dyn FnMut(Event)) {
+    /// [`World::apply`] for this run's vehicles, `now`.
+    fn apply(mut self, now: Now, on_event: &mut dyn FnMut(Event)) {
+        let Now { t, v_max } = now;
         for (i, (a, m)) in self.arrivals.iter().zip(self.measurements).enumerate() {
             let id = self.ids[i];
             let mut stopped_now = false;
@@ -415,7 +428,7 @@ impl World {
     /// ring of the 5×5 block (everything within the range) only when the block
     /// held nothing closer than one cell.
     ///
-    /// From [`crate::parallel::FROM`] vehicles on, the vehicles are measured in
+    /// From [`crate::parallel::SPREAD_FROM_VEHICLES`] vehicles on, the vehicles are measured in
     /// chunks on the threads of the current rayon pool; each vehicle's
     /// measurement depends only on the poses and its own noise stream, and the
     /// chunks are joined in scenario order, so the result is the same bit for
@@ -427,7 +440,7 @@ impl World {
 
     /// [`World::sense`], each vehicle's measurement handed to `answer` with
     /// its own answerer as soon as it is taken, and [`World::apply`] of what
-    /// comes back, in one pass: from [`crate::parallel::FROM`] vehicles on,
+    /// comes back, in one pass: from [`crate::parallel::SPREAD_FROM_VEHICLES`] vehicles on,
     /// chunk by chunk on the threads (one fork where the three steps take
     /// three), with the same bits as the three steps one after the other.
     pub fn sense_answer_apply<A, F>(
@@ -482,9 +495,10 @@ impl World {
     }
 
     /// Senses every vehicle and, given answerers, answers and applies as
-    /// [`World::sense_answer_apply`] says; on the threads in chunks from
-    /// [`crate::parallel::FROM`] vehicles on, the close pairs and events
-    /// joined in chunk order.
+    /// [`World::sense_answer_apply`] says, in pieces of
+    /// [`crate::parallel::piece_len`] vehicles (one piece, on this thread,
+    /// below [`crate::parallel::SPREAD_FROM_VEHICLES`]), the close pairs and
+    /// events joined in piece order.
     fn sense_chunks<A, F>(
         &mut self,
         answering: Option<Answering<'_, A, F>>,
@@ -494,13 +508,11 @@ impl World {
         F: Fn(&mut A, &Measurement) -> Arrival + Sync,
     {
         let limits = self.prepare_sensing();
-        let (t, v_max) = (self.time_s(), self.params.v_max_m_s);
-        let n = self.points.len();
-        let mut out = Sensed {
-            close_pairs: std::mem::take(&mut self.close_pairs),
-            instant_min: f64::INFINITY,
+        let now = Now {
+            t: self.time_s(),
+            v_max: self.params.v_max_m_s,
         };
-        out.close_pairs.clear();
+        let n = self.points.len();
         let probe = Probe {
             ids: &self.ids,
             points: &self.points,
@@ -515,37 +527,20 @@ impl World {
             None => (Default::default(), Default::default(), None),
         };
         let (figures, _) = self.metrics.vehicles_mut();
-        let at = (t, v_max);
-        if !crate::parallel::worth_it(n) {
-            Chunk {
-                first: 0,
-                noise: &mut self.noise,
-                measurements: &mut self.measurements,
-                neighbours: &mut self.neighbours,
-                answerers,
-                arrivals,
-                ids: &self.ids,
-                held: &mut self.held,
-                lost: &mut self.lost,
-                figures,
-                failsafe: self.failsafe.lanes(),
-            }
-            .run(&probe, answer, at, &mut out, on_event);
-            self.finish_sensing(out);
-            return;
-        }
-        let size = crate::parallel::CHUNK;
+        let size = crate::parallel::piece_len(n);
         let (mut noise, mut measurements, mut neighbours) = (
             &mut self.noise[..],
             &mut self.measurements[..],
             &mut self.neighbours[..],
         );
         let (mut held, mut lost, mut figures) = (&mut self.held[..], &mut self.lost[..], figures);
+        let mut reused = Some(std::mem::take(&mut self.close_pairs));
         let mut chunks = Vec::with_capacity(n.div_ceil(size));
         for (first, failsafe) in (0..n).step_by(size).zip(self.failsafe.chunks(size)) {
             let len = size.min(n - first);
             chunks.push(Chunk {
                 first,
+                close_pairs: reused.take().unwrap_or_default(),
                 noise: cut(&mut noise, len),
                 measurements: cut(&mut measurements, len),
                 neighbours: cut(&mut neighbours, len),
@@ -558,21 +553,17 @@ impl World {
                 failsafe,
             });
         }
-        let one = |c: Chunk<'_, A>| {
-            let mut part = Sensed {
-                close_pairs: Vec::new(),
-                instant_min: f64::INFINITY,
-            };
-            let mut events = Vec::new();
-            c.run(&probe, answer, at, &mut part, &mut |e| events.push(e));
-            (part, events)
+        let parts = crate::parallel::run_pieces(chunks, |c| c.run(&probe, answer, now));
+        let mut out = Sensed {
+            close_pairs: reused.unwrap_or_default(),
+            instant_min: f64::INFINITY,
         };
-        let parts: Vec<(Sensed, Vec<Event>)> = {
-            use rayon::prelude::*;
-            chunks.into_par_iter().with_max_len(1).map(one).collect()
-        };
-        for (part, events) in parts {
-            out.close_pairs.extend(part.close_pairs);
+        for (k, (part, events)) in parts.into_iter().enumerate() {
+            if k == 0 {
+                out.close_pairs = part.close_pairs;
+            } else {
+                out.close_pairs.extend(part.close_pairs);
+            }
             out.instant_min = out.instant_min.min(part.instant_min);
             events.into_iter().for_each(&mut *on_event);
         }
@@ -591,60 +582,44 @@ impl World {
     /// without one keeps its last until the failsafe stops it (spec §5). Losses
     /// are counted in the metrics.
     ///
-    /// From [`crate::parallel::FROM`] vehicles on, in chunks on the threads:
-    /// each vehicle's hold, failsafe and counters are its own, and the events
-    /// are passed on in scenario order.
+    /// In pieces as sensing is (spread over the threads from
+    /// [`crate::parallel::SPREAD_FROM_VEHICLES`] vehicles on): each vehicle's
+    /// hold, failsafe and counters are its own, and the events are passed on
+    /// in scenario order.
     pub fn apply(&mut self, arrivals: &[Arrival], on_event: &mut dyn FnMut(Event)) {
-        let (t, v_max) = (self.time_s(), self.params.v_max_m_s);
+        let now = Now {
+            t: self.time_s(),
+            v_max: self.params.v_max_m_s,
+        };
         let (figures, _) = self.metrics.vehicles_mut();
-        if crate::parallel::worth_it(arrivals.len()) {
-            use rayon::prelude::*;
-            let c = crate::parallel::CHUNK;
-            let runs: Vec<Applying<'_>> = self
-                .failsafe
-                .chunks(c)
-                .into_iter()
-                .zip(self.held.chunks_mut(c))
-                .zip(self.lost.chunks_mut(c))
-                .zip(figures.chunks_mut(c))
-                .zip(arrivals.chunks(c).zip(self.measurements.chunks(c)))
-                .zip(self.ids.chunks(c))
-                .map(
-                    |(((((failsafe, held), lost), figures), (arrivals, measurements)), ids)| {
-                        Applying {
-                            ids,
-                            arrivals,
-                            measurements,
-                            held,
-                            lost,
-                            figures,
-                            failsafe,
-                        }
-                    },
-                )
-                .collect();
-            let events: Vec<Vec<Event>> = runs
-                .into_par_iter()
-                .with_max_len(1)
-                .map(|run| {
-                    let mut events = Vec::new();
-                    run.apply(t, v_max, &mut |e| events.push(e));
-                    events
-                })
-                .collect();
-            events.into_iter().flatten().for_each(on_event);
-        } else {
-            Applying {
-                ids: &self.ids,
-                arrivals,
-                measurements: &self.measurements,
-                held: &mut self.held,
-                lost: &mut self.lost,
-                figures,
-                failsafe: self.failsafe.lanes(),
-            }
-            .apply(t, v_max, on_event);
-        }
+        let c = crate::parallel::piece_len(arrivals.len());
+        let runs: Vec<Applying<'_>> = self
+            .failsafe
+            .chunks(c)
+            .into_iter()
+            .zip(self.held.chunks_mut(c))
+            .zip(self.lost.chunks_mut(c))
+            .zip(figures.chunks_mut(c))
+            .zip(arrivals.chunks(c).zip(self.measurements.chunks(c)))
+            .zip(self.ids.chunks(c))
+            .map(
+                |(((((failsafe, held), lost), figures), (arrivals, measurements)), ids)| Applying {
+                    ids,
+                    arrivals,
+                    measurements,
+                    held,
+                    lost,
+                    figures,
+                    failsafe,
+                },
+            )
+            .collect();
+        let events = crate::parallel::run_pieces(runs, |run| {
+            let mut events = Vec::new();
+            run.apply(now, &mut |e| events.push(e));
+            events
+        });
+        events.into_iter().flatten().for_each(on_event);
     }
 
     /// Holds `wheels` on vehicle `index` from now on (for tests of the physics).
@@ -669,47 +644,42 @@ impl World {
             self.metrics.set_time(t_next);
         }
         let (figures, goal) = self.metrics.vehicles_mut();
-        // Each vehicle's arc, its point P and its figures are its own: spread
-        // over the threads in chunks, the same bits on any number of them.
-        let step = |((((pose, h), p), v), u): OneVehicle<'_>| {
-            let next = transition_from(pose, *h, *u, r, dt);
-            let nh = Heading::of(next.theta);
-            let np = next.point_p_with(nh, a);
-            v.observe_interval(u, pose, &next, *p, np);
-            v.observe_point(goal, t_next, np);
-            (*pose, *h, *p) = (next, nh, np);
-            np
-        };
-        if crate::parallel::worth_it(self.poses.len()) {
-            use rayon::prelude::*;
-            // The new points' bounds on the way, for the next sample's grid
-            // (minima and maxima are exact in any order).
-            let bounds = self
-                .poses
-                .par_iter_mut()
-                .zip(self.headings.par_iter_mut())
-                .zip(self.points.par_iter_mut())
-                .zip(figures.par_iter_mut())
-                .zip(self.held.par_iter())
-                .with_min_len(crate::parallel::CHUNK)
-                .with_max_len(crate::parallel::CHUNK)
-                .map(|v| {
-                    let p = step(v);
-                    (p, p)
-                })
-                .reduce(|| crate::grid::NO_BOUNDS, crate::grid::widen);
-            self.bounds = Some(bounds);
-        } else {
-            self.poses
-                .iter_mut()
-                .zip(self.headings.iter_mut())
-                .zip(self.points.iter_mut())
-                .zip(figures.iter_mut())
-                .zip(self.held.iter())
-                .for_each(|v| {
-                    step(v);
-                });
-        }
+        // Each vehicle's arc, its point P and its figures are its own: in
+        // pieces spread over the threads, the same bits on any number of
+        // them. The new points' bounds are taken on the way, for the next
+        // sample's grid (minima and maxima are exact in any order).
+        let c = crate::parallel::piece_len(self.poses.len());
+        let pieces: Vec<Moving<'_>> = self
+            .poses
+            .chunks_mut(c)
+            .zip(self.headings.chunks_mut(c))
+            .zip(self.points.chunks_mut(c))
+            .zip(figures.chunks_mut(c))
+            .zip(self.held.chunks(c))
+            .map(|((((poses, headings), points), figures), held)| Moving {
+                poses,
+                headings,
+                points,
+                figures,
+                held,
+            })
+            .collect();
+        let bounds = crate::parallel::run_pieces(pieces, |m| {
+            let mut bounds = crate::grid::NO_BOUNDS;
+            let each = m.poses.iter_mut().zip(m.headings.iter_mut());
+            let each = each.zip(m.points.iter_mut().zip(m.figures.iter_mut()));
+            for (((pose, h), (p, v)), u) in each.zip(m.held) {
+                let next = transition_from(pose, *h, *u, r, dt);
+                let nh = Heading::of(next.theta);
+                let np = next.point_p_with(nh, a);
+                v.observe_interval(u, pose, &next, *p, np);
+                v.observe_point(goal, t_next, np);
+                (*pose, *h, *p) = (next, nh, np);
+                bounds = crate::grid::widen(bounds, (np, np));
+            }
+            bounds
+        });
+        self.bounds = bounds.into_iter().reduce(crate::grid::widen);
         self.tick += 1;
         self.sensed = false;
     }

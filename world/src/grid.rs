@@ -3,7 +3,7 @@
 //! O(N · vehicles per block of cells) instead of O(N²). The points are copied
 //! in cell order, so a query reads a few contiguous runs of memory.
 //!
-//! From [`crate::parallel::FROM`] points on, the sort runs on the threads of the
+//! From [`crate::parallel::SPREAD_FROM_VEHICLES`] points on, the sort runs on the threads of the
 //! current rayon pool: each thread counts and scatters its own contiguous part
 //! of the points into slots of its own, the counts' prefix sum is taken in
 //! chunks of cells, and the grid is the one the serial sort builds, on any
@@ -122,7 +122,7 @@ impl SpatialGrid {
             use rayon::prelude::*;
             // Minima and maxima are exact, whatever order they are taken in.
             points
-                .par_chunks(crate::parallel::CHUNK)
+                .par_chunks(crate::parallel::PIECE_VEHICLES)
                 .map(bounds)
                 .reduce_with(widen)
                 .unwrap_or_default()
@@ -201,7 +201,7 @@ impl SpatialGrid {
         let (n, cells, frame) = (points.len(), self.nx * self.ny, self.frame());
         let parts = rayon::current_num_threads()
             .min(MAX_PARTS)
-            .clamp(1, n.div_ceil(crate::parallel::CHUNK).max(1));
+            .clamp(1, n.div_ceil(crate::parallel::PIECE_VEHICLES).max(1));
         let per = n.div_ceil(parts).max(1);
         // As many parts as chunks of `per` points (fewer when n is small).
         let parts = n.div_ceil(per);
@@ -288,8 +288,8 @@ impl SpatialGrid {
             .par_iter_mut()
             .zip(self.sorted.par_iter_mut())
             .zip(scattered.par_iter())
-            .with_min_len(crate::parallel::CHUNK)
-            .with_max_len(crate::parallel::CHUNK)
+            .with_min_len(crate::parallel::PIECE_VEHICLES)
+            .with_max_len(crate::parallel::PIECE_VEHICLES)
             .for_each(|((e, p), s)| {
                 *e = s.load(Relaxed);
                 *p = points[*e as usize];
@@ -390,7 +390,11 @@ mod tests {
             let mut g = SpatialGrid::default();
             // Twice, so the second build reuses the first's memory (spread
             // too, from fewer points in other cells).
-            g.build(&points[points.len() - crate::parallel::FROM..], None, 5.0);
+            g.build(
+                &points[points.len() - crate::parallel::SPREAD_FROM_VEHICLES..],
+                None,
+                5.0,
+            );
             g.build(points, None, 5.0);
             (g.starts, g.entries, g.sorted, g.coords_of)
         })
@@ -403,7 +407,7 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         // Clusters, so that many cells hold several points, and a far point,
         // so that the cells grow to the budget.
-        let n = crate::parallel::FROM + 3 * crate::parallel::CHUNK + 17;
+        let n = crate::parallel::SPREAD_FROM_VEHICLES + 3 * crate::parallel::PIECE_VEHICLES + 17;
         let mut points: Vec<Point> = (0..n)
             .map(|k| {
                 let (cx, cy) = ((k % 13) as f64 * 40.0, (k % 7) as f64 * 40.0);

@@ -11,7 +11,7 @@ use crate::engine::World;
 use crate::failsafe::Arrival;
 use crate::faulty::FaultyLinks;
 use crate::intake::CommandIntake;
-use crate::stepper::Boundary;
+use crate::stepper::{Boundary, Exchange};
 use scentswarm_model::Measurement;
 use scentswarm_model::controller::{ControlLaw, VehicleController};
 use scentswarm_model::scenario::{Scenario, VehicleId};
@@ -51,6 +51,16 @@ impl InProcess {
     pub fn controllers(&self) -> &[Option<VehicleController>] {
         &self.controllers
     }
+
+    /// Each vehicle's answer to its measurement, one after another (the
+    /// tests' way of taking a sample's steps apart).
+    #[cfg(test)]
+    pub(crate) fn answer_each(&mut self, measurements: &[Measurement], arrivals: &mut [Arrival]) {
+        let each = self.controllers.iter_mut().zip(measurements);
+        for ((c, m), a) in each.zip(arrivals) {
+            *a = answer(&self.law, c, m);
+        }
+    }
 }
 
 /// What vehicle controller `c` answers to measurement `m` at once (nothing
@@ -63,30 +73,26 @@ fn answer(law: &ControlLaw, c: &mut Option<VehicleController>, m: &Measurement) 
 }
 
 impl Boundary for InProcess {
-    const ANSWERS_AT_ONCE: bool = true;
-
     fn begin(&mut self, _: u64, _: f64, _: &mut Vec<Event>) {}
 
-    fn deliver(&mut self, i: usize, _: u64, _: f64, m: &Measurement, arrival: &mut Arrival) {
-        *arrival = answer(&self.law, &mut self.controllers[i], m);
-    }
-
-    fn collect(&mut self, _: u64, _: f64, _: &mut [Arrival], _: &mut Vec<Event>) {}
-
-    fn sense_answer_apply(
+    fn exchange(
         &mut self,
         world: &mut World,
+        _: u64,
+        _: f64,
         arrivals: &mut [Arrival],
         events: &mut Vec<Event>,
-    ) -> bool {
+    ) -> Exchange {
         // Sensing, the controllers and the hold in one pass over the vehicles.
         let law = &self.law;
         let answer = |c: &mut Option<VehicleController>, m: &Measurement| answer(law, c, m);
         world.sense_answer_apply(&mut self.controllers, arrivals, &answer, &mut |e| {
             events.push(e);
         });
-        true
+        Exchange::Applied
     }
+
+    fn collect(&mut self, _: u64, _: f64, _: &mut [Arrival], _: &mut Vec<Event>) {}
 }
 
 /// The controllers behind the scenario's faulty links.
@@ -141,7 +147,38 @@ impl Boundary for Faulty {
         self.intake.offer_due(&mut self.links);
     }
 
-    fn deliver(&mut self, i: usize, k: u64, t: f64, m: &Measurement, _: &mut Arrival) {
+    fn exchange(
+        &mut self,
+        world: &mut World,
+        k: u64,
+        t: f64,
+        _: &mut [Arrival],
+        _: &mut Vec<Event>,
+    ) -> Exchange {
+        for (i, m) in world.sense().iter().enumerate() {
+            self.deliver(i, k, t, m);
+        }
+        Exchange::Later
+    }
+
+    fn collect(&mut self, _: u64, _: f64, arrivals: &mut [Arrival], events: &mut Vec<Event>) {
+        for ((a, c), late) in arrivals
+            .iter_mut()
+            .zip(self.intake.take())
+            .zip(&self.sense_late)
+        {
+            a.command = c.map(|(u, _)| u);
+            a.late = c.is_some_and(|(_, late)| late);
+            a.sense_lost = *late;
+        }
+        events.extend(self.links.take_events());
+    }
+}
+
+impl Faulty {
+    /// Vehicle `i`'s measurement for sample `k`, through the links to its
+    /// in-process agent and back.
+    fn deliver(&mut self, i: usize, k: u64, t: f64, m: &Measurement) {
         let sense = wire::encode(&Sense::of(self.ids[i], k, t, m));
         let out = self.links.sense(i, k, t, sense);
         self.sense_late[i] = !out.on_time;
@@ -160,18 +197,5 @@ impl Boundary for Faulty {
             };
             self.intake.offer_through(&mut self.links, i, t, &reply);
         }
-    }
-
-    fn collect(&mut self, _: u64, _: f64, arrivals: &mut [Arrival], events: &mut Vec<Event>) {
-        for ((a, c), late) in arrivals
-            .iter_mut()
-            .zip(self.intake.take())
-            .zip(&self.sense_late)
-        {
-            a.command = c.map(|(u, _)| u);
-            a.late = c.is_some_and(|(_, late)| late);
-            a.sense_lost = *late;
-        }
-        events.extend(self.links.take_events());
     }
 }

@@ -8,21 +8,43 @@
 //! [`pool`] keeps each thread on its own core and [`awake`] keeps the helpers
 //! from sleeping between a sample's forks.
 
-/// Fewest vehicles worth spreading: below this, handing chunks to threads costs
+/// Fewest vehicles worth spreading: below this, handing pieces to threads costs
 /// more than it saves, and everything runs on the calling thread.
-pub const FROM: usize = 4096;
+pub const SPREAD_FROM_VEHICLES: usize = 4096;
 
-/// Vehicles per chunk handed to a thread.
+/// Vehicles per piece handed to a thread.
 ///
 /// Every spread pass caps its pieces at this (`with_max_len`): rayon's
 /// adaptive splitter would otherwise hand out pieces of about N / (4 ·
 /// threads) vehicles, and a pass ends only when its last piece does, so one
 /// thread finished waiting for the other's quarter of the swarm.
-pub const CHUNK: usize = 128;
+pub const PIECE_VEHICLES: usize = 128;
 
 /// Whether `n` vehicles are spread over the pool's threads.
 pub fn worth_it(n: usize) -> bool {
-    n >= FROM && rayon::current_num_threads() > 1
+    n >= SPREAD_FROM_VEHICLES && rayon::current_num_threads() > 1
+}
+
+/// Vehicles per piece of a pass over `n` vehicles: [`PIECE_VEHICLES`] when
+/// they are spread, else all of them in one piece.
+pub fn piece_len(n: usize) -> usize {
+    if worth_it(n) {
+        PIECE_VEHICLES
+    } else {
+        n.max(1)
+    }
+}
+
+/// The one way a pass over the vehicles runs: `work` on every piece, the
+/// results in piece order; one piece runs on this thread, more are spread
+/// over the current pool's threads one piece a task. Each vehicle's work
+/// depends on its own state only, so the bits are the same either way.
+pub fn run_pieces<P: Send, R: Send>(pieces: Vec<P>, work: impl Fn(P) -> R + Sync + Send) -> Vec<R> {
+    if pieces.len() <= 1 {
+        return pieces.into_iter().map(work).collect();
+    }
+    use rayon::prelude::*;
+    pieces.into_par_iter().with_max_len(1).map(work).collect()
 }
 
 /// A pool of `threads` threads (0: one per core): everything a closure it
@@ -271,7 +293,7 @@ mod tests {
     fn a_run_spread_over_threads_is_the_one_thread_run_bit_for_bit() {
         // Crowded enough that neighbours, close pairs and contacts all occur,
         // and not a whole number of chunks.
-        let mut s = builtin::random(super::FROM as u32 + 1500).expect("scenario");
+        let mut s = builtin::random(super::SPREAD_FROM_VEHICLES as u32 + 1500).expect("scenario");
         s.duration_s = 6.0;
         same_on_any_threads(&s);
     }
@@ -281,19 +303,21 @@ mod tests {
     struct Stepwise(crate::inprocess::InProcess);
 
     impl crate::stepper::Boundary for Stepwise {
-        const ANSWERS_AT_ONCE: bool = true;
         fn begin(&mut self, k: u64, t: f64, events: &mut Vec<Event>) {
             self.0.begin(k, t, events);
         }
-        fn deliver(
+        fn exchange(
             &mut self,
-            i: usize,
-            k: u64,
-            t: f64,
-            m: &scentswarm_model::Measurement,
-            a: &mut crate::failsafe::Arrival,
-        ) {
-            self.0.deliver(i, k, t, m, a);
+            world: &mut crate::engine::World,
+            _: u64,
+            _: f64,
+            a: &mut [crate::failsafe::Arrival],
+            events: &mut Vec<Event>,
+        ) -> crate::stepper::Exchange {
+            let measurements = world.sense().to_vec();
+            self.0.answer_each(&measurements, a);
+            world.apply(a, &mut |e| events.push(e));
+            crate::stepper::Exchange::Applied
         }
         fn collect(
             &mut self,
@@ -309,7 +333,7 @@ mod tests {
     #[test]
     fn a_sample_in_one_pass_is_the_three_steps_one_after_the_other() {
         use scentswarm_model::controller::ControllerKind;
-        let mut s = builtin::random(super::FROM as u32 + 900).expect("scenario");
+        let mut s = builtin::random(super::SPREAD_FROM_VEHICLES as u32 + 900).expect("scenario");
         s.duration_s = 6.0;
         // Vehicles nobody answers for, so the failsafe stops some in the pass.
         for v in s.vehicles.iter_mut().step_by(97) {
@@ -342,7 +366,7 @@ mod tests {
     fn a_lossy_run_spread_over_threads_stops_and_resumes_the_same_vehicles() {
         use scentswarm_model::faults::{Effect, FaultSpec, Probability};
         use scentswarm_model::scenario::FailsafePolicy;
-        let mut s = builtin::random(super::FROM as u32 + 700).expect("scenario");
+        let mut s = builtin::random(super::SPREAD_FROM_VEHICLES as u32 + 700).expect("scenario");
         s.duration_s = 8.0;
         s.cmd_timeout_samples = 2;
         s.faults = vec![

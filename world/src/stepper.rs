@@ -2,12 +2,15 @@
 //!
 //! 1. [`Boundary::begin`]: the boundary's own events (faults starting or ending,
 //!    agents joining or leaving);
-//! 2. [`World::sense`] measures every vehicle and [`Boundary::deliver_all`]
-//!    hands the measurements on (to the in-process controllers, or published);
+//! 2. [`Boundary::exchange`]: the world measures every vehicle and the
+//!    boundary hands the measurements on: published (the world process, the
+//!    faulty links), or answered by in-process controllers in the same pass
+//!    and applied at once;
 //! 3. the caller may wait here (the world process's clock);
-//! 4. [`Boundary::collect`] says what arrived for each vehicle;
-//!    [`World::apply`] keeps the zero-order hold and the failsafe; the sample
-//!    and its events are recorded; the world advances by T (not after the last).
+//! 4. unless the answers were applied in step 2, [`Boundary::collect`] says
+//!    what arrived for each vehicle and [`World::apply`] keeps the zero-order
+//!    hold and the failsafe; the sample and its events are recorded; the
+//!    world advances by T (not after the last).
 //!
 //! The boundaries: [`crate::inprocess::InProcess`] (controllers called
 //! directly), [`crate::inprocess::Faulty`] (the same through the faulty
@@ -18,7 +21,6 @@
 use crate::engine::World;
 use crate::failsafe::Arrival;
 use crate::record::Recorder;
-use scentswarm_model::Measurement;
 use scentswarm_model::scenario::Scenario;
 use scentswarm_records::Event;
 use scentswarm_records::RunMetrics;
@@ -27,43 +29,36 @@ use std::io;
 
 /// The world's side of the link to the vehicles' controllers, one sample at a time.
 pub trait Boundary {
-    /// Whether every answer comes back from [`Boundary::deliver_all`] itself
-    /// (the in-process controllers): the world then applies them at once, and
-    /// [`Boundary::collect`] is not called.
-    const ANSWERS_AT_ONCE: bool = false;
-
     /// Sample `k` (at time `t`) begins; the boundary's own events go into `events`.
     fn begin(&mut self, k: u64, t: f64, events: &mut Vec<Event>);
-    /// Vehicle `i`'s measurement for sample `k`, as soon as the world takes it;
-    /// what comes back at once (an in-process controller's answer) goes into
-    /// `arrival`, which starts as nothing arrived, nothing lost.
-    fn deliver(&mut self, i: usize, k: u64, t: f64, m: &Measurement, arrival: &mut Arrival);
-    /// Every vehicle's measurement for sample `k`, in scenario order: by
-    /// default [`Boundary::deliver`] for each in turn (each `arrival` reset to
-    /// nothing arrived first); the in-process controllers answer them on all
-    /// the pool's threads.
-    fn deliver_all(&mut self, k: u64, t: f64, ms: &[Measurement], arrivals: &mut [Arrival]) {
-        for (i, (m, a)) in ms.iter().zip(arrivals.iter_mut()).enumerate() {
-            *a = Arrival::default();
-            self.deliver(i, k, t, m, a);
-        }
-    }
-    /// What reached the world for sample `k` by the end of its wait, per
-    /// vehicle (as `deliver` left them); drops and the like go into `events`.
-    fn collect(&mut self, k: u64, t: f64, arrivals: &mut [Arrival], events: &mut Vec<Event>);
-    /// For a boundary whose answers come at once and need nothing but each
-    /// vehicle's own measurement: senses, answers and applies this sample in
-    /// one pass ([`World::sense_answer_apply`]), with the applied events in
-    /// `events`, and says true; by default false, and the stepper takes the
-    /// steps one after the other.
-    fn sense_answer_apply(
+    /// Senses `world` for sample `k` and hands every measurement on. Either
+    /// the answers come later ([`Exchange::Later`]: [`Boundary::collect`]
+    /// takes them), or controllers in this process answered each measurement
+    /// as it was taken and the world applied them in the same pass
+    /// ([`World::sense_answer_apply`]; [`Exchange::Applied`], with the applied
+    /// events in `events`).
+    fn exchange(
         &mut self,
-        _world: &mut World,
-        _arrivals: &mut [Arrival],
-        _events: &mut Vec<Event>,
-    ) -> bool {
-        false
-    }
+        world: &mut World,
+        k: u64,
+        t: f64,
+        arrivals: &mut [Arrival],
+        events: &mut Vec<Event>,
+    ) -> Exchange;
+    /// What reached the world for sample `k` by the end of its wait, per
+    /// vehicle; drops and the like go into `events`. Called after
+    /// [`Exchange::Later`] only.
+    fn collect(&mut self, k: u64, t: f64, arrivals: &mut [Arrival], events: &mut Vec<Event>);
+}
+
+/// How a sample's answers reach the world.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Exchange {
+    /// They arrive on their own; the stepper collects and applies them.
+    #[default]
+    Later,
+    /// They were applied with the sensing.
+    Applied,
 }
 
 /// The sample loop's state: the world and where the run is (serialisable, for
@@ -80,6 +75,9 @@ pub struct Stepper {
     arrivals: Vec<Arrival>,
     #[serde(skip)]
     events: Vec<Event>,
+    /// How this sample's answers reach the world (set by [`Stepper::sense`]).
+    #[serde(skip)]
+    exchanged: Exchange,
 }
 
 impl Stepper {
@@ -93,6 +91,7 @@ impl Stepper {
             next: 0,
             arrivals: Vec::new(),
             events: Vec::new(),
+            exchanged: Exchange::Later,
         }
     }
 
@@ -144,17 +143,7 @@ impl Stepper {
         if self.arrivals.len() != n {
             self.arrivals.resize(n, Arrival::default());
         }
-        if B::ANSWERS_AT_ONCE
-            && b.sense_answer_apply(&mut self.world, &mut self.arrivals, &mut self.events)
-        {
-            return k;
-        }
-        let measurements = self.world.sense();
-        b.deliver_all(k, t, measurements, &mut self.arrivals);
-        if B::ANSWERS_AT_ONCE {
-            let events = &mut self.events;
-            self.world.apply(&self.arrivals, &mut |e| events.push(e));
-        }
+        self.exchanged = b.exchange(&mut self.world, k, t, &mut self.arrivals, &mut self.events);
         k
     }
 
@@ -162,7 +151,7 @@ impl Stepper {
     /// the sample and its events, and advances (except after the last sample).
     pub fn finish<B: Boundary>(&mut self, b: &mut B, rec: &mut dyn Recorder) -> io::Result<()> {
         let (k, t) = (self.next, self.world.time_s());
-        if !B::ANSWERS_AT_ONCE {
+        if self.exchanged == Exchange::Later {
             b.collect(k, t, &mut self.arrivals, &mut self.events);
             let events = &mut self.events;
             self.world.apply(&self.arrivals, &mut |e| events.push(e));

@@ -232,7 +232,7 @@ fn bench_sim(a: &BenchArgs) -> anyhow::Result<()> {
     println!(
         "\nin-process simulation, random scenario, {} controller, paper noise; one thread, and {cores} (spread from {} vehicles on); medians of at least {MIN_RUNS} runs each, taking turns",
         a.controller,
-        scentswarm_world::parallel::FROM
+        scentswarm_world::parallel::SPREAD_FROM_VEHICLES
     );
     println!(
         "  {:>8}  {:>17}  {:>17}  {:>10}  {:>12}  {:>9}",

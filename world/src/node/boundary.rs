@@ -3,9 +3,10 @@
 //! the clock's end of the sample is handed to the stepper.
 
 use super::shared::{Shared, lock};
+use crate::engine::World;
 use crate::failsafe::Arrival;
 use crate::faulty::{FaultyLinks, Outgoing};
-use crate::stepper::Boundary;
+use crate::stepper::{Boundary, Exchange};
 use scentswarm_model::Measurement;
 use scentswarm_model::scenario::{Scenario, VehicleId};
 use scentswarm_protocol::keys::{self, RunName};
@@ -115,7 +116,39 @@ impl Boundary for ZenohBoundary {
         }
     }
 
-    fn deliver(&mut self, i: usize, k: u64, t: f64, m: &Measurement, _: &mut Arrival) {
+    fn exchange(
+        &mut self,
+        world: &mut World,
+        k: u64,
+        t: f64,
+        _: &mut [Arrival],
+        _: &mut Vec<Event>,
+    ) -> Exchange {
+        // Each Sense goes out as soon as it is encoded.
+        for (i, m) in world.sense().iter().enumerate() {
+            self.publish_sense(i, k, t, m);
+        }
+        Exchange::Later
+    }
+
+    fn collect(&mut self, _: u64, _: f64, arrivals: &mut [Arrival], events: &mut Vec<Event>) {
+        let mut faults = lock(&self.shared.faults);
+        let mut intake = lock(&self.shared.intake);
+        let commands = intake.take();
+        for (i, (a, c)) in arrivals.iter_mut().zip(commands).enumerate() {
+            a.command = c.map(|(u, _)| u);
+            a.late = c.is_some_and(|(_, late)| late);
+            a.sense_lost = !intake.is_alive(i) || self.sense_late[i];
+        }
+        if let Some(links) = faults.as_mut() {
+            events.extend(links.take_events());
+        }
+    }
+}
+
+impl ZenohBoundary {
+    /// Publishes vehicle `i`'s Sense for sample `k` (through the faults, if any).
+    fn publish_sense(&mut self, i: usize, k: u64, t: f64, m: &Measurement) {
         let encoded = wire::encode(&Sense::of(self.ids[i], k, t, m));
         let out = {
             let mut faults = lock(&self.shared.faults);
@@ -138,20 +171,6 @@ impl Boundary for ZenohBoundary {
             if let Err(e) = self.sense_pubs[i].put(p).wait() {
                 tracing::warn!("publish the Sense of {}: {e}", VehicleId(self.ids[i]));
             }
-        }
-    }
-
-    fn collect(&mut self, _: u64, _: f64, arrivals: &mut [Arrival], events: &mut Vec<Event>) {
-        let mut faults = lock(&self.shared.faults);
-        let mut intake = lock(&self.shared.intake);
-        let commands = intake.take();
-        for (i, (a, c)) in arrivals.iter_mut().zip(commands).enumerate() {
-            a.command = c.map(|(u, _)| u);
-            a.late = c.is_some_and(|(_, late)| late);
-            a.sense_lost = !intake.is_alive(i) || self.sense_late[i];
-        }
-        if let Some(links) = faults.as_mut() {
-            events.extend(links.take_events());
         }
     }
 }
