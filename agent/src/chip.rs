@@ -10,13 +10,13 @@
 //! fails a check, or no reply in time, is counted and the request sent once
 //! more; if that fails too, the agent sends nothing for the tick and the
 //! world's failsafe holds, then stops, the vehicle. A chip is never trusted
-//! with a garbled frame.
+//! with a garbled packet.
 
 use anyhow::{Context, bail};
 use scentswarm_model::controller::fuzzy_c::FixedInputs;
 use scentswarm_model::controller::fuzzy_fixed::wheel_speeds;
 use scentswarm_model::controller::{Controller, ControllerKind, FuzzyFixed};
-use scentswarm_model::serial::{self, BAUD, CLOCK_HZ, FrameError};
+use scentswarm_model::serial::{self, BAUD, CLOCK_HZ, SerialError};
 use scentswarm_model::{Measurement, WheelSpeeds};
 use scentswarm_protocol::ChipReport;
 use scentswarm_protocol::spawn::SpawnRecord;
@@ -51,7 +51,7 @@ impl ChipOptions {
 /// One request's round trip through the bridge.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Exchange {
-    /// The reply's bytes as they came off the wire (maybe fewer than a frame).
+    /// The reply's bytes as they came off the wire (maybe fewer than a packet).
     pub reply: Vec<u8>,
     /// Cycles of the controller call (0 if the chip did not call it).
     pub call_cycles: u64,
@@ -65,8 +65,8 @@ pub struct Exchange {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum CallError {
     /// The reply failed a check.
-    #[error("bad reply frame: {0}")]
-    Frame(#[from] FrameError),
+    #[error("bad reply packet: {0}")]
+    Serial(#[from] SerialError),
     /// No whole reply in time.
     #[error("no reply within 200 000 cycles ({0} bytes came)")]
     Timeout(usize),
@@ -134,9 +134,9 @@ impl Chip {
         Ok(line.trim_end().to_string())
     }
 
-    /// Sends one frame's bytes and reads what came back.
-    pub fn exchange(&mut self, frame: &[u8]) -> anyhow::Result<Exchange> {
-        let hex: String = frame.iter().map(|b| format!("{b:02x}")).collect();
+    /// Sends one packet's bytes and reads what came back.
+    pub fn exchange(&mut self, packet: &[u8]) -> anyhow::Result<Exchange> {
+        let hex: String = packet.iter().map(|b| format!("{b:02x}")).collect();
         writeln!(self.stdin, "{hex}").context("writing to the chip simulator")?;
         self.stdin
             .flush()
@@ -158,7 +158,7 @@ impl Chip {
         }
     }
 
-    /// One controller call: the request frame out, the reply checked.
+    /// One controller call: the request packet out, the reply checked.
     pub fn call(
         &mut self,
         x: FixedInputs,
@@ -342,7 +342,7 @@ impl ChipController {
             Err(err) => {
                 match err {
                     CallError::Timeout(_) => r_.timeouts += 1,
-                    CallError::Frame(_) => r_.frame_errors += 1,
+                    CallError::Serial(_) => r_.frame_errors += 1,
                 }
                 tracing::warn!("chip: {err}");
                 r_.last_error = Some(err.to_string());

@@ -182,7 +182,7 @@ pub fn run<C: Controller>(
 
 /// Runs the `agent` binary with these flags: the built-in controller the
 /// spawn record names, or (`--avr`) the fixed-point fuzzy controller on a
-/// simulated chip, whose reply frames `corrupt` (N, byte, bit) spoils from
+/// simulated chip, whose reply packets `corrupt` (N, byte, bit) spoils from
 /// the N-th Sense on (for tests of the serial link; `None` in the binary).
 pub fn run_built_in(args: &BuiltInArgs, corrupt: Option<(u64, u8, u8)>) -> anyhow::Result<()> {
     use crate::chip::{ChipController, ChipOptions};

@@ -56,14 +56,14 @@ impl Clone for Scratch {
 
 /// Where the grid lies: what a point's cell is computed from.
 #[derive(Debug, Clone, Copy)]
-struct Frame {
+struct SwarmFrame {
     origin: Point,
     inv_cell: f64,
     nx: usize,
     ny: usize,
 }
 
-impl Frame {
+impl SwarmFrame {
     fn coords(&self, p: &Point) -> (usize, usize) {
         let cx = (((p.x - self.origin.x) * self.inv_cell) as usize).min(self.nx - 1);
         let cy = (((p.y - self.origin.y) * self.inv_cell) as usize).min(self.ny - 1);
@@ -149,8 +149,8 @@ impl SpatialGrid {
         }
     }
 
-    fn frame(&self) -> Frame {
-        Frame {
+    fn frame(&self) -> SwarmFrame {
+        SwarmFrame {
             origin: self.origin,
             inv_cell: self.inv_cell,
             nx: self.nx,

@@ -1,5 +1,5 @@
 //! The serial link between a vehicle's host and the chip that runs its
-//! controller (`deploy/avr/firmware.c`): one request frame in, one reply frame
+//! controller (`deploy/avr/firmware.c`): one request packet in, one reply packet
 //! out, over USART0 at [`BAUD`] baud, 8 data bits, no parity, one stop bit.
 //!
 //! ```text
@@ -16,7 +16,7 @@
 //!   of the request did not match (the wheel speeds are then 0 and mean nothing).
 //! - `crc` is CRC-8/SMBUS (polynomial 0x07, initial value 0, no reflection,
 //!   no final XOR: avr-libc's `_crc8_ccitt_update`) of every byte before it.
-//! - The chip hunts for [`REQUEST_START`] to find the start of a frame, so a
+//! - The chip hunts for [`REQUEST_START`] to find the start of a packet, so a
 //!   lost or extra byte costs one request, not the link.
 
 use crate::controller::fuzzy_c::FixedInputs;
@@ -32,9 +32,9 @@ pub const CLOCK_HZ: u64 = 16_000_000;
 pub const REQUEST_START: u8 = 0xA5;
 /// First byte of a reply.
 pub const REPLY_START: u8 = 0x5A;
-/// Bytes in a request frame.
+/// Bytes in a request packet.
 pub const REQUEST_LEN: usize = 6;
-/// Bytes in a reply frame.
+/// Bytes in a reply packet.
 pub const REPLY_LEN: usize = 8;
 /// The chip computed the reply's wheel speeds.
 pub const STATUS_OK: u8 = 0;
@@ -43,12 +43,12 @@ pub const STATUS_BAD_CHECKSUM: u8 = 1;
 
 const CRC8: crc::Crc<u8> = crc::Crc::<u8>::new(&crc::CRC_8_SMBUS);
 
-/// The frame's CRC-8 of `bytes`.
+/// The packet's CRC-8 of `bytes`.
 pub fn crc8(bytes: &[u8]) -> u8 {
     CRC8.checksum(bytes)
 }
 
-/// The request frame for one call.
+/// The request packet for one call.
 pub fn request(seq: u8, x: FixedInputs) -> [u8; REQUEST_LEN] {
     let mut f = [
         REQUEST_START,
@@ -62,7 +62,7 @@ pub fn request(seq: u8, x: FixedInputs) -> [u8; REQUEST_LEN] {
     f
 }
 
-/// The reply frame the chip sends (for tests and for documentation).
+/// The reply packet the chip sends (for tests and for documentation).
 pub fn reply(seq: u8, status: u8, u_mm_s: [i16; 2]) -> [u8; REPLY_LEN] {
     let [a, b] = u_mm_s[0].to_le_bytes();
     let [c, d] = u_mm_s[1].to_le_bytes();
@@ -71,9 +71,9 @@ pub fn reply(seq: u8, status: u8, u_mm_s: [i16; 2]) -> [u8; REPLY_LEN] {
     f
 }
 
-/// Why a reply frame was not taken.
+/// Why a reply packet was not taken.
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
-pub enum FrameError {
+pub enum SerialError {
     /// Too few or too many bytes.
     #[error("{0} bytes where a reply has {REPLY_LEN}")]
     Length(usize),
@@ -85,7 +85,7 @@ pub enum FrameError {
     Checksum {
         /// What the bytes give.
         want: u8,
-        /// What the frame says.
+        /// What the packet says.
         got: u8,
     },
     /// A reply to another request.
@@ -101,29 +101,29 @@ pub enum FrameError {
     Status(u8),
 }
 
-/// The wheel speeds (mm/s) of a reply to request `seq`, if the frame is whole.
-pub fn decode_reply(f: &[u8], seq: u8) -> Result<[i16; 2], FrameError> {
+/// The wheel speeds (mm/s) of a reply to request `seq`, if the packet is whole.
+pub fn decode_reply(f: &[u8], seq: u8) -> Result<[i16; 2], SerialError> {
     if f.len() != REPLY_LEN {
-        return Err(FrameError::Length(f.len()));
+        return Err(SerialError::Length(f.len()));
     }
     if f[0] != REPLY_START {
-        return Err(FrameError::Start(f[0]));
+        return Err(SerialError::Start(f[0]));
     }
     let want = crc8(&f[..REPLY_LEN - 1]);
     if want != f[REPLY_LEN - 1] {
-        return Err(FrameError::Checksum {
+        return Err(SerialError::Checksum {
             want,
             got: f[REPLY_LEN - 1],
         });
     }
     if f[1] != seq {
-        return Err(FrameError::Sequence {
+        return Err(SerialError::Sequence {
             want: seq,
             got: f[1],
         });
     }
     if f[2] != STATUS_OK {
-        return Err(FrameError::Status(f[2]));
+        return Err(SerialError::Status(f[2]));
     }
     Ok([
         i16::from_le_bytes([f[3], f[4]]),
@@ -165,7 +165,7 @@ mod tests {
         assert_eq!(decode_reply(&f, 9), Ok([-123, 450]));
         assert_eq!(
             decode_reply(&f, 10),
-            Err(FrameError::Sequence { want: 10, got: 9 })
+            Err(SerialError::Sequence { want: 10, got: 9 })
         );
         for byte in 0..REPLY_LEN {
             for bit in 0..8 {
@@ -174,9 +174,9 @@ mod tests {
                 assert!(decode_reply(&g, 9).is_err(), "byte {byte} bit {bit}");
             }
         }
-        assert_eq!(decode_reply(&f[..7], 9), Err(FrameError::Length(7)));
+        assert_eq!(decode_reply(&f[..7], 9), Err(SerialError::Length(7)));
         let refused = reply(9, STATUS_BAD_CHECKSUM, [0, 0]);
-        assert_eq!(decode_reply(&refused, 9), Err(FrameError::Status(1)));
+        assert_eq!(decode_reply(&refused, 9), Err(SerialError::Status(1)));
     }
 
     #[test]

@@ -76,7 +76,7 @@ pub fn world_state(run: &RunName) -> String {
     format!("{ROOT}/{run}/world/state")
 }
 
-/// `swarm/{run}/world/frame`: JSON [`crate::Frame`], the whole swarm in
+/// `swarm/{run}/world/frame`: JSON [`crate::SwarmFrame`], the whole swarm in
 /// one message, world → anyone, every sample while someone subscribes.
 pub fn world_frame(run: &RunName) -> String {
     format!("{ROOT}/{run}/world/frame")

@@ -33,7 +33,7 @@ pub struct BenchAgentArgs {
     /// TCP and send every 64-byte message back; no Zenoh.
     #[arg(long, value_name = "HOST:PORT", conflicts_with_all = ["avr", "echo"])]
     pub raw_echo: Option<SocketAddr>,
-    /// From the N-th Sense on, flip bit BIT of byte BYTE of every reply frame
+    /// From the N-th Sense on, flip bit BIT of byte BYTE of every reply packet
     /// on the simulated wire (needs --avr).
     #[arg(long, value_name = "N:BYTE:BIT", requires = "avr", value_parser = parse_corrupt)]
     pub avr_corrupt_from: Option<(u64, u8, u8)>,

@@ -6,7 +6,7 @@
 
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
-pub use scentswarm_protocol::{Frame, Phase, VehicleStatus, WorldState};
+pub use scentswarm_protocol::{SwarmFrame, Phase, VehicleStatus, WorldState};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
@@ -215,7 +215,7 @@ impl Client {
 
     /// The next frame the world publishes on `world/frame` (it publishes only
     /// while someone subscribes), within 5 s.
-    pub fn next_frame(&self, run: &str) -> Option<Frame> {
+    pub fn next_frame(&self, run: &str) -> Option<SwarmFrame> {
         self.rt.block_on(async {
             let sub = self
                 .session
@@ -226,7 +226,7 @@ impl Client {
                 .await
                 .ok()?
                 .ok()?;
-            Some(serde_json::from_slice(&sample.payload().to_bytes()).expect("a Frame"))
+            Some(serde_json::from_slice(&sample.payload().to_bytes()).expect("a SwarmFrame"))
         })
     }
 

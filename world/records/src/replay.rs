@@ -1,5 +1,5 @@
 //! A run directory read back: `scenario.toml`, every sample of `trajectory.csv`
-//! as a [`Frame`] and every line of `events.jsonl`, fed through a
+//! as a [`SwarmFrame`] and every line of `events.jsonl`, fed through a
 //! [`Timeline`]. It works on finished and interrupted runs alike: a row or a
 //! sample cut short at the end of the records is left out.
 
@@ -10,7 +10,7 @@ use crate::trajectory::{Line, TrajectoryReader, TrajectoryRow};
 use anyhow::{Context, bail};
 use scentswarm_model::scenario::{Scenario, file};
 use scentswarm_model::sensing::{Measurement, NeighbourContact};
-use scentswarm_protocol::{Frame, FrameVehicle, Scene, VehicleStatus};
+use scentswarm_protocol::{SwarmFrame, SwarmVehicle, Scene, VehicleStatus};
 use std::path::Path;
 
 /// A run directory's records, read back.
@@ -24,7 +24,7 @@ pub struct RunRecords {
     pub scene: Scene,
     /// Every whole sample of trajectory.csv, in order (statuses not yet set:
     /// a [`Timeline`] sets them).
-    pub frames: Vec<Frame>,
+    pub frames: Vec<SwarmFrame>,
     /// Every event of events.jsonl (none when it has none).
     pub events: Vec<Event>,
 }
@@ -138,12 +138,12 @@ impl RunRecords {
 }
 
 /// A trajectory row as a frame's vehicle (its neighbour not yet found, its status running).
-fn frame_vehicle(r: &TrajectoryRow) -> FrameVehicle {
+fn frame_vehicle(r: &TrajectoryRow) -> SwarmVehicle {
     let contact = match (r.range, r.alpha) {
         (Some(range_m), Some(bearing)) => Some(NeighbourContact { range_m, bearing }),
         _ => None,
     };
-    FrameVehicle {
+    SwarmVehicle {
         id: r.id,
         x_c: r.x_c,
         y_c: r.y_c,
@@ -168,14 +168,14 @@ fn for_each_frame(
     dir: &Path,
     scene: &Scene,
     len: u64,
-    mut each: impl FnMut(Frame),
+    mut each: impl FnMut(SwarmFrame),
 ) -> anyhow::Result<()> {
     let path = RunDir::new(dir).trajectory();
     let mut reader = TrajectoryReader::open(&path, len)?;
     let n = scene.ids.len();
-    let mut current: Option<Frame> = None;
+    let mut current: Option<SwarmFrame> = None;
     let (mut whole, mut rows) = (0u64, 0u64);
-    let mut emit = |mut f: Frame, each: &mut dyn FnMut(Frame)| {
+    let mut emit = |mut f: SwarmFrame, each: &mut dyn FnMut(SwarmFrame)| {
         set_neighbours(&mut f);
         whole += 1;
         each(f);
@@ -188,7 +188,7 @@ fn for_each_frame(
         match &mut current {
             Some(f) if f.t == r.t => f.vehicles.push(v),
             _ => {
-                let next = Frame {
+                let next = SwarmFrame {
                     tick: (r.t / scene.sample_period_s).round() as u64,
                     t: r.t,
                     vehicles: vec![v],
@@ -218,7 +218,7 @@ fn for_each_frame(
 /// The neighbour each vehicle sensed: the nearest controlled point (lowest id
 /// on a tie, spec §2), for vehicles whose row has a contact. Points sorted by
 /// x: each search stops once the x distance alone exceeds the best so far.
-pub fn set_neighbours(f: &mut Frame) {
+pub fn set_neighbours(f: &mut SwarmFrame) {
     let mut order: Vec<usize> = (0..f.vehicles.len()).collect();
     order.sort_by(|&a, &b| f.vehicles[a].x_p.total_cmp(&f.vehicles[b].x_p));
     let found: Vec<Option<u32>> = (0..order.len())
@@ -257,14 +257,14 @@ pub fn set_neighbours(f: &mut Frame) {
 mod tests {
     use super::*;
 
-    fn frame(tick: u64, xs: &[f64]) -> Frame {
-        Frame {
+    fn frame(tick: u64, xs: &[f64]) -> SwarmFrame {
+        SwarmFrame {
             tick,
             t: tick as f64,
             vehicles: xs
                 .iter()
                 .enumerate()
-                .map(|(id, &x)| FrameVehicle {
+                .map(|(id, &x)| SwarmVehicle {
                     id: id as u32,
                     x_c: x,
                     y_c: 0.0,

@@ -4,7 +4,7 @@
 use crate::events::Event;
 use scentswarm_model::scenario::VehicleId;
 use scentswarm_model::{Measurement, Point, Pose, WheelSpeeds};
-use scentswarm_protocol::{Frame, FrameVehicle, VehicleStatus};
+use scentswarm_protocol::{SwarmFrame, SwarmVehicle, VehicleStatus};
 use serde::{Deserialize, Serialize};
 use std::io;
 
@@ -64,12 +64,12 @@ impl SampleRef<'_> {
 
     /// This sample as a frame (what `world/frame` publishes and run.mcap
     /// records), with each vehicle's link status from `status(index)`.
-    pub fn frame(&self, status: impl Fn(usize) -> VehicleStatus) -> Frame {
+    pub fn frame(&self, status: impl Fn(usize) -> VehicleStatus) -> SwarmFrame {
         let vehicles = (0..self.len())
             .map(|i| {
                 let (pose, p, u, lost) =
                     (self.poses[i], self.points[i], self.held[i], self.losses[i]);
-                FrameVehicle {
+                SwarmVehicle {
                     id: self.ids[i].0,
                     x_c: pose.x_c,
                     y_c: pose.y_c,
@@ -85,7 +85,7 @@ impl SampleRef<'_> {
                 }
             })
             .collect();
-        Frame {
+        SwarmFrame {
             tick: self.tick,
             t: self.t,
             vehicles,

@@ -7,7 +7,7 @@
 
 use crate::events::Event;
 use scentswarm_model::faults::DropReason;
-use scentswarm_protocol::{Frame, VehicleStatus};
+use scentswarm_protocol::{SwarmFrame, VehicleStatus};
 use std::collections::{HashMap, HashSet, VecDeque};
 
 /// What a timeline hands on, in the run's order.
@@ -21,7 +21,7 @@ pub enum Item {
         event: Event,
     },
     /// One sample, with every vehicle's status set.
-    Frame(Frame),
+    Sample(SwarmFrame),
 }
 
 /// Puts a run's events and samples in one order, the same whether they come
@@ -33,7 +33,7 @@ pub enum Item {
 #[derive(Debug, Default)]
 pub struct Timeline {
     pending: VecDeque<(usize, Event)>,
-    held: Option<Frame>,
+    held: Option<SwarmFrame>,
     lines: usize,
     period: f64,
     gone: HashSet<u32>,
@@ -57,7 +57,7 @@ impl Timeline {
     }
 
     /// Takes the run's next sample; hands on the previous one and the events before it.
-    pub fn frame(&mut self, frame: Frame, out: &mut impl FnMut(Item)) {
+    pub fn frame(&mut self, frame: SwarmFrame, out: &mut impl FnMut(Item)) {
         if let Some(prev) = self.held.replace(frame) {
             self.release(prev, out);
         }
@@ -74,7 +74,7 @@ impl Timeline {
         }
     }
 
-    fn release(&mut self, mut f: Frame, out: &mut impl FnMut(Item)) {
+    fn release(&mut self, mut f: SwarmFrame, out: &mut impl FnMut(Item)) {
         while self.pending.front().is_some_and(|(_, e)| e.t() <= f.t) {
             let Some((line, event)) = self.pending.pop_front() else {
                 break;
@@ -94,7 +94,7 @@ impl Timeline {
                 VehicleStatus::Running
             };
         }
-        out(Item::Frame(f));
+        out(Item::Sample(f));
     }
 
     fn note(&mut self, event: &Event) {
@@ -133,16 +133,16 @@ mod tests {
     use super::*;
     use scentswarm_model::scenario::VehicleId;
     use scentswarm_model::sensing::{Measurement, NeighbourContact};
-    use scentswarm_protocol::FrameVehicle;
+    use scentswarm_protocol::SwarmVehicle;
 
-    fn frame(tick: u64, xs: &[f64]) -> Frame {
-        Frame {
+    fn frame(tick: u64, xs: &[f64]) -> SwarmFrame {
+        SwarmFrame {
             tick,
             t: tick as f64,
             vehicles: xs
                 .iter()
                 .enumerate()
-                .map(|(id, &x)| FrameVehicle {
+                .map(|(id, &x)| SwarmVehicle {
                     id: id as u32,
                     x_c: x,
                     y_c: 0.0,
@@ -170,7 +170,7 @@ mod tests {
         items
             .iter()
             .filter_map(|i| match i {
-                Item::Frame(f) => Some(f.vehicles.iter().map(|v| v.status).collect()),
+                Item::Sample(f) => Some(f.vehicles.iter().map(|v| v.status).collect()),
                 Item::Event { .. } => None,
             })
             .collect()
@@ -217,7 +217,7 @@ mod tests {
             .iter()
             .filter_map(|i| match i {
                 Item::Event { line, .. } => Some(*line),
-                Item::Frame(_) => None,
+                Item::Sample(_) => None,
             })
             .collect();
         assert_eq!(lines, vec![1, 2, 3, 4, 5]);

@@ -1,5 +1,5 @@
 //! What the world publishes every sample for whoever watches: each vehicle's
-//! pose on `world/pose/{id}` and the whole swarm in one [`Frame`] on
+//! pose on `world/pose/{id}` and the whole swarm in one [`SwarmFrame`] on
 //! `world/frame`, each built and routed only while someone subscribes (with 500
 //! vehicles the poses alone are a third of the router's work per tick). It is
 //! a [`Recorder`], so it sees each sample exactly when the run's records do.
@@ -9,7 +9,7 @@ use crate::engine::World;
 use crate::record::Recorder;
 use scentswarm_model::scenario::Scenario;
 use scentswarm_protocol::keys::{self, RunName};
-use scentswarm_protocol::{Frame, PoseReport, VehicleStatus};
+use scentswarm_protocol::{SwarmFrame, PoseReport, VehicleStatus};
 use scentswarm_records::Event;
 use std::io;
 use std::sync::Arc;
@@ -101,7 +101,7 @@ impl LivePublisher {
         })
     }
 
-    fn frame(&self, w: &World) -> Frame {
+    fn frame(&self, w: &World) -> SwarmFrame {
         let faults = lock(&self.shared.faults);
         let intake = lock(&self.shared.intake);
         w.sample().frame(|i| {

@@ -146,11 +146,6 @@ pub const RANGE_TERMS: [Triangle; 3] = [
 /// Number of rules: 5 goal-bearing terms × 5 neighbour-bearing terms × 3 range terms.
 pub const RULE_COUNT: usize = 75;
 
-/// Index of rule (i, j, l) in the table.
-pub const fn rule_index(i: usize, j: usize, l: usize) -> usize {
-    (i * 5 + j) * 3 + l
-}
-
 /// Inputs in the fuzzy controller's own domain.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FuzzyInputs {

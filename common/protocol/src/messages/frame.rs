@@ -63,7 +63,7 @@ pub enum VehicleStatus {
 
 /// One vehicle in a frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct FrameVehicle {
+pub struct SwarmVehicle {
     /// Vehicle id.
     pub id: u32,
     /// Axle centre x, m.
@@ -92,13 +92,13 @@ pub struct FrameVehicle {
 
 /// The whole swarm at one sample.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Frame {
+pub struct SwarmFrame {
     /// Sample index.
     pub tick: u64,
     /// Simulated time, s.
     pub t: f64,
     /// Every vehicle, in scenario order.
-    pub vehicles: Vec<FrameVehicle>,
+    pub vehicles: Vec<SwarmVehicle>,
 }
 
 /// Two vehicles closer than [`near_miss_m`]: `(a, b, x, y, d)`, the midpoint of
@@ -114,7 +114,7 @@ pub fn near_miss_m(scene: &Scene) -> f64 {
 /// The swarm's metrics at one sample: what the web view plots and what
 /// `/metrics` of run.mcap carries.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct FrameMetrics {
+pub struct SwarmMetrics {
     /// Mean distance of the points P to the goal, m.
     pub mean_goal_distance: f64,
     /// Smallest distance between two axle centres, m (none with one vehicle).
@@ -125,9 +125,9 @@ pub struct FrameMetrics {
     pub close: Vec<Close>,
 }
 
-impl FrameMetrics {
+impl SwarmMetrics {
     /// The metrics of `f`.
-    pub fn of(f: &Frame, scene: &Scene) -> Self {
+    pub fn of(f: &SwarmFrame, scene: &Scene) -> Self {
         let n = f.vehicles.len().max(1) as f64;
         let mean_goal_distance = f
             .vehicles
@@ -153,7 +153,7 @@ impl FrameMetrics {
 /// The smallest centre distance and the pairs nearer than `near`. Vehicles are
 /// sorted by x so that only pairs within `near` in x are compared for closeness;
 /// the minimum still looks at every pair it must (it shrinks the window as it goes).
-fn closeness(v: &[FrameVehicle], near: f64) -> (Option<f64>, Vec<Close>) {
+fn closeness(v: &[SwarmVehicle], near: f64) -> (Option<f64>, Vec<Close>) {
     let mut order: Vec<usize> = (0..v.len()).collect();
     order.sort_by(|&a, &b| v[a].x_c.total_cmp(&v[b].x_c));
     let mut best = f64::INFINITY;
@@ -182,8 +182,8 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
-    fn vehicle(id: u32, x: f64, y: f64) -> FrameVehicle {
-        FrameVehicle {
+    fn vehicle(id: u32, x: f64, y: f64) -> SwarmVehicle {
+        SwarmVehicle {
             id,
             x_c: x,
             y_c: y,
@@ -206,7 +206,7 @@ mod tests {
     fn closeness_agrees_with_every_pair() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         for n in [0, 1, 2, 5, 60] {
-            let v: Vec<FrameVehicle> = (0..n)
+            let v: Vec<SwarmVehicle> = (0..n)
                 .map(|i| vehicle(i, rng.random_range(0.0..20.0), rng.random_range(0.0..20.0)))
                 .collect();
             let (min, close) = closeness(&v, 1.4);

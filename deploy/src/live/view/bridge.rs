@@ -12,7 +12,7 @@
 
 use anyhow::anyhow;
 use foxglove::{Context, WebSocketServer, WebSocketServerHandle};
-use scentswarm_protocol::{Frame, Scene, VehicleStatus};
+use scentswarm_protocol::{SwarmFrame, Scene, VehicleStatus};
 use scentswarm_records::events::Severity;
 use scentswarm_records::mcap::topics::Channels;
 use std::net::SocketAddr;
@@ -92,7 +92,7 @@ impl Bridge {
 
     /// Logs one frame of the run of `scene` (declaring its channels first, or
     /// again when the run changed).
-    pub fn frame(&self, frame: &Frame, scene: &Arc<Scene>) {
+    pub fn frame(&self, frame: &SwarmFrame, scene: &Arc<Scene>) {
         let mut current = self.current.lock().unwrap_or_else(PoisonError::into_inner);
         if current.as_ref().is_none_or(|c| *c.scene != **scene) {
             if let Some(old) = current.take() {

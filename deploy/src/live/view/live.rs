@@ -6,10 +6,10 @@
 //! `frame` per sample. A frame that does not decode is logged and dropped.
 
 use super::bridge::Bridge;
-use super::frame::ViewFrame;
+use super::page_sample::PageSample;
 use scentswarm_net::query::get_one;
 use scentswarm_protocol::keys::{self, RunName};
-use scentswarm_protocol::{Frame, Scene, WorldState};
+use scentswarm_protocol::{SwarmFrame, Scene, WorldState};
 use serde_json::json;
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Duration;
@@ -117,7 +117,7 @@ impl Live {
         let frames = session
             .declare_subscriber(key.clone())
             .callback(move |sample| {
-                let frame: Frame = match serde_json::from_slice(&sample.payload().to_bytes()) {
+                let frame: SwarmFrame = match serde_json::from_slice(&sample.payload().to_bytes()) {
                     Ok(f) => f,
                     Err(e) => {
                         tracing::warn!(
@@ -141,7 +141,7 @@ impl Live {
                 if let Some(b) = &br {
                     b.frame(&frame, &scene);
                 }
-                if let Ok(s) = serde_json::to_string(&ViewFrame::of(&frame, &scene)) {
+                if let Ok(s) = serde_json::to_string(&PageSample::of(&frame, &scene)) {
                     h.publish("frame", s);
                 }
             })

@@ -5,7 +5,7 @@
 //! live view by default ([`serve_live`]).
 
 pub mod bridge;
-pub mod frame;
+pub mod page_sample;
 pub mod live;
 pub mod replay;
 pub mod server;

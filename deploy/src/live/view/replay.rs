@@ -5,8 +5,8 @@
 //! its messages). Works on finished and interrupted runs alike: whatever samples
 //! are on disk are shown.
 
-use super::frame::ViewFrame;
-use scentswarm_protocol::{Frame, Scene};
+use super::page_sample::PageSample;
+use scentswarm_protocol::{SwarmFrame, Scene};
 use scentswarm_records::Event;
 use scentswarm_records::replay::RunRecords;
 use scentswarm_records::timeline::Item;
@@ -54,7 +54,7 @@ pub struct Replay {
     /// What the page needs to draw it.
     pub scene: Scene,
     /// Every sample on disk, in order.
-    frames: Vec<Frame>,
+    frames: Vec<SwarmFrame>,
     /// The timeline's marks.
     pub marks: Vec<Mark>,
     /// The plots' data.
@@ -93,7 +93,7 @@ impl Replay {
         let scene = records.scene.clone();
         let (mut frames, mut marks) = (Vec::new(), Vec::new());
         records.replay(&mut |item| match item {
-            Item::Frame(f) => frames.push(f),
+            Item::Sample(f) => frames.push(f),
             Item::Event { event, .. } => marks.extend(mark(&event)),
         });
         let series = series(&frames, &scene);
@@ -122,21 +122,21 @@ impl Replay {
     }
 
     /// The page's frames of samples `from..from + count` (by position).
-    pub fn frames(&self, from: usize, count: usize) -> Vec<ViewFrame> {
+    pub fn frames(&self, from: usize, count: usize) -> Vec<PageSample> {
         let end = from.saturating_add(count).min(self.frames.len());
         (from.min(end)..end)
-            .map(|k| ViewFrame::of(&self.frames[k], &self.scene))
+            .map(|k| PageSample::of(&self.frames[k], &self.scene))
             .collect()
     }
 }
 
 /// The plots' data of every sample.
-fn series(frames: &[Frame], scene: &Scene) -> Series {
+fn series(frames: &[SwarmFrame], scene: &Scene) -> Series {
     let mut s = Series::default();
     // Pairs close in the previous sample → their entry in `s.close`.
     let mut open: HashMap<(u32, u32), usize> = HashMap::new();
     for f in frames {
-        let v = ViewFrame::of(f, scene);
+        let v = PageSample::of(f, scene);
         s.t.push(v.t);
         s.mean_goal_distance.push(v.mean_goal_distance);
         s.min_separation.push(v.min_separation);

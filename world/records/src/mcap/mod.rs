@@ -22,7 +22,7 @@ use crate::sample::SampleRef;
 use crate::timeline::{Item, Timeline};
 use anyhow::{Context as _, anyhow, bail};
 use foxglove::{Context, McapCompression, McapWriteOptions, McapWriterHandle};
-use scentswarm_protocol::{Frame, Scene, VehicleStatus};
+use scentswarm_protocol::{SwarmFrame, Scene, VehicleStatus};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
@@ -158,7 +158,7 @@ impl McapLog {
     pub fn item(&mut self, item: &Item) {
         match item {
             Item::Event { line, event } => self.channels.event(*line, event),
-            Item::Frame(f) => self.channels.frame(f),
+            Item::Sample(f) => self.channels.frame(f),
         }
     }
 
@@ -211,7 +211,7 @@ pub fn export(dir: &Path, out: &Path, compression: Compression) -> anyhow::Resul
 }
 
 enum Msg {
-    Frame(Frame),
+    Sample(SwarmFrame),
     Event(Event),
 }
 
@@ -306,7 +306,7 @@ impl McapRecorder {
     /// Takes the world's sample (the statuses come from the events, as in a
     /// replay, by the timeline).
     pub fn sample(&self, s: &SampleRef<'_>) {
-        self.send(Msg::Frame(s.frame(|_| VehicleStatus::Running)));
+        self.send(Msg::Sample(s.frame(|_| VehicleStatus::Running)));
     }
 
     /// Takes the run's next event.
@@ -355,7 +355,7 @@ fn write(dir: &Path, start: Start, rx: &Receiver<Msg>) -> anyhow::Result<()> {
     };
     while let Ok(msg) = rx.recv() {
         match msg {
-            Msg::Frame(f) => timeline.frame(f, &mut |item| log.item(&item)),
+            Msg::Sample(f) => timeline.frame(f, &mut |item| log.item(&item)),
             Msg::Event(e) => timeline.event(e),
         }
     }

@@ -21,7 +21,7 @@ use foxglove::schemas::{
     Timestamp, Vector3, line_primitive, log,
 };
 use foxglove::{Context, Encode, FoxgloveError, PartialMetadata, RawChannel, Schema};
-use scentswarm_protocol::{Frame, FrameMetrics, Scene, VehicleStatus};
+use scentswarm_protocol::{SwarmFrame, SwarmMetrics, Scene, VehicleStatus};
 use serde::Serialize;
 use std::sync::Arc;
 
@@ -317,7 +317,7 @@ impl Channels {
     /// Logs one sample on every channel but `/events`. Its vehicles are in
     /// scenario order (as the world sends them and the records hold them); a
     /// frame that is not is logged as a warning and skipped.
-    pub fn frame(&mut self, f: &Frame) {
+    pub fn frame(&mut self, f: &SwarmFrame) {
         if f.vehicles.len() != self.scene.ids.len()
             || f.vehicles
                 .iter()
@@ -367,7 +367,7 @@ impl Channels {
             };
             log_json(&self.cmd[k], &mut self.buf, &cmd, ns);
         }
-        let m = FrameMetrics::of(f, &self.scene);
+        let m = SwarmMetrics::of(f, &self.scene);
         let metrics = MetricsMsg {
             tick: f.tick,
             t: f.t,
@@ -425,7 +425,7 @@ impl Channels {
 
     /// The vehicles' entities of this sample: timestamps, colours, status,
     /// and the line to the sensed neighbour.
-    fn update_scene(&mut self, f: &Frame, stamp: Option<Timestamp>) {
+    fn update_scene(&mut self, f: &SwarmFrame, stamp: Option<Timestamp>) {
         let d = self.scene.params.a_m;
         let (goal, vehicles) = self.scene_msg.entities.split_at_mut(1);
         goal[0].timestamp = stamp;

@@ -1,9 +1,9 @@
 //! What the page gets for one sample, the same live and in replay: a compact
-//! [`ViewFrame`] built from the world's [`Frame`] (or from a run directory's
+//! [`PageSample`] built from the world's [`SwarmFrame`] (or from a run directory's
 //! rows), with the swarm's metrics for the plots and the pairs that came close,
 //! computed once here rather than in every page.
 
-use scentswarm_protocol::{Close, Frame, FrameMetrics, Scene, VehicleStatus};
+use scentswarm_protocol::{Close, SwarmFrame, SwarmMetrics, Scene, VehicleStatus};
 use serde::Serialize;
 
 /// One vehicle, as an array: `[id, x_c, y_c, theta, x_p, y_p, status, neighbour,
@@ -17,7 +17,7 @@ pub type ViewSense = (f64, Option<f64>, Option<f64>);
 
 /// One sample, as the page draws it.
 #[derive(Debug, Clone, Serialize)]
-pub struct ViewFrame {
+pub struct PageSample {
     /// Sample index.
     pub tick: u64,
     /// Simulated time, s.
@@ -46,9 +46,9 @@ pub fn status_code(s: VehicleStatus) -> u8 {
     }
 }
 
-impl ViewFrame {
+impl PageSample {
     /// The page's frame of `f`.
-    pub fn of(f: &Frame, scene: &Scene) -> Self {
+    pub fn of(f: &SwarmFrame, scene: &Scene) -> Self {
         let v: Vec<ViewVehicle> = f
             .vehicles
             .iter()
@@ -68,7 +68,7 @@ impl ViewFrame {
                 )
             })
             .collect();
-        let m = FrameMetrics::of(f, scene);
+        let m = SwarmMetrics::of(f, scene);
         Self {
             tick: f.tick,
             t: f.t,
