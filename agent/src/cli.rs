@@ -19,7 +19,7 @@
 
 use crate::node::{self, AgentOptions};
 use clap::{Args, Parser};
-use scentswarm_model::controller::Controller;
+use scentswarm_model::controller::{Controller, ControllerKind};
 use scentswarm_model::scenario::VehicleId;
 use scentswarm_net::session::{self, ClientOptions};
 use scentswarm_net::{runtime, shutdown_signal};
@@ -88,6 +88,24 @@ impl AgentArgs {
     }
 }
 
+impl AgentArgs {
+    /// The command line of the Python agent (`python -m scentswarm_agent`)
+    /// for this vehicle with the built-in `controller`: the same flags, its
+    /// controller named, the wait for the router left to its default.
+    pub fn python_args(&self, controller: ControllerKind) -> Vec<String> {
+        let mut v: Vec<String> = ["-m", "scentswarm_agent"].map(String::from).to_vec();
+        v.extend(
+            Self {
+                connect_timeout_s: DEFAULT_CONNECT_TIMEOUT_S,
+                ..self.clone()
+            }
+            .to_args(),
+        );
+        v.extend(["--controller".into(), controller.name().into()]);
+        v
+    }
+}
+
 /// How long an agent waits for its router at start by default, s.
 pub const DEFAULT_CONNECT_TIMEOUT_S: u64 = 60;
 
@@ -101,10 +119,10 @@ pub struct BuiltInArgs {
     /// `scentswarm export --format avr-firmware`) under simavr. The vehicle's
     /// controller in the scenario must be fuzzy-fixed (`scentswarm up --avr IDS`
     /// sets it).
-    #[arg(long, value_name = "FIRMWARE.elf")]
+    #[arg(long, id = "firmware", value_name = "FIRMWARE.elf")]
     pub avr: Option<PathBuf>,
     /// The chip simulator (default: scentswarm-simavr beside the firmware).
-    #[arg(long, value_name = "PATH", requires = "avr")]
+    #[arg(long, value_name = "PATH", requires = "firmware")]
     pub simavr: Option<PathBuf>,
 }
 

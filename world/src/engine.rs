@@ -350,7 +350,7 @@ impl World {
     }
 
     /// Current simulated time kT, seconds.
-    pub fn time_s(&self) -> f64 {
+    pub(crate) fn time_s(&self) -> f64 {
         self.tick as f64 * self.sample_period_s
     }
 
@@ -387,7 +387,7 @@ impl World {
     }
 
     /// Whether the failsafe has vehicle `i` stopped for want of commands.
-    pub fn is_stale(&self, i: usize) -> bool {
+    pub(crate) fn is_stale(&self, i: usize) -> bool {
         self.failsafe.is_stale(i)
     }
 
@@ -417,7 +417,7 @@ impl World {
     }
 
     /// Metrics so far.
-    pub fn metrics(&self) -> &MetricsAccumulator {
+    pub(crate) fn metrics(&self) -> &MetricsAccumulator {
         &self.metrics
     }
 
@@ -443,7 +443,7 @@ impl World {
     /// comes back, in one pass: from [`crate::parallel::SPREAD_FROM_VEHICLES`] vehicles on,
     /// chunk by chunk on the threads (one fork where the three steps take
     /// three), with the same bits as the three steps one after the other.
-    pub fn sense_answer_apply<A, F>(
+    pub(crate) fn sense_answer_apply<A, F>(
         &mut self,
         answerers: &mut [A],
         arrivals: &mut [Arrival],
@@ -586,7 +586,7 @@ impl World {
     /// [`crate::parallel::SPREAD_FROM_VEHICLES`] vehicles on): each vehicle's
     /// hold, failsafe and counters are its own, and the events are passed on
     /// in scenario order.
-    pub fn apply(&mut self, arrivals: &[Arrival], on_event: &mut dyn FnMut(Event)) {
+    pub(crate) fn apply(&mut self, arrivals: &[Arrival], on_event: &mut dyn FnMut(Event)) {
         let now = Now {
             t: self.time_s(),
             v_max: self.params.v_max_m_s,

@@ -65,7 +65,7 @@ impl Clearance {
 
 /// What the failsafe does with a vehicle whose command did not come.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Miss {
+pub(crate) enum Miss {
     /// Keep holding what it holds.
     Hold,
     /// Stop it now and flag it stale (it just timed out).
@@ -76,7 +76,7 @@ pub enum Miss {
 
 /// Each vehicle's count of samples without a command, and whether it is stopped.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Failsafe {
+pub(crate) struct Failsafe {
     timeout: u32,
     missing: Vec<u32>,
     stale: Vec<bool>,
@@ -87,7 +87,7 @@ pub struct Failsafe {
 impl Failsafe {
     /// For `n` vehicles, stopping each after `timeout` samples without a
     /// command (spec §5's hold-then-stop).
-    pub fn new(n: usize, timeout: u32) -> Self {
+    pub(crate) fn new(n: usize, timeout: u32) -> Self {
         Self {
             timeout,
             missing: vec![0; n],
@@ -97,7 +97,7 @@ impl Failsafe {
     }
 
     /// The failsafe scenario `s` asks for, for its vehicles.
-    pub fn for_scenario(s: &Scenario) -> Self {
+    pub(crate) fn for_scenario(s: &Scenario) -> Self {
         let n = s.vehicles.len();
         match s.failsafe {
             FailsafePolicy::HoldThenStop => Self::new(n, s.cmd_timeout_samples),
@@ -109,12 +109,14 @@ impl Failsafe {
     }
 
     /// Whether vehicle `i` is stopped for want of commands.
-    pub fn is_stale(&self, i: usize) -> bool {
+    pub(crate) fn is_stale(&self, i: usize) -> bool {
         self.stale[i]
     }
 
-    /// Every vehicle's failsafe, as one run of lanes.
-    pub fn lanes(&mut self) -> Lanes<'_> {
+    /// Every vehicle's failsafe, as one run of lanes (the tests'; the engine
+    /// takes them in pieces, [`Failsafe::chunks`]).
+    #[cfg(test)]
+    pub(crate) fn lanes(&mut self) -> Lanes<'_> {
         Lanes {
             timeout: self.timeout,
             missing: &mut self.missing,
@@ -125,7 +127,7 @@ impl Failsafe {
 
     /// The vehicles' failsafes in runs of `size` lanes, in order, for threads:
     /// each vehicle's state is its own.
-    pub fn chunks(&mut self, size: usize) -> Vec<Lanes<'_>> {
+    pub(crate) fn chunks(&mut self, size: usize) -> Vec<Lanes<'_>> {
         let timeout = self.timeout;
         let mut lasts: Vec<Option<(Clearance, &mut [WheelSpeeds])>> = match &mut self.clearance {
             Some((c, last)) => last.chunks_mut(size).map(|l| Some((*c, l))).collect(),
@@ -148,7 +150,7 @@ impl Failsafe {
 /// The failsafe of a run of consecutive vehicles (all of them, or a chunk
 /// handed to a thread), indexed from 0 within the run.
 #[derive(Debug)]
-pub struct Lanes<'a> {
+pub(crate) struct Lanes<'a> {
     timeout: u32,
     missing: &'a mut [u32],
     stale: &'a mut [bool],
@@ -158,7 +160,7 @@ pub struct Lanes<'a> {
 impl Lanes<'_> {
     /// Command `u` for lane `i` arrived: true if that resumes a stopped vehicle.
     #[inline]
-    pub fn heard(&mut self, i: usize, u: WheelSpeeds) -> bool {
+    pub(crate) fn heard(&mut self, i: usize, u: WheelSpeeds) -> bool {
         // Written only when they change: with 10⁵ vehicles answering every
         // sample, needless stores dirty cache lines for nothing.
         if self.missing[i] != 0 {
@@ -178,7 +180,7 @@ impl Lanes<'_> {
     /// older measurement than its sensors' `m`): `u` under hold-then-stop; the
     /// clearance policy limits it as it limits a held command.
     #[inline]
-    pub fn late(&self, u: WheelSpeeds, m: &Measurement) -> WheelSpeeds {
+    pub(crate) fn late(&self, u: WheelSpeeds, m: &Measurement) -> WheelSpeeds {
         match &self.clearance {
             Some((c, _)) => c.limit(u, m),
             None => u,
@@ -187,7 +189,7 @@ impl Lanes<'_> {
 
     /// No command for lane `i` this sample, whose own sensors measured `m`.
     #[inline]
-    pub fn missed(&mut self, i: usize, m: &Measurement) -> Miss {
+    pub(crate) fn missed(&mut self, i: usize, m: &Measurement) -> Miss {
         self.missing[i] = self.missing[i].saturating_add(1);
         if self.stale[i] {
             return Miss::Hold;

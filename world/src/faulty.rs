@@ -66,7 +66,7 @@ pub struct FaultyLinks {
 
 /// What to publish for one vehicle's Sense.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Outgoing {
+pub(crate) struct Outgoing {
     /// Payloads to publish now, in order (delayed ones included).
     pub publish: Vec<Vec<u8>>,
     /// Senses not older than the last its agent took that reach it now: its
@@ -158,7 +158,7 @@ impl FaultyLinks {
     }
 
     /// Events since the last call (drops, starts and ends).
-    pub fn take_events(&mut self) -> Vec<Event> {
+    pub(crate) fn take_events(&mut self) -> Vec<Event> {
         std::mem::take(&mut self.events)
     }
 
@@ -184,7 +184,7 @@ impl FaultyLinks {
     }
 
     /// Vehicle `i`'s Sense for `tick`, encoded: what to publish now.
-    pub fn sense(&mut self, i: usize, tick: u64, t: f64, encoded: Vec<u8>) -> Outgoing {
+    pub(crate) fn sense(&mut self, i: usize, tick: u64, t: f64, encoded: Vec<u8>) -> Outgoing {
         let fate = self.injector.fate(Link::Sense, i, tick);
         self.note(Link::Sense, fate, t, i);
         let mut out = Vec::new();
@@ -254,7 +254,7 @@ impl FaultyLinks {
     }
 
     /// Delayed commands of vehicle `i` due at `tick`, oldest first.
-    pub fn due_cmds(&mut self, i: usize, tick: u64) -> Vec<Vec<u8>> {
+    pub(crate) fn due_cmds(&mut self, i: usize, tick: u64) -> Vec<Vec<u8>> {
         due(&mut self.cmds[i], tick)
             .into_iter()
             .map(|(_, b)| b)

@@ -22,7 +22,7 @@ const MAX_PARTS: usize = 8;
 /// Grid of cells at least `min_cell` wide; every point within `cell()` of a query
 /// point lies in the 3×3 cells around it.
 #[derive(Debug, Default, Clone)]
-pub struct SpatialGrid {
+pub(crate) struct SpatialGrid {
     cell: f64,
     origin: Point,
     nx: usize,
@@ -72,7 +72,7 @@ impl SwarmFrame {
 }
 
 /// The bounds of no point at all: what [`widen`] starts from.
-pub const NO_BOUNDS: (Point, Point) = (
+pub(crate) const NO_BOUNDS: (Point, Point) = (
     Point::new(f64::MAX, f64::MAX),
     Point::new(f64::MIN, f64::MIN),
 );
@@ -93,7 +93,7 @@ fn bounds(points: &[Point]) -> (Point, Point) {
 }
 
 /// The smallest and largest coordinates of two such pairs together.
-pub fn widen(a: (Point, Point), b: (Point, Point)) -> (Point, Point) {
+pub(crate) fn widen(a: (Point, Point), b: (Point, Point)) -> (Point, Point) {
     (
         Point::new(a.0.x.min(b.0.x), a.0.y.min(b.0.y)),
         Point::new(a.1.x.max(b.1.x), a.1.y.max(b.1.y)),
@@ -102,7 +102,7 @@ pub fn widen(a: (Point, Point), b: (Point, Point)) -> (Point, Point) {
 
 impl SpatialGrid {
     /// Cell width in use.
-    pub fn cell(&self) -> f64 {
+    pub(crate) fn cell(&self) -> f64 {
         self.cell
     }
 
@@ -113,7 +113,7 @@ impl SpatialGrid {
     ///
     /// `known`, if given, is the points' smallest and largest coordinates
     /// (as [`widen`] takes them), so they need not be found again.
-    pub fn build(&mut self, points: &[Point], known: Option<(Point, Point)>, min_cell: f64) {
+    pub(crate) fn build(&mut self, points: &[Point], known: Option<(Point, Point)>, min_cell: f64) {
         let spread = crate::parallel::worth_it(points.len());
         let (lo, hi) = if let Some(b) = known.filter(|_| !points.is_empty()) {
             debug_assert!(b == bounds(points), "the bounds handed in are the points'");
@@ -297,14 +297,14 @@ impl SpatialGrid {
     }
 
     /// Entries and points in cell order (index k of a run from [`SpatialGrid::near_runs`]).
-    pub fn sorted(&self) -> (&[u32], &[Point]) {
+    pub(crate) fn sorted(&self) -> (&[u32], &[Point]) {
         (&self.entries, &self.sorted)
     }
 
     /// The contiguous runs (ranges into [`SpatialGrid::sorted`]) of the 3×3 cells around
     /// point i: every point within `cell()` of it, itself included.
     #[inline(always)]
-    pub fn near_runs(&self, i: usize) -> [std::ops::Range<usize>; 3] {
+    pub(crate) fn near_runs(&self, i: usize) -> [std::ops::Range<usize>; 3] {
         let (cx, cy) = self.coords_of[i];
         let (cx, cy) = (cx as usize, cy as usize);
         let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(self.nx - 1));
@@ -322,7 +322,7 @@ impl SpatialGrid {
     /// distance 2 around point i; with [`SpatialGrid::near_runs`] this visits
     /// every point within `2·cell()` of `p`.
     #[inline(always)]
-    pub fn for_each_in_outer_ring(&self, i: usize, mut visit: impl FnMut(usize, Point)) {
+    pub(crate) fn for_each_in_outer_ring(&self, i: usize, mut visit: impl FnMut(usize, Point)) {
         let (cx, cy) = self.coords_of[i];
         let (cx, cy) = (cx as usize, cy as usize);
         let (x0, x1) = (cx.saturating_sub(2), cx + 2);

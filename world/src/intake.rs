@@ -104,44 +104,44 @@ impl CommandIntake {
 
     /// How many answers vehicle `i`'s agent owes this tick: one per Sense newer
     /// than any it took that reaches it now (faults drop and delay Senses).
-    pub fn set_expected(&mut self, i: usize, answers: u32) {
+    pub(crate) fn set_expected(&mut self, i: usize, answers: u32) {
         self.expected[i] = answers;
     }
 
     /// One answer of vehicle `i` arrived (a fault may hold or eat it).
-    pub fn mark_answered(&mut self, i: usize) {
+    pub(crate) fn mark_answered(&mut self, i: usize) {
         self.got[i] += 1;
     }
 
     /// Under faults from now on: keeps commands for past ticks (faults delay them)
     /// and waits for the answers owed instead of one fresh command each.
-    pub fn under_faults(&mut self) {
+    pub(crate) fn under_faults(&mut self) {
         self.accept_late = true;
         self.record.under_faults = true;
     }
 
     /// Marks every vehicle's agent alive (in-process agents always are).
-    pub fn all_alive(&mut self) {
+    pub(crate) fn all_alive(&mut self) {
         self.alive.fill(true);
     }
 
     /// Marks a vehicle's agent alive or gone.
-    pub fn set_alive(&mut self, i: usize, alive: bool) {
+    pub(crate) fn set_alive(&mut self, i: usize, alive: bool) {
         self.alive[i] = alive;
     }
 
     /// Whether a vehicle's agent is alive.
-    pub fn is_alive(&self, i: usize) -> bool {
+    pub(crate) fn is_alive(&self, i: usize) -> bool {
         self.alive[i]
     }
 
     /// Number of live agents.
-    pub fn alive_count(&self) -> usize {
+    pub(crate) fn alive_count(&self) -> usize {
         self.alive.iter().filter(|a| **a).count()
     }
 
     /// Whether every live agent has answered the current tick.
-    pub fn all_alive_answered(&self) -> bool {
+    pub(crate) fn all_alive_answered(&self) -> bool {
         (0..self.alive.len()).all(|i| {
             !self.alive[i]
                 || if self.record.under_faults {
@@ -159,7 +159,7 @@ impl CommandIntake {
     }
 
     /// Restores what a checkpoint kept (ignored if it is for another swarm size).
-    pub fn restore(&mut self, r: IntakeRecord) {
+    pub(crate) fn restore(&mut self, r: IntakeRecord) {
         if r.counters.len() == self.ids.len() && r.gates.len() == self.ids.len() {
             let faults = r.under_faults;
             self.record = r;
@@ -184,7 +184,7 @@ impl CommandIntake {
 
     /// Offers the commands the faults delayed that are due at the current
     /// tick, oldest first.
-    pub fn offer_due(&mut self, links: &mut FaultyLinks) {
+    pub(crate) fn offer_due(&mut self, links: &mut FaultyLinks) {
         for i in 0..self.ids.len() {
             for p in links.due_cmds(i, self.tick) {
                 self.offer_for(i, &p);
@@ -195,14 +195,20 @@ impl CommandIntake {
     /// Offers a Cmd of vehicle `i` that arrived during the current tick (at
     /// time `t`) through the faults: none, one, two copies or corrupted bytes
     /// now; a delayed one later, from [`CommandIntake::offer_due`].
-    pub fn offer_through(&mut self, links: &mut FaultyLinks, i: usize, t: f64, payload: &[u8]) {
+    pub(crate) fn offer_through(
+        &mut self,
+        links: &mut FaultyLinks,
+        i: usize,
+        t: f64,
+        payload: &[u8],
+    ) {
         for p in links.cmd(i, self.tick, t, payload) {
             self.offer_for(i, &p);
         }
     }
 
     /// Offers one message that arrived on vehicle `i`'s cmd key.
-    pub fn offer_for(&mut self, i: usize, payload: &[u8]) -> Verdict {
+    pub(crate) fn offer_for(&mut self, i: usize, payload: &[u8]) -> Verdict {
         let id = self.ids[i];
         let c = &mut self.record.counters[i];
         c.cmd_received += 1;

@@ -8,14 +8,16 @@
 //! [`stepper::Boundary`]: in process ([`inprocess`], used by [`sim::Simulation`])
 //! or over Zenoh ([`node`], the world process).
 
+#![warn(unreachable_pub)]
+
 pub mod cli;
 pub mod engine;
-pub mod failsafe;
+mod failsafe;
 pub mod faulty;
-pub mod grid;
+mod grid;
 pub mod inprocess;
 pub mod intake;
-pub mod metrics;
+mod metrics;
 pub mod node;
 pub mod parallel;
 pub mod record;

@@ -42,7 +42,7 @@ pub(crate) struct VehicleAcc {
 
 /// Accumulates metrics as the world steps.
 #[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct MetricsAccumulator {
+pub(crate) struct MetricsAccumulator {
     goal: Point,
     vehicles: Vec<VehicleAcc>,
     #[serde(with = "fixed_size")]
@@ -58,11 +58,11 @@ pub struct MetricsAccumulator {
 mod fixed_size {
     use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-    pub fn serialize<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+    pub(super) fn serialize<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
         (v.is_some(), v.unwrap_or(0.0)).serialize(s)
     }
 
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    pub(super) fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
         let (present, x) = <(bool, f64)>::deserialize(d)?;
         Ok(present.then_some(x))
     }
@@ -127,7 +127,7 @@ fn ratio(a: f64, b: f64) -> f64 {
 
 impl MetricsAccumulator {
     /// Starts accumulating from the initial controlled points (the sample at t = 0).
-    pub fn new(points: &[Point], goal: Point) -> Self {
+    pub(crate) fn new(points: &[Point], goal: Point) -> Self {
         let vehicles = points
             .iter()
             .map(|p| {
@@ -173,12 +173,13 @@ impl MetricsAccumulator {
     }
 
     /// Least centre distance seen so far, m.
-    pub fn min_separation_m(&self) -> Option<f64> {
+    pub(crate) fn min_separation_m(&self) -> Option<f64> {
         self.min_separation
     }
 
     /// Pairs that have collided so far.
-    pub fn collisions(&self) -> usize {
+    #[cfg(test)]
+    pub(crate) fn collisions(&self) -> usize {
         self.collided_pairs.len()
     }
 
@@ -212,13 +213,13 @@ impl MetricsAccumulator {
     }
 
     /// Vehicle `i`'s commands lost and stops for want of them, so far.
-    pub fn command_losses(&self, i: usize) -> (u64, u64) {
+    pub(crate) fn command_losses(&self, i: usize) -> (u64, u64) {
         let v = &self.vehicles[i];
         (v.lost_commands, v.stale_stops)
     }
 
     /// The figures so far; `ids` in scenario order.
-    pub fn finish(&self, ids: &[u32]) -> RunMetrics {
+    pub(crate) fn finish(&self, ids: &[u32]) -> RunMetrics {
         let n = self.vehicles.len();
         let per: Vec<(u32, VehicleMetrics)> = ids
             .iter()

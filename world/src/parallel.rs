@@ -18,16 +18,16 @@ pub const SPREAD_FROM_VEHICLES: usize = 4096;
 /// adaptive splitter would otherwise hand out pieces of about N / (4 ·
 /// threads) vehicles, and a pass ends only when its last piece does, so one
 /// thread finished waiting for the other's quarter of the swarm.
-pub const PIECE_VEHICLES: usize = 128;
+pub(crate) const PIECE_VEHICLES: usize = 128;
 
 /// Whether `n` vehicles are spread over the pool's threads.
-pub fn worth_it(n: usize) -> bool {
+pub(crate) fn worth_it(n: usize) -> bool {
     n >= SPREAD_FROM_VEHICLES && rayon::current_num_threads() > 1
 }
 
 /// Vehicles per piece of a pass over `n` vehicles: [`PIECE_VEHICLES`] when
 /// they are spread, else all of them in one piece.
-pub fn piece_len(n: usize) -> usize {
+pub(crate) fn piece_len(n: usize) -> usize {
     if worth_it(n) {
         PIECE_VEHICLES
     } else {
@@ -39,7 +39,10 @@ pub fn piece_len(n: usize) -> usize {
 /// results in piece order; one piece runs on this thread, more are spread
 /// over the current pool's threads one piece a task. Each vehicle's work
 /// depends on its own state only, so the bits are the same either way.
-pub fn run_pieces<P: Send, R: Send>(pieces: Vec<P>, work: impl Fn(P) -> R + Sync + Send) -> Vec<R> {
+pub(crate) fn run_pieces<P: Send, R: Send>(
+    pieces: Vec<P>,
+    work: impl Fn(P) -> R + Sync + Send,
+) -> Vec<R> {
     if pieces.len() <= 1 {
         return pieces.into_iter().map(work).collect();
     }

@@ -5,7 +5,7 @@ use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use scentswarm_model::controller::ControllerKind;
 use scentswarm_model::noise::NoiseModel;
-use scentswarm_model::scenario::{Overrides, Scenario, builtin, file};
+use scentswarm_model::scenario::{Overrides, Scenario, ScenarioError, builtin, file};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -121,6 +121,21 @@ pub fn resolve(a: &ScenarioArgs) -> anyhow::Result<Scenario> {
         duration_s: a.duration,
     };
     s.apply(&overrides)
+        .map_err(|e| match e {
+            // The flag that set the field, as the user typed it.
+            ScenarioError::Override { field, message } => ScenarioError::Override {
+                field: match field.as_str() {
+                    "agents" => "--agents".into(),
+                    "duration_s" => "--duration".into(),
+                    "controller" => "--controller".into(),
+                    "seed" => "--seed".into(),
+                    "noise" => "--noise".into(),
+                    _ => field,
+                },
+                message,
+            },
+            other => other,
+        })
         .with_context(|| format!("scenario '{}'", s.name))?;
     Ok(s)
 }

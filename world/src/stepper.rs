@@ -19,7 +19,7 @@
 //! holds by construction and stays tested.
 
 use crate::engine::World;
-use crate::failsafe::Arrival;
+pub use crate::failsafe::Arrival;
 use crate::record::Recorder;
 use scentswarm_model::scenario::Scenario;
 use scentswarm_records::Event;
@@ -111,7 +111,7 @@ impl Stepper {
     }
 
     /// Whether every sample has been taken.
-    pub fn is_done(&self) -> bool {
+    pub(crate) fn is_done(&self) -> bool {
         self.next > self.last_tick
     }
 

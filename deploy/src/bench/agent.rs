@@ -27,15 +27,15 @@ pub struct BenchAgentArgs {
     #[command(flatten)]
     pub agent: BuiltInArgs,
     /// Echo every Sense back as the Cmd, with no model.
-    #[arg(long, conflicts_with = "avr")]
+    #[arg(long, conflicts_with = "firmware")]
     pub echo: bool,
     /// The raw-socket floor's child: connect to the hub at HOST:PORT over plain
     /// TCP and send every 64-byte message back; no Zenoh.
-    #[arg(long, value_name = "HOST:PORT", conflicts_with_all = ["avr", "echo"])]
+    #[arg(long, value_name = "HOST:PORT", conflicts_with_all = ["firmware", "echo"])]
     pub raw_echo: Option<SocketAddr>,
     /// From the N-th Sense on, flip bit BIT of byte BYTE of every reply packet
     /// on the simulated wire (needs --avr).
-    #[arg(long, value_name = "N:BYTE:BIT", requires = "avr", value_parser = parse_corrupt)]
+    #[arg(long, value_name = "N:BYTE:BIT", requires = "firmware", value_parser = parse_corrupt)]
     pub avr_corrupt_from: Option<(u64, u8, u8)>,
 }
 

@@ -11,6 +11,7 @@
 
 use crate::bench::agent::BenchAgentArgs;
 use crate::launch::procs;
+use crate::live::view::ViewArgs;
 use anyhow::{Context, bail};
 use scentswarm_agent::cli::{AgentArgs, BuiltInArgs};
 use scentswarm_model::controller::ControllerKind;
@@ -114,13 +115,7 @@ fn spawn_agents(run: &RunName, n: u32, port: u16, who: &Agents) -> anyhow::Resul
                 simavr: None,
             };
             let args = match who {
-                Agents::Python(_) => {
-                    let mut v: Vec<String> = ["-m", "scentswarm_agent", "--controller", "fuzzy"]
-                        .map(String::from)
-                        .to_vec();
-                    v.extend(agent.agent.to_args());
-                    v
-                }
+                Agents::Python(_) => agent.agent.python_args(ControllerKind::Fuzzy),
                 Agents::Echo => BenchAgentArgs::echo(agent).to_args(),
                 _ => agent.to_args(),
             };
@@ -341,20 +336,12 @@ fn attach_viewer(
     stop: &Arc<AtomicBool>,
 ) -> anyhow::Result<(Child, std::thread::JoinHandle<u64>)> {
     let http = procs::free_port()?;
-    let viewer = procs::spawn(
-        &procs::beside("scentswarm")?,
-        &[
-            "view".to_string(),
-            "--run".into(),
-            run.to_string(),
-            "--connect".into(),
-            format!("tcp/127.0.0.1:{port}"),
-            "--http".into(),
-            format!("127.0.0.1:{http}"),
-        ],
-        &[],
-        None,
-    )?;
+    let view = ViewArgs::live(
+        run.clone(),
+        format!("tcp/127.0.0.1:{port}"),
+        format!("127.0.0.1:{http}"),
+    );
+    let viewer = procs::spawn(&procs::beside("scentswarm")?, &view.to_args(), &[], None)?;
     let stop = Arc::clone(stop);
     let reader = std::thread::spawn(move || {
         use std::io::{Read, Write};

@@ -294,15 +294,13 @@ fn avr_ids(a: &UpArgs, s: &Scenario) -> anyhow::Result<Vec<VehicleId>> {
 
 /// How to start the agent of external vehicle `id` by hand, in Python and in Rust.
 fn external_commands(a: &UpArgs, plan: &Plan, id: VehicleId) -> [String; 2] {
-    let controller =
-        plan.scenario
-            .vehicles
-            .iter()
-            .find(|v| v.id == id)
-            .map_or("exact", |v| match v.controller {
-                ControllerKind::Fuzzy => "fuzzy",
-                _ => "exact",
-            });
+    let controller = plan.scenario.vehicles.iter().find(|v| v.id == id).map_or(
+        ControllerKind::Exact,
+        |v| match v.controller {
+            ControllerKind::Fuzzy => ControllerKind::Fuzzy,
+            _ => ControllerKind::Exact,
+        },
+    );
     let mut agent = AgentArgs::new(a.run.clone(), id.0, plan.endpoint.clone());
     agent.zenoh_config = plan
         .secure
@@ -315,10 +313,8 @@ fn external_commands(a: &UpArgs, plan: &Plan, id: VehicleId) -> [String; 2] {
             .chain(args.iter().map(String::as_str));
         shlex::try_join(words).unwrap_or_else(|_| args.join(" "))
     };
-    let mut python = agent.to_args();
-    python.extend(["--controller".into(), controller.into()]);
     [
-        line(&["python", "-m", "scentswarm_agent"], &python),
+        line(&["python"], &agent.python_args(controller)),
         line(&[&plan.agent_bin.to_string_lossy()], &agent.to_args()),
     ]
 }
@@ -391,7 +387,8 @@ fn prepare(a: &UpArgs) -> anyhow::Result<Plan> {
             "building the ATmega328P firmware and its simulator into {} ...",
             dir.display()
         );
-        let fw = crate::avr::build_firmware(&dir).context("--avr")?;
+        let fw = crate::avr::build_firmware(&dir)
+            .context("--avr: cannot build the firmware and its simulator")?;
         Some((chips, fw))
     };
     Ok(Plan {

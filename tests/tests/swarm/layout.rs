@@ -209,3 +209,175 @@ fn the_checks_can_fail() {
         .collect();
     assert_eq!(long_functions(Path::new("x.rs"), &long)[0].2, 132);
 }
+
+/// The library, binary and bench sources of every crate (not its tests), with
+/// their text before `#[cfg(test)]` and without comment lines.
+fn non_test_sources() -> Vec<(PathBuf, String)> {
+    let mut files = Vec::new();
+    for krate in CRATES {
+        rust_files(&root().join(krate), &mut files);
+    }
+    files
+        .into_iter()
+        .map(|f| {
+            let text = code(&f).join("\n");
+            (f, text)
+        })
+        .collect()
+}
+
+/// The files among `sources` (outside `owners`) whose code holds the string
+/// literal `literal`, quotes included.
+fn holders(sources: &[(PathBuf, String)], literal: &str, owners: &[&str]) -> Vec<String> {
+    let quoted = format!("\"{literal}\"");
+    sources
+        .iter()
+        .filter(|(f, text)| {
+            let rel = f.strip_prefix(root()).unwrap_or(f).to_string_lossy();
+            text.contains(&quoted) && !owners.iter().any(|o| rel.ends_with(o))
+        })
+        .map(|(f, _)| f.display().to_string())
+        .collect()
+}
+
+#[test]
+fn only_the_run_directory_module_names_its_files() {
+    use scentswarm_records::rundir;
+    let sources = non_test_sources();
+    let names = [
+        rundir::SCENARIO,
+        rundir::TRAJECTORY,
+        rundir::EVENTS,
+        rundir::METRICS,
+        rundir::TIMING,
+        rundir::MCAP,
+        rundir::CHECKPOINT,
+        rundir::LOGS,
+        rundir::WORLD_LOG,
+        rundir::SUPERVISOR_LOG,
+        rundir::SECURE,
+        rundir::AVR,
+        "paths.svg",
+        "paths.png",
+    ];
+    let mut problems = Vec::new();
+    for name in names {
+        for f in holders(&sources, name, &["world/records/src/rundir.rs"]) {
+            problems.push(format!("{f} spells the run directory's {name}"));
+        }
+    }
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+    // The check can fail: a file that spells a name is found.
+    let planted = vec![(
+        root().join("x.rs"),
+        "dir.join(\"events.jsonl\")".to_string(),
+    )];
+    assert_eq!(holders(&planted, rundir::EVENTS, &[]).len(), 1);
+}
+
+#[test]
+fn the_world_s_and_the_agent_s_flags_are_spelled_in_one_place_each() {
+    use clap::CommandFactory;
+    let sources = non_test_sources();
+    let flags = |c: clap::Command| -> Vec<String> {
+        c.get_arguments()
+            .filter_map(|a| a.get_long().map(|l| format!("--{l}")))
+            .filter(|l| l != "--help" && l != "--version")
+            .collect()
+    };
+    let programs = [
+        (
+            "world",
+            flags(scentswarm_world::cli::WorldCommand::command()),
+            vec!["world/src/cli.rs", "world/src/scenario_args.rs"],
+        ),
+        (
+            "agent",
+            flags(scentswarm_agent::cli::BuiltInCommand::command()),
+            vec!["agent/src/cli.rs"],
+        ),
+    ];
+    // A flag both programs take may be spelled by each program's owner, and
+    // the other typed command lines (the bench agent's, the viewer's) spell
+    // their own flags of the same names.
+    let mut owners: Vec<&str> = programs.iter().flat_map(|p| p.2.clone()).collect();
+    owners.extend(["deploy/src/bench/agent.rs", "deploy/src/live/view/mod.rs"]);
+    let mut problems = Vec::new();
+    for (program, flags, _) in &programs {
+        assert!(flags.len() > 4, "{program} has flags: {flags:?}");
+        for flag in flags {
+            for f in holders(&sources, flag, &owners) {
+                problems.push(format!("{f} spells {program}'s {flag}"));
+            }
+        }
+    }
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
+
+/// What the world's crate makes `pub` that no other crate names: each item
+/// a line `file: name` (crude, by name: a word used elsewhere counts as used).
+fn unused_pub_items(crate_dir: &str) -> Vec<String> {
+    let mut mine = Vec::new();
+    rust_files(&root().join(crate_dir), &mut mine);
+    let mut elsewhere = Vec::new();
+    for dir in ["common", "world", "agent", "deploy", "tests"] {
+        rust_files(&root().join(dir), &mut elsewhere);
+    }
+    let others: String = elsewhere
+        .iter()
+        .filter(|f| !mine.contains(f) || f.ends_with("main.rs"))
+        .filter_map(|f| std::fs::read_to_string(f).ok())
+        .collect::<Vec<_>>()
+        .join("\n");
+    let words: BTreeSet<&str> = others
+        .split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+        .collect();
+    let mut unused = Vec::new();
+    for f in mine.iter().filter(|f| !f.ends_with("main.rs")) {
+        for line in code(f) {
+            let t = line.trim_start();
+            let Some(rest) = t.strip_prefix("pub ") else {
+                continue;
+            };
+            let rest = ["async ", "const ", "unsafe "]
+                .iter()
+                .fold(rest, |r, q| r.strip_prefix(q).unwrap_or(r));
+            let Some((kind, tail)) = rest.split_once(' ') else {
+                continue;
+            };
+            if !["fn", "struct", "enum", "trait", "const", "type", "static"].contains(&kind) {
+                continue;
+            }
+            let name: String = tail
+                .chars()
+                .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+                .collect();
+            if !words.contains(name.as_str()) {
+                unused.push(format!("{}: {name}", f.display()));
+            }
+        }
+    }
+    unused
+}
+
+#[test]
+fn the_world_makes_public_only_what_other_crates_use() {
+    // Public as parts of what other crates use, without being named there:
+    // tests/checkpoint.rs steps a Stepper through InProcess, a Boundary, whose
+    // hooks take Arrivals; CommandIntake (used by the tests) shows its
+    // IntakeRecord; ScenarioArgs (used by the command line) holds a NoiseArg.
+    let through_others = ["Boundary", "Arrival", "IntakeRecord", "NoiseArg"];
+    let unused: Vec<String> = unused_pub_items("world/src")
+        .into_iter()
+        .filter(|l| {
+            !through_others
+                .iter()
+                .any(|n| l.ends_with(&format!(": {n}")))
+        })
+        .collect();
+    assert!(
+        unused.is_empty(),
+        "pub in world but named by no other crate (make them pub(crate)):\n{}",
+        unused.join("\n")
+    );
+}

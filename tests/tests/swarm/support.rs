@@ -6,7 +6,7 @@
 
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
-pub use scentswarm_protocol::{SwarmFrame, Phase, VehicleStatus, WorldState};
+pub use scentswarm_protocol::{Phase, SwarmFrame, VehicleStatus, WorldState};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};

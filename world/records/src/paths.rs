@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 /// Most points a drawn path keeps: beyond, every other one goes and the path
 /// keeps every second sample from then on (and so on), so that a run of a
 /// week draws in bounded memory; the newest point is always kept.
-pub const MAX_POINTS_PER_PATH: usize = 8192;
+pub(crate) const MAX_POINTS_PER_PATH: usize = 8192;
 
 /// The controlled-point paths of (a subset of) the vehicles, for plots.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -53,7 +53,7 @@ impl PathHistory {
     /// [`PathHistory::replay`] of the first `csv_len` bytes of trajectory.csv
     /// and `events_len` of events.jsonl (a resumed run appends past them while
     /// this reads).
-    pub fn replay_upto(
+    pub(crate) fn replay_upto(
         dir: &Path,
         max_vehicles: usize,
         csv_len: u64,
@@ -151,7 +151,7 @@ impl PathHistory {
     }
 
     /// The paths as a plot input.
-    pub fn as_path_set(&self, goal: Point) -> PathSet<'_> {
+    pub(crate) fn as_path_set(&self, goal: Point) -> PathSet<'_> {
         PathSet {
             paths: &self.paths,
             goal,

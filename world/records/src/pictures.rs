@@ -209,7 +209,7 @@ pub fn write_chart(base: &Path, chart: &Chart) -> Result<(), RecordError> {
 
 /// Vehicle paths to draw.
 #[derive(Debug, Clone, Copy)]
-pub struct PathSet<'a> {
+pub(crate) struct PathSet<'a> {
     /// (vehicle id, P at every sample).
     pub paths: &'a [(u32, Vec<Point>)],
     /// The goal.
@@ -221,7 +221,7 @@ pub struct PathSet<'a> {
 }
 
 /// The chart of a set of paths: one line per vehicle, start dots, the goal, collisions.
-pub fn paths_chart(title: &str, set: &PathSet<'_>) -> Chart {
+pub(crate) fn paths_chart(title: &str, set: &PathSet<'_>) -> Chart {
     let subset = if set.paths.len() < set.total_vehicles {
         format!(
             " ({} of {} vehicles drawn)",
@@ -273,7 +273,7 @@ pub fn paths_chart(title: &str, set: &PathSet<'_>) -> Chart {
 }
 
 /// Draws paths into `base.svg` and `base.png`; `window` = (centre, half-width) zooms in.
-pub fn paths(
+pub(crate) fn paths(
     base: &Path,
     title: &str,
     set: &PathSet<'_>,

@@ -22,7 +22,7 @@ use std::io::{self, BufWriter, Write};
 use std::path::Path;
 
 /// Most vehicles drawn in paths.svg/png; larger runs draw an even subset and say so.
-pub const MAX_PLOTTED_VEHICLES: usize = 500;
+pub(crate) const MAX_PLOTTED_VEHICLES: usize = 500;
 
 impl<W: Write> Sink for TrajectoryCsv<W> {
     fn sample(&mut self, s: &SampleRef<'_>) -> io::Result<()> {

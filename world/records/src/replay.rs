@@ -10,7 +10,7 @@ use crate::trajectory::{Line, TrajectoryReader, TrajectoryRow};
 use anyhow::{Context, bail};
 use scentswarm_model::scenario::{Scenario, file};
 use scentswarm_model::sensing::{Measurement, NeighbourContact};
-use scentswarm_protocol::{SwarmFrame, SwarmVehicle, Scene, VehicleStatus};
+use scentswarm_protocol::{Scene, SwarmFrame, SwarmVehicle, VehicleStatus};
 use std::path::Path;
 
 /// A run directory's records, read back.
@@ -33,7 +33,7 @@ pub struct RunRecords {
 /// week-long run is streamed through a [`Timeline`] in the memory of one
 /// sample (and its events).
 #[derive(Debug, Clone)]
-pub struct RunStream {
+pub(crate) struct RunStream {
     /// The resolved scenario.
     pub scenario: Scenario,
     /// scenario.toml as it is on disk.
@@ -68,7 +68,7 @@ impl RunStream {
 
     /// [`RunStream::open`], reading only the first `csv_len` bytes of
     /// trajectory.csv and `events_len` of events.jsonl.
-    pub fn open_upto(dir: &Path, csv_len: u64, events_len: u64) -> anyhow::Result<Self> {
+    pub(crate) fn open_upto(dir: &Path, csv_len: u64, events_len: u64) -> anyhow::Result<Self> {
         Ok(Self {
             lengths: Some((csv_len, events_len)),
             ..Self::open(dir)?
@@ -218,7 +218,7 @@ fn for_each_frame(
 /// The neighbour each vehicle sensed: the nearest controlled point (lowest id
 /// on a tie, spec §2), for vehicles whose row has a contact. Points sorted by
 /// x: each search stops once the x distance alone exceeds the best so far.
-pub fn set_neighbours(f: &mut SwarmFrame) {
+pub(crate) fn set_neighbours(f: &mut SwarmFrame) {
     let mut order: Vec<usize> = (0..f.vehicles.len()).collect();
     order.sort_by(|&a, &b| f.vehicles[a].x_p.total_cmp(&f.vehicles[b].x_p));
     let found: Vec<Option<u32>> = (0..order.len())

@@ -9,7 +9,7 @@ use crate::engine::World;
 use crate::record::Recorder;
 use scentswarm_model::scenario::Scenario;
 use scentswarm_protocol::keys::{self, RunName};
-use scentswarm_protocol::{SwarmFrame, PoseReport, VehicleStatus};
+use scentswarm_protocol::{PoseReport, SwarmFrame, VehicleStatus};
 use scentswarm_records::Event;
 use std::io;
 use std::sync::Arc;

@@ -42,7 +42,6 @@ use std::time::{Duration, Instant};
 use tokio::sync::Notify;
 
 use crate::faulty::FaultyLinks;
-pub use state::STATE_REFRESH;
 
 /// What the world runs.
 #[derive(Debug, Clone)]

@@ -14,7 +14,7 @@ use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 /// Longest age of the `world/state` answer while a run is going, wall time.
-pub const STATE_REFRESH: Duration = Duration::from_millis(100);
+pub(crate) const STATE_REFRESH: Duration = Duration::from_millis(100);
 
 /// p-th percentile (0–100) of a sorted sample, by nearest rank.
 pub fn percentile(sorted: &[f64], p: f64) -> f64 {

@@ -287,7 +287,8 @@ mod tests {
                 ..Default::default()
             })
             .expect_err("multi is fixed");
-        assert_eq!(err.field(), Some("--agents"));
+        // The override's field; the command line names its flag (`--agents`).
+        assert_eq!(err.field(), Some("agents"));
         assert_eq!(s, multi(), "nothing applied");
     }
 }

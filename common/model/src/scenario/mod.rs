@@ -181,10 +181,10 @@ impl Scenario {
                 Some(Layout::Ring { count, .. } | Layout::Random { count, .. }) => *count = n,
                 None => {
                     return Err(ScenarioError::Override {
-                        field: "--agents".into(),
+                        field: "agents".into(),
                         message: format!(
-                            "scenario '{}' has a fixed list of {} vehicles; --agents applies to \
-                             ring, random and files with a [layout]",
+                            "scenario '{}' has a fixed list of {} vehicles; a vehicle count \
+                             applies to ring, random and files with a [layout]",
                             self.name,
                             self.vehicles.len()
                         ),
@@ -200,10 +200,10 @@ impl Scenario {
                 v.controller = c;
             }
         }
-        next.check_timing("--duration")?;
+        next.check_timing("duration_s")?;
         next.check_fuzzy_fixed()
             .map_err(|message| ScenarioError::Override {
-                field: "--controller".into(),
+                field: "controller".into(),
                 message,
             })?;
         *self = next;

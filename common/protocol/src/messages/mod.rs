@@ -11,7 +11,7 @@ mod world;
 
 pub use agent::{AgentCounters, AgentState, CmdReport, EkfState, SenseReport};
 pub use faults::{FaultEntry, FaultList, FaultProfile, ProfileError};
-pub use frame::{Close, SwarmFrame, SwarmMetrics, SwarmVehicle, Scene, VehicleStatus, near_miss_m};
+pub use frame::{Close, Scene, SwarmFrame, SwarmMetrics, SwarmVehicle, VehicleStatus, near_miss_m};
 pub use scentswarm_model::controller::ChipReport;
 pub use world::{
     ClockKind, FaultCounters, LinkCounters, Phase, PoseReport, Summary, Timing, VehicleReport,

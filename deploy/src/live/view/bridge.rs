@@ -12,7 +12,7 @@
 
 use anyhow::anyhow;
 use foxglove::{Context, WebSocketServer, WebSocketServerHandle};
-use scentswarm_protocol::{SwarmFrame, Scene, VehicleStatus};
+use scentswarm_protocol::{Scene, SwarmFrame, VehicleStatus};
 use scentswarm_records::events::Severity;
 use scentswarm_records::mcap::topics::Channels;
 use std::net::SocketAddr;

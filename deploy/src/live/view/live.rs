@@ -9,7 +9,7 @@ use super::bridge::Bridge;
 use super::page_sample::PageSample;
 use scentswarm_net::query::get_one;
 use scentswarm_protocol::keys::{self, RunName};
-use scentswarm_protocol::{SwarmFrame, Scene, WorldState};
+use scentswarm_protocol::{Scene, SwarmFrame, WorldState};
 use serde_json::json;
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Duration;

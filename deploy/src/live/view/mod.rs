@@ -5,8 +5,8 @@
 //! live view by default ([`serve_live`]).
 
 pub mod bridge;
-pub mod page_sample;
 pub mod live;
+pub mod page_sample;
 pub mod replay;
 pub mod server;
 
@@ -23,8 +23,9 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-/// `scentswarm view`.
-#[derive(Debug, Args)]
+/// `scentswarm view`: parsed here, and rendered ([`ViewArgs::to_args`]) for
+/// whatever starts a viewer (the benches).
+#[derive(Debug, Clone, PartialEq, Args)]
 pub struct ViewArgs {
     /// A run directory to replay (from sim, up, world or reproduce); without it,
     /// the live run --run.
@@ -50,6 +51,44 @@ pub struct ViewArgs {
     /// WebSocket protocol, HOST:PORT (they connect to ws://HOST:PORT).
     #[arg(long, conflicts_with = "rundir")]
     pub foxglove: Option<String>,
+}
+
+impl ViewArgs {
+    /// A live view of `run` through `connect`, served on `http`.
+    pub fn live(run: RunName, connect: String, http: String) -> Self {
+        Self {
+            rundir: None,
+            run,
+            connect,
+            zenoh_config: None,
+            http,
+            read_only: false,
+            foxglove: None,
+        }
+    }
+
+    /// The `scentswarm` arguments (`view` first) that parse back into these.
+    pub fn to_args(&self) -> Vec<String> {
+        let path = |p: &PathBuf| p.to_string_lossy().into_owned();
+        let mut v = vec!["view".to_string()];
+        if let Some(d) = &self.rundir {
+            v.push(path(d));
+        } else {
+            v.extend(["--run".into(), self.run.to_string()]);
+            v.extend(["--connect".into(), self.connect.clone()]);
+        }
+        if let Some(f) = &self.zenoh_config {
+            v.extend(["--zenoh-config".into(), path(f)]);
+        }
+        v.extend(["--http".into(), self.http.clone()]);
+        if self.read_only {
+            v.push("--read-only".into());
+        }
+        if let Some(f) = &self.foxglove {
+            v.extend(["--foxglove".into(), f.clone()]);
+        }
+        v
+    }
 }
 
 /// Binds the page's address; the error says which flag to change.
@@ -214,4 +253,46 @@ fn announce(l: &std::net::TcpListener, what: &str) -> anyhow::Result<()> {
     writeln!(out, "view: {} ({what}); Ctrl-C stops", url(l))?;
     out.flush()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(subcommand)]
+        command: Command,
+    }
+
+    #[derive(clap::Subcommand)]
+    enum Command {
+        View(ViewArgs),
+    }
+
+    #[test]
+    fn rendered_flags_parse_back_to_the_same_arguments() {
+        let mut live = ViewArgs::live(
+            "r".parse().expect("name"),
+            "tcp/127.0.0.1:9".into(),
+            "127.0.0.1:0".into(),
+        );
+        live.read_only = true;
+        live.zenoh_config = Some("observer.json5".into());
+        live.foxglove = Some("127.0.0.1:8765".into());
+        let mut replay = ViewArgs::live(
+            "demo".parse().expect("name"),
+            DEFAULT_ENDPOINT.into(),
+            "127.0.0.1:1".into(),
+        );
+        replay.rundir = Some("runs/x".into());
+        for a in [live, replay] {
+            let Command::View(back) =
+                Cli::try_parse_from(std::iter::once("scentswarm".to_string()).chain(a.to_args()))
+                    .unwrap_or_else(|e| panic!("{e}"))
+                    .command;
+            assert_eq!(back, a);
+        }
+    }
 }

@@ -3,7 +3,7 @@
 //! rows), with the swarm's metrics for the plots and the pairs that came close,
 //! computed once here rather than in every page.
 
-use scentswarm_protocol::{Close, SwarmFrame, SwarmMetrics, Scene, VehicleStatus};
+use scentswarm_protocol::{Close, Scene, SwarmFrame, SwarmMetrics, VehicleStatus};
 use serde::Serialize;
 
 /// One vehicle, as an array: `[id, x_c, y_c, theta, x_p, y_p, status, neighbour,

@@ -6,7 +6,7 @@
 //! are on disk are shown.
 
 use super::page_sample::PageSample;
-use scentswarm_protocol::{SwarmFrame, Scene};
+use scentswarm_protocol::{Scene, SwarmFrame};
 use scentswarm_records::Event;
 use scentswarm_records::replay::RunRecords;
 use scentswarm_records::timeline::Item;

@@ -10,7 +10,7 @@ use scentswarm_model::scenario::Scenario;
 use std::collections::HashSet;
 
 /// How far a recorded pose may sit from its exact transition, m (and rad).
-pub const TRANSITION_TOLERANCE_M: f64 = 1e-9;
+pub(crate) const TRANSITION_TOLERANCE_M: f64 = 1e-9;
 
 /// How far apart a recomputed contact and its reported collision may be, s.
 const CONTACT_TIME_TOLERANCE_S: f64 = 1e-6;

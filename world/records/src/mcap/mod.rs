@@ -22,7 +22,7 @@ use crate::sample::SampleRef;
 use crate::timeline::{Item, Timeline};
 use anyhow::{Context as _, anyhow, bail};
 use foxglove::{Context, McapCompression, McapWriteOptions, McapWriterHandle};
-use scentswarm_protocol::{SwarmFrame, Scene, VehicleStatus};
+use scentswarm_protocol::{Scene, SwarmFrame, VehicleStatus};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
@@ -60,7 +60,7 @@ impl Compression {
 }
 
 /// The run's start, Unix ns: when its scenario.toml was written.
-pub fn start_ns(dir: &Path) -> anyhow::Result<u64> {
+pub(crate) fn start_ns(dir: &Path) -> anyhow::Result<u64> {
     let path = RunDir::new(dir).scenario();
     let modified = std::fs::metadata(&path)
         .and_then(|m| m.modified())
@@ -70,7 +70,7 @@ pub fn start_ns(dir: &Path) -> anyhow::Result<u64> {
 }
 
 /// An MCAP file being written: a Foxglove context whose one sink is the file.
-pub struct McapLog {
+pub(crate) struct McapLog {
     // The context the channels live on; dropped after them.
     channels: Channels,
     writer: McapWriterHandle<BufWriter<File>>,

@@ -21,7 +21,7 @@ use foxglove::schemas::{
     Timestamp, Vector3, line_primitive, log,
 };
 use foxglove::{Context, Encode, FoxgloveError, PartialMetadata, RawChannel, Schema};
-use scentswarm_protocol::{SwarmFrame, SwarmMetrics, Scene, VehicleStatus};
+use scentswarm_protocol::{Scene, SwarmFrame, SwarmMetrics, VehicleStatus};
 use serde::Serialize;
 use std::sync::Arc;
 
@@ -189,7 +189,7 @@ fn json_channel(
 }
 
 /// A timestamp `t` simulated seconds after `start_ns`.
-pub fn log_time_ns(start_ns: u64, t: f64) -> u64 {
+pub(crate) fn log_time_ns(start_ns: u64, t: f64) -> u64 {
     start_ns.saturating_add((t * 1e9).round().max(0.0) as u64)
 }
 
@@ -239,7 +239,7 @@ fn at(x: f64, y: f64, z: f64) -> Option<Pose> {
 }
 
 /// The rotation θ about z.
-pub fn yaw(theta: f64) -> Quaternion {
+pub(crate) fn yaw(theta: f64) -> Quaternion {
     let h = theta / 2.0;
     Quaternion {
         x: 0.0,
@@ -296,11 +296,6 @@ impl Channels {
                 .collect(),
             buf: Vec::with_capacity(256),
         })
-    }
-
-    /// The start of the run, Unix ns.
-    pub fn start_ns(&self) -> u64 {
-        self.start_ns
     }
 
     /// Removes every channel from its context (a live bridge whose run changed).
