@@ -1,4 +1,4 @@
-//! A scentswarm vehicle's own process (spec §5, PROTOCOL.md), as a library.
+//! A scentswarm vehicle's own process (model.md §5, PROTOCOL.md), as a library.
 //!
 //! The agent fetches its spawn record from the world (retrying until the world
 //! answers), then answers every `Sense` on `swarm/{run}/sense/{id}` with a `Cmd`

@@ -69,7 +69,7 @@ pub struct World {
 
 /// Whether point j, at squared distance `d2`, beats the best so far (squared
 /// distance, point, index): nearer wins; at the same distance, the lower id
-/// (spec §2), so any implementation senses the same neighbour.
+/// (model.md §2), so any implementation senses the same neighbour.
 fn nearer(ids: &[VehicleId], d2: f64, j: usize, best: &(f64, Point, usize)) -> bool {
     d2 < best.0 || (d2 == best.0 && ids[j].0 < ids[best.2].0)
 }
@@ -579,7 +579,7 @@ impl World {
 
     /// Takes what arrived for each vehicle this sample (in scenario order): holds
     /// each new command, limited to ±v_max per wheel, from now on; a vehicle
-    /// without one keeps its last until the failsafe stops it (spec §5). Losses
+    /// without one keeps its last until the failsafe stops it (model.md §5). Losses
     /// are counted in the metrics.
     ///
     /// In pieces as sensing is (spread over the threads from

@@ -1,4 +1,4 @@
-//! The zero-order hold's failsafe (spec §5): a vehicle keeps its last command
+//! The zero-order hold's failsafe (model.md §5): a vehicle keeps its last command
 //! until a new one arrives; after `cmd_timeout` samples without one the world
 //! stops it and flags it stale; the next command resumes it. One state machine
 //! for the simulation and the world process alike.
@@ -86,7 +86,7 @@ pub(crate) struct Failsafe {
 
 impl Failsafe {
     /// For `n` vehicles, stopping each after `timeout` samples without a
-    /// command (spec §5's hold-then-stop).
+    /// command (model.md §5's hold-then-stop).
     pub(crate) fn new(n: usize, timeout: u32) -> Self {
         Self {
             timeout,

@@ -1,4 +1,4 @@
-//! The faulty links between the world and its vehicles' agents (spec §6):
+//! The faulty links between the world and its vehicles' agents (model.md §6):
 //! every Sense the world sends and every Cmd it receives passes through the
 //! [`FaultInjector`], which decides its fate (lost, delayed, duplicated,
 //! corrupted or cut off), with the same draws in the same order per vehicle

@@ -1,4 +1,4 @@
-//! Run metrics (spec §4): convergence, separation and collisions, smoothness,
+//! Run metrics (model.md §4): convergence, separation and collisions, smoothness,
 //! overshoot and link losses, accumulated sample by sample into the
 //! [`RunMetrics`] that metrics.json holds.
 

@@ -4,7 +4,7 @@ use std::f64::consts::{PI, TAU};
 
 /// Wraps an angle in radians into `[0, 2π)`.
 ///
-/// The fuzzy controller's bearing inputs live on `[0°, 360°)` (spec §2).
+/// The fuzzy controller's bearing inputs live on `[0°, 360°)` (model.md §2).
 pub fn wrap_two_pi(angle: f64) -> f64 {
     // Fast paths for the usual ranges; each is exact (Sterbenz), so they give
     // the same bits as rem_euclid.

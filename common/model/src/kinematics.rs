@@ -1,4 +1,4 @@
-//! The differential-drive vehicle (spec §1, paper eqs. 7.10–7.15).
+//! The differential-drive vehicle (model.md §1, paper eqs. 7.10–7.15).
 //!
 //! State: centre C = (x_c, y_c) of the wheel axle and heading θ. The controlled
 //! point P sits a distance `a` ahead of C. Wheel speeds are held constant over a

@@ -1,4 +1,4 @@
-//! Seeded measurement noise (spec §2).
+//! Seeded measurement noise (model.md §2).
 //!
 //! Each vehicle has its own xoshiro256++ generator, seeded with 256 bits drawn
 //! from ChaCha8 keyed by the scenario seed on the stream numbered by the vehicle
@@ -72,7 +72,7 @@ impl Default for NoiseModel {
     }
 }
 
-/// Smallest range a noisy measurement may report, metres (spec §2).
+/// Smallest range a noisy measurement may report, metres (model.md §2).
 pub const MIN_RANGE_M: f64 = 0.01;
 
 /// One vehicle's noise generator.

@@ -1,4 +1,4 @@
-//! Physical and control parameters of a vehicle (spec §1, paper §5).
+//! Physical and control parameters of a vehicle (model.md §1, paper §5).
 
 use serde::{Deserialize, Serialize};
 
@@ -46,6 +46,6 @@ impl Default for VehicleParams {
 }
 
 /// Interval at which body discs are checked for contact along the exact
-/// arcs between samples, seconds (spec §4): the world's collision count and
+/// arcs between samples, seconds (model.md §4): the world's collision count and
 /// the checker's recomputation use the same steps.
 pub const CONTACT_CHECK_INTERVAL_S: f64 = 0.05;

@@ -1,4 +1,4 @@
-//! What a vehicle measures (spec §2): the bearing to the goal and the range and
+//! What a vehicle measures (model.md §2): the bearing to the goal and the range and
 //! bearing of its nearest neighbour, all relative to its own heading.
 
 use crate::kinematics::{Heading, Point, Pose};

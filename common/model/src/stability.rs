@@ -1,4 +1,4 @@
-//! The paper's stability lemma (§4, spec §3).
+//! The paper's stability lemma (§4, model.md §3).
 //!
 //! The controller inverts the input matrix of P's dynamics at the *estimated*
 //! heading θ̂ while the vehicle moves with the true heading θ₀. With W = [I₂ 0],

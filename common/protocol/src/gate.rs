@@ -1,4 +1,4 @@
-//! The newer-only rule (spec §5, PROTOCOL): an agent runs its controller only on
+//! The newer-only rule (model.md §5, PROTOCOL): an agent runs its controller only on
 //! a Sense newer than the last it took and answers a repeat of that tick with
 //! the same Cmd; the world applies a command only if it is newer than the last
 //! it applied. One type, used by the agent process, the in-process agents and

@@ -1,4 +1,4 @@
-//! The key space (spec §5). Every key expression of the system is made here and
+//! The key space (model.md §5). Every key expression of the system is made here and
 //! nowhere else; each function's doc says the payload, who publishes and how often.
 //!
 //! `{run}` names a run so that several can share a router; it is a [`RunName`],

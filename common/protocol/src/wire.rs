@@ -1,4 +1,4 @@
-//! The binary messages between world and agents (spec §5) and the one pair of
+//! The binary messages between world and agents (model.md §5) and the one pair of
 //! functions that encodes and decodes them.
 //!
 //! Layout: bincode 2 with fixed-width little-endian integers, the version first,

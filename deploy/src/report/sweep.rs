@@ -1,8 +1,8 @@
 //! `scentswarm sweep loss`: the swarm against packet loss, in process (the same
-//! faults as a distributed run, spec §6). For each controller, loss model
+//! faults as a distributed run, model.md §6). For each controller, loss model
 //! (independent, or Gilbert–Elliott bursts with the same long-run loss) and loss
 //! level, runs the scenario over N seeds with that loss on both directions of
-//! every vehicle and reports success rate (spec §4), collisions, minimum
+//! every vehicle and reports success rate (model.md §4), collisions, minimum
 //! separation, final distance and time to 2 m: a table (`SWEEP.md`, `sweep.csv`)
 //! and plots.
 
@@ -71,7 +71,7 @@ pub struct LossArgs {
     /// Samples without a command before the world stops a vehicle (default: the scenario's, 3).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub cmd_timeout: Option<u32>,
-    /// Failsafes to compare: `hold-then-stop` (spec §5: hold, stop after
+    /// Failsafes to compare: `hold-then-stop` (model.md §5: hold, stop after
     /// --cmd-timeout) and `clearance` (hold only as far as the vehicle's own
     /// range measurement leaves room; stop after --max-hold).
     #[arg(
@@ -305,7 +305,7 @@ pub fn run(a: &SweepArgs) -> anyhow::Result<ExitCode> {
         .collect();
     let rows: Vec<SweepRow> = points.iter().map(LossPoint::row).collect();
     let md = format!(
-        "# Loss sweep: `{}`, {} seeds per point\n\nLoss on both directions of every vehicle; burst = Gilbert–Elliott with mean bad burst {BURST_MEAN_LENGTH} messages and the same long-run loss. Success as spec §4 defines it (no collision, mean final distance ≤ 25% of the mean initial distance). Min separation: least over the seeds. Final distance: mean over seeds of the mean, and the largest. Time to 2 m: mean over seeds of the mean over the vehicles that got there.\n\n{}",
+        "# Loss sweep: `{}`, {} seeds per point\n\nLoss on both directions of every vehicle; burst = Gilbert–Elliott with mean bad burst {BURST_MEAN_LENGTH} messages and the same long-run loss. Success as model.md §4 defines it (no collision, mean final distance ≤ 25% of the mean initial distance). Min separation: least over the seeds. Final distance: mean over seeds of the mean, and the largest. Time to 2 m: mean over seeds of the mean over the vehicles that got there.\n\n{}",
         base.name,
         a.seeds,
         markdown(&rows)

@@ -82,7 +82,7 @@ fn fuzzylite_eval(engine: &Path, format: &str, rows: &[Input], dir: &Path) -> Ve
     let data = dir.join(format!("in_{format}.fld"));
     let mut fld = String::from("goal_bearing neighbour_bearing neighbour_range\n");
     for (p, a, r) in rows {
-        // No contact reads as α = 0°, r = 10 m (spec §3).
+        // No contact reads as α = 0°, r = 10 m (model.md §3).
         let (a, r) = r.map_or((0.0, 10.0), |r| (*a, r));
         fld += &format!("{p} {a} {r}\n");
     }

@@ -1,5 +1,5 @@
 //! Two rules of the model that the stepper must keep: sensing ties go to the
-//! lowest id (spec §2), and the world's checkpoint does not grow with the run.
+//! lowest id (model.md §2), and the world's checkpoint does not grow with the run.
 
 use scentswarm_model::Pose;
 use scentswarm_model::controller::ControllerKind;

@@ -1,4 +1,4 @@
-//! Network faults in the in-process simulation (spec §6): reproducible,
+//! Network faults in the in-process simulation (model.md §6): reproducible,
 //! partitions stop vehicles within `cmd_timeout` and heal, duplicates and
 //! corrupted messages are counted and never applied.
 

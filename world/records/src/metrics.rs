@@ -1,4 +1,4 @@
-//! What metrics.json holds (spec §4): the swarm's figures ([`Summary`]) and
+//! What metrics.json holds (model.md §4): the swarm's figures ([`Summary`]) and
 //! each vehicle's ([`VehicleMetrics`]). The world accumulates them as it steps.
 
 pub use scentswarm_protocol::Summary;

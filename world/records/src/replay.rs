@@ -216,7 +216,7 @@ fn for_each_frame(
 }
 
 /// The neighbour each vehicle sensed: the nearest controlled point (lowest id
-/// on a tie, spec §2), for vehicles whose row has a contact. Points sorted by
+/// on a tie, model.md §2), for vehicles whose row has a contact. Points sorted by
 /// x: each search stops once the x distance alone exceeds the best so far.
 pub(crate) fn set_neighbours(f: &mut SwarmFrame) {
     let mut order: Vec<usize> = (0..f.vehicles.len()).collect();

@@ -1,4 +1,4 @@
-//! The world's clocks (spec §5): lockstep waits, up to a deadline, for every
+//! The world's clocks (model.md §5): lockstep waits, up to a deadline, for every
 //! live agent's answer to each tick; realtime takes one sample per T of wall
 //! time divided by a speed factor.
 

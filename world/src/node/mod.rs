@@ -1,4 +1,4 @@
-//! The world as a Zenoh process (spec §5): the one [`Stepper`] driven through
+//! The world as a Zenoh process (model.md §5): the one [`Stepper`] driven through
 //! the Zenoh boundary by a [`Clock`]. Its rooms, a file each:
 //!
 //! - `declare`: spawn records, `world/state`, commands, `ctl/faults` and liveliness;

@@ -1,4 +1,4 @@
-//! The 75-rule zero-order Sugeno fuzzy controller (paper §4, spec §3).
+//! The 75-rule zero-order Sugeno fuzzy controller (paper §4, model.md §3).
 //!
 //! Inputs: goal bearing φ̃ and neighbour bearing α̃ on `[0°, 360°)`, each with the
 //! five triangular terms Forward1, Left, Behind, Right, Forward2 (peaks at 0, 90,

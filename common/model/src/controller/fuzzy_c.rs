@@ -2,7 +2,7 @@
 //! (the paper chose fuzzy control for "simple 8-bit microcontrollers", §1).
 //!
 //! The C function evaluates the same 75 rules as [`FuzzyController`] with product
-//! AND, as trilinear interpolation of the rule table (spec §3), in integers only:
+//! AND, as trilinear interpolation of the rule table (model.md §3), in integers only:
 //!
 //! - bearings are binary angles (256 = 360°), so the five bearing terms peak at
 //!   0, 64, 128, 192 and 256, and the interpolation weight is the low 6 bits, exact;

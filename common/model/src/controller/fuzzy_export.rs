@@ -1,5 +1,5 @@
 //! Export of the fuzzy controller as a MATLAB/Octave `.fis` file and a fuzzylite
-//! `.fll` file (spec §3), so other tools can load and evaluate the same system.
+//! `.fll` file (model.md §3), so other tools can load and evaluate the same system.
 //!
 //! Numbers are written in Rust's shortest round-trip form, so the files carry the
 //! rule table bit for bit.

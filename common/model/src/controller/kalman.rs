@@ -1,4 +1,4 @@
-//! The Kalman controller (paper §7, spec §3): an extended Kalman filter on the
+//! The Kalman controller (paper §7, model.md §3): an extended Kalman filter on the
 //! vehicle's own pose relative to the goal, feeding the exact controller.
 //!
 //! State x = (x_c, y_c, θ) with the goal at the origin; measurement

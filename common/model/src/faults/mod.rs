@@ -1,4 +1,4 @@
-//! Network faults at the world's boundary (spec §6), named as netem, Toxiproxy
+//! Network faults at the world's boundary (model.md §6), named as netem, Toxiproxy
 //! and Chaos Mesh name them: loss, burst loss (Gilbert–Elliott), delay (with
 //! jitter), duplicate, corrupt and partition, each with a direction (`sense`,
 //! `cmd`, `both`), a target (all vehicles, a list of ids, or a random fraction),

@@ -1,4 +1,4 @@
-//! The built-in scenarios (spec §4), all with the goal at the origin:
+//! The built-in scenarios (model.md §4), all with the goal at the origin:
 //! `single` (paper figs. 7–8), `multi` (figs. 4–6), `ring` and `random`.
 
 use super::{Layout, Scenario, ScenarioError, VehicleId, VehicleSpec};

@@ -296,7 +296,7 @@ pub struct ScenarioFile {
     )]
     pub cmd_timeout_samples: u32,
     /// The failsafe for a vehicle whose command did not come: `hold-then-stop`
-    /// (spec §5, the default) or `clearance` (see [`super::FailsafePolicy`]).
+    /// (model.md §5, the default) or `clearance` (see [`super::FailsafePolicy`]).
     #[serde(default)]
     pub failsafe: FailsafeName,
     /// Samples without a command after which `clearance` stops a vehicle (10).
@@ -323,7 +323,7 @@ pub struct ScenarioFile {
     /// The vehicles.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub vehicles: Vec<VehicleFile>,
-    /// Network faults, in force from their start for their duration (spec §6).
+    /// Network faults, in force from their start for their duration (model.md §6).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub faults: Vec<Spanned<crate::faults::FaultFields>>,
 }

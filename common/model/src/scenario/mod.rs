@@ -1,4 +1,4 @@
-//! Scenarios (spec §4): the goal, the vehicles, the run's duration and sample
+//! Scenarios (model.md §4): the goal, the vehicles, the run's duration and sample
 //! period, parameters, noise and seed.
 //!
 //! A [`Scenario`] is always valid: it is built by a built-in ([`builtin`]) or read
@@ -122,7 +122,7 @@ pub struct Scenario {
     pub layout: Option<Layout>,
     /// The vehicles, with unique ids.
     pub vehicles: Vec<VehicleSpec>,
-    /// Network faults between the world and the agents (spec §6).
+    /// Network faults between the world and the agents (model.md §6).
     pub faults: Vec<crate::faults::FaultSpec>,
 }
 

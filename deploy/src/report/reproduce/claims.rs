@@ -202,7 +202,7 @@ pub(super) fn report_text(r: &Results, figures: &[(&str, &str)]) -> (String, Vec
     let mut verdicts = vec![claim1(r, &mut o, C_FUZZY, "1")];
     let _ = writeln!(
         o,
-        "Smoothness is measured two ways: over the whole run (the spec's metrics), and over the \
+        "Smoothness is measured two ways: over the whole run (docs/model.md §4), and over the \
          approach only (the samples before each vehicle first comes within 2 m of the goal). Once \
          there, every controller dithers around the goal under ±90° noise, and that phase fills \
          most of the run, so the whole-run figures mostly measure the dithering.\n"

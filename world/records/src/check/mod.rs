@@ -14,7 +14,7 @@
 //!   that started ended or was still in force at the run's end (`tally.rs`).
 //!
 //! The checker shares nothing with the world's run loop but the transition
-//! (spec §1) and the contact test's 0.05 s steps: it recomputes from
+//! (model.md §1) and the contact test's 0.05 s steps: it recomputes from
 //! trajectory.csv, whose numbers are written in shortest round-trip form.
 
 mod physics;
