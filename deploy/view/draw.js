@@ -28,7 +28,9 @@ export class View {
   fit(points) {
     if (!points.length || !this.width) return;
     let [x0, y0, x1, y1] = [Infinity, Infinity, -Infinity, -Infinity];
-    for (const [x, y] of points) { x0 = Math.min(x0, x); y0 = Math.min(y0, y); x1 = Math.max(x1, x); y1 = Math.max(y1, y); }
+    for (const [x, y] of points) {
+      x0 = Math.min(x0, x); y0 = Math.min(y0, y); x1 = Math.max(x1, x); y1 = Math.max(y1, y);
+    }
     const w = Math.max(x1 - x0, 4), h = Math.max(y1 - y0, 4);
     this.cx = (x0 + x1) / 2; this.cy = (y0 + y1) / 2;
     this.scale = Math.min(this.width / (w * 1.25), this.height / (h * 1.25));
@@ -57,8 +59,14 @@ function drawGrid(ctx, view) {
     const s = major ? step * 5 : step;
     ctx.strokeStyle = major ? COLOURS.gridMajor : COLOURS.grid;
     ctx.beginPath();
-    for (let x = Math.ceil(a.x / s) * s; x <= b.x; x += s) { const p = view.toScreen(x, 0); ctx.moveTo(Math.round(p.x) + 0.5, 0); ctx.lineTo(Math.round(p.x) + 0.5, view.height); }
-    for (let y = Math.ceil(a.y / s) * s; y <= b.y; y += s) { const p = view.toScreen(0, y); ctx.moveTo(0, Math.round(p.y) + 0.5); ctx.lineTo(view.width, Math.round(p.y) + 0.5); }
+    for (let x = Math.ceil(a.x / s) * s; x <= b.x; x += s) {
+      const px = Math.round(view.toScreen(x, 0).x) + 0.5;
+      ctx.moveTo(px, 0); ctx.lineTo(px, view.height);
+    }
+    for (let y = Math.ceil(a.y / s) * s; y <= b.y; y += s) {
+      const py = Math.round(view.toScreen(0, y).y) + 0.5;
+      ctx.moveTo(0, py); ctx.lineTo(view.width, py);
+    }
     ctx.stroke();
   }
   return step;
@@ -68,7 +76,9 @@ function drawScaleBar(ctx, view, step) {
   const len = step * view.scale, x = 16, y = view.height - 18;
   ctx.fillStyle = "rgba(255,255,255,.85)"; ctx.fillRect(x - 6, y - 18, len + 70, 28);
   ctx.strokeStyle = "#222"; ctx.lineWidth = 2;
-  ctx.beginPath(); ctx.moveTo(x, y - 4); ctx.lineTo(x, y); ctx.lineTo(x + len, y); ctx.lineTo(x + len, y - 4); ctx.stroke();
+  ctx.beginPath();
+  ctx.moveTo(x, y - 4); ctx.lineTo(x, y); ctx.lineTo(x + len, y); ctx.lineTo(x + len, y - 4);
+  ctx.stroke();
   ctx.fillStyle = "#222"; ctx.font = "12px system-ui, sans-serif";
   ctx.fillText(`${step >= 1 ? step : step.toPrecision(2)} m`, x + len + 6, y + 2);
   ctx.fillText(`grid ${step} m`, x, y - 8);
@@ -77,13 +87,16 @@ function drawScaleBar(ctx, view, step) {
 function drawGoal(ctx, view, goal) {
   const g = view.toScreen(goal.x, goal.y);
   ctx.strokeStyle = COLOURS.goal; ctx.lineWidth = 3;
-  ctx.beginPath(); ctx.moveTo(g.x - 9, g.y); ctx.lineTo(g.x + 9, g.y); ctx.moveTo(g.x, g.y - 9); ctx.lineTo(g.x, g.y + 9); ctx.stroke();
+  ctx.beginPath();
+  ctx.moveTo(g.x - 9, g.y); ctx.lineTo(g.x + 9, g.y); ctx.moveTo(g.x, g.y - 9); ctx.lineTo(g.x, g.y + 9);
+  ctx.stroke();
   ctx.lineWidth = 1; ctx.setLineDash([4, 4]);
   ctx.beginPath(); ctx.arc(g.x, g.y, 2 * view.scale, 0, 2 * Math.PI); ctx.stroke();
   ctx.setLineDash([]);
 }
 
-// Trails: one path per state and age bucket, so 500 fading trails cost a
+// Trails (vehicle id → its points P, {x, y}): one path per state and age
+// bucket, so 500 fading trails cost a
 // dozen strokes; points nearer than 3 px to the last one drawn are skipped
 // (software rasterising is the page's main cost).
 function drawTrails(ctx, view, trails, colourOf) {
@@ -93,11 +106,11 @@ function drawTrails(ctx, view, trails, colourOf) {
     const n = pts.length;
     if (n < 2) continue;
     const buckets = byState.get(colourOf(id));
-    let last = view.toScreen(pts[0][0], pts[0][1]);
+    let last = view.toScreen(pts[0].x, pts[0].y);
     for (let b = 0; b < BUCKETS; b++) {
       const to = Math.floor(((b + 1) * (n - 1)) / BUCKETS), seg = [last];
       for (let k = Math.floor((b * (n - 1)) / BUCKETS) + 1; k <= to; k++) {
-        const p = view.toScreen(pts[k][0], pts[k][1]);
+        const p = view.toScreen(pts[k].x, pts[k].y);
         if ((p.x - last.x) ** 2 + (p.y - last.y) ** 2 >= MIN2 || k === n - 1) { seg.push(p); last = p; }
       }
       if (seg.length > 1) buckets[b].push(seg);
@@ -110,7 +123,10 @@ function drawTrails(ctx, view, trails, colourOf) {
       if (!segs.length) return;
       ctx.globalAlpha = 0.1 + 0.6 * (b + 1) / BUCKETS;
       ctx.beginPath();
-      for (const seg of segs) { ctx.moveTo(seg[0].x, seg[0].y); for (let k = 1; k < seg.length; k++) ctx.lineTo(seg[k].x, seg[k].y); }
+      for (const seg of segs) {
+        ctx.moveTo(seg[0].x, seg[0].y);
+        for (let k = 1; k < seg.length; k++) ctx.lineTo(seg[k].x, seg[k].y);
+      }
       ctx.stroke();
     });
   }
@@ -122,7 +138,10 @@ function drawMarkers(ctx, view, markers, collisionBelow) {
     const p = view.toScreen(m.x, m.y);
     if (m.d < collisionBelow) {
       ctx.strokeStyle = COLOURS.collision; ctx.lineWidth = 3;
-      ctx.beginPath(); ctx.moveTo(p.x - 7, p.y - 7); ctx.lineTo(p.x + 7, p.y + 7); ctx.moveTo(p.x + 7, p.y - 7); ctx.lineTo(p.x - 7, p.y + 7); ctx.stroke();
+      ctx.beginPath();
+      ctx.moveTo(p.x - 7, p.y - 7); ctx.lineTo(p.x + 7, p.y + 7);
+      ctx.moveTo(p.x + 7, p.y - 7); ctx.lineTo(p.x - 7, p.y + 7);
+      ctx.stroke();
     } else {
       ctx.strokeStyle = COLOURS.near; ctx.lineWidth = 2;
       ctx.beginPath(); ctx.arc(p.x, p.y, Math.max(6, m.d * view.scale / 2), 0, 2 * Math.PI); ctx.stroke();
@@ -139,7 +158,8 @@ function drawEllipse(ctx, view, ekf, goal) {
   const p = view.toScreen(goal.x + ex, goal.y + ey);
   ctx.strokeStyle = "#000"; ctx.lineWidth = 1.5; ctx.setLineDash([5, 3]);
   ctx.beginPath();
-  ctx.ellipse(p.x, p.y, Math.max(2, 2 * Math.sqrt(l1) * view.scale), Math.max(2, 2 * Math.sqrt(l2) * view.scale), -angle, 0, 2 * Math.PI);
+  const rx = Math.max(2, 2 * Math.sqrt(l1) * view.scale), ry = Math.max(2, 2 * Math.sqrt(l2) * view.scale);
+  ctx.ellipse(p.x, p.y, rx, ry, -angle, 0, 2 * Math.PI);
   ctx.stroke(); ctx.setLineDash([]);
   ctx.fillStyle = "#000"; ctx.beginPath(); ctx.arc(p.x, p.y, 2.5, 0, 2 * Math.PI); ctx.fill();
 }
@@ -155,7 +175,13 @@ export function drawArena(view, s) {
   const ctx = canvas.getContext("2d");
   ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
   ctx.fillStyle = COLOURS.background; ctx.fillRect(0, 0, w, h);
-  const prof = s.profile || {}, tick = name => { const n = performance.now(); prof[name] = (prof[name] || 0) + n - (prof._t || n); prof._t = n; };
+  // Milliseconds spent in each part of the drawing so far, for the benchmark.
+  const prof = s.profile || {};
+  const tick = name => {
+    const n = performance.now();
+    prof[name] = (prof[name] || 0) + n - (prof._t || n);
+    prof._t = n;
+  };
   prof._t = performance.now();
   const step = drawGrid(ctx, view);
   tick("grid");
@@ -212,7 +238,8 @@ export function drawArena(view, s) {
     const c = view.toScreen(sel.x_c, sel.y_c);
     ctx.strokeStyle = "#000"; ctx.lineWidth = 2;
     ctx.beginPath(); ctx.arc(c.x, c.y, rpx + 4, 0, 2 * Math.PI); ctx.stroke();
-    ctx.fillStyle = "#000"; ctx.font = "12px system-ui, sans-serif"; ctx.fillText(`#${sel.id}`, c.x + rpx + 6, c.y - rpx - 4);
+    ctx.fillStyle = "#000"; ctx.font = "12px system-ui, sans-serif";
+    ctx.fillText(`#${sel.id}`, c.x + rpx + 6, c.y - rpx - 4);
     if (s.ekf) drawEllipse(ctx, view, s.ekf, s.scene.goal);
   }
   drawScaleBar(ctx, view, step);

@@ -17,7 +17,10 @@ function prepare(canvas) {
 export function drawPlot(canvas, t, y, { cursor = null, threshold = null, bars = false, colour = "#0072B2" } = {}) {
   const { ctx, w, h } = prepare(canvas);
   const padL = 34, padB = 12, pw = w - padL - 4, ph = h - padB - 4;
-  if (!t.length) { ctx.fillStyle = "#999"; ctx.font = "11px system-ui"; ctx.fillText("no samples yet", padL, h / 2); return; }
+  if (!t.length) {
+    ctx.fillStyle = "#999"; ctx.font = "11px system-ui"; ctx.fillText("no samples yet", padL, h / 2);
+    return;
+  }
   const t0 = t[0], t1 = Math.max(t[t.length - 1], t0 + 1);
   let lo = Infinity, hi = -Infinity;
   for (const v of y) if (v != null) { lo = Math.min(lo, v); hi = Math.max(hi, v); }
@@ -32,7 +35,10 @@ export function drawPlot(canvas, t, y, { cursor = null, threshold = null, bars =
   hi += pad; if (!bars) lo -= pad;
   const X = tt => padL + ((tt - t0) / (t1 - t0)) * pw, Y = v => 4 + ph - ((v - lo) / (hi - lo)) * ph;
   ctx.fillText(`${t0.toFixed(0)} s`, padL, h - 1); ctx.fillText(`${t1.toFixed(0)} s`, w - 40, h - 1);
-  if (threshold != null) { ctx.strokeStyle = "#D55E00"; ctx.beginPath(); ctx.moveTo(padL, Y(threshold)); ctx.lineTo(padL + pw, Y(threshold)); ctx.stroke(); }
+  if (threshold != null) {
+    ctx.strokeStyle = "#D55E00";
+    ctx.beginPath(); ctx.moveTo(padL, Y(threshold)); ctx.lineTo(padL + pw, Y(threshold)); ctx.stroke();
+  }
   // One min/max pair per pixel column.
   const cols = Math.max(1, Math.floor(pw));
   const mins = new Array(cols).fill(Infinity), maxs = new Array(cols).fill(-Infinity);
@@ -58,7 +64,10 @@ export function drawPlot(canvas, t, y, { cursor = null, threshold = null, bars =
   const filled = [];
   for (let c = 0; c < cols && filled.length < 2; c++) if (mins[c] !== Infinity) filled.push(c);
   if (!bars && filled.length === 1) ctx.fillRect(padL + filled[0] - 1, Y(maxs[filled[0]]) - 1.5, 3, 3);
-  if (cursor != null) { ctx.strokeStyle = "#000"; ctx.beginPath(); ctx.moveTo(X(cursor), 4); ctx.lineTo(X(cursor), 4 + ph); ctx.stroke(); }
+  if (cursor != null) {
+    ctx.strokeStyle = "#000";
+    ctx.beginPath(); ctx.moveTo(X(cursor), 4); ctx.lineTo(X(cursor), 4 + ph); ctx.stroke();
+  }
 }
 
 export const MARK_COLOURS = {

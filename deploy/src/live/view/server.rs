@@ -59,6 +59,11 @@ const ASSETS: &[(&str, &str, &str)] = &[
         include_str!("../../../view/panel.js"),
     ),
     (
+        "/sample.js",
+        "text/javascript; charset=utf-8",
+        include_str!("../../../view/sample.js"),
+    ),
+    (
         "/favicon.ico",
         "image/svg+xml",
         include_str!("../../../view/favicon.svg"),
