@@ -1,7 +1,7 @@
 //! The `scentswarm` command line: one module per command, each a function from
 //! its parsed arguments to a result, grouped by what they do: [`launch`]
 //! (up, sim, router, secure), [`live`] (status, fault, view), [`report`]
-//! (reproduce, sweep, check, export, eval) and [`bench`]; [`avr`] builds the
+//! (reproduce, sweep, check, export, eval) and [`bench`](mod@bench); [`avr`] builds the
 //! chips' firmware that `up`, `export` and `bench` use. `main` only parses
 //! flags and prints errors.
 

@@ -2,10 +2,10 @@
 //!
 //! Each sample k: [`World::sense`] measures every vehicle at t = kT (nearest
 //! neighbour by a spatial grid, ties to the lowest id, then the vehicle's own
-//! noise stream); [`World::apply`] takes what arrived for each vehicle and keeps
+//! noise stream); `World::apply` takes what arrived for each vehicle and keeps
 //! the zero-order hold and its failsafe; [`World::advance`] moves every vehicle
 //! along its exact arc for T under the held command, checking close pairs for
-//! contact every 0.05 s on the way. [`World::sense_answer_apply`] takes the
+//! contact every 0.05 s on the way. `World::sense_answer_apply` takes the
 //! first two in one pass, handing each measurement to whatever answers it
 //! (the in-process controllers) as soon as it is taken.
 //!
@@ -125,7 +125,7 @@ fn cut<'a, T>(rest: &mut &'a mut [T], len: usize) -> &'a mut [T] {
     head
 }
 
-/// One chunk's share of [`World::sense_answer_apply`]: its vehicles' noise,
+/// One chunk's share of `World::sense_answer_apply`: its vehicles' noise,
 /// measurements, neighbours, answerers and arrivals, and what applying changes.
 struct Chunk<'a, A> {
     first: usize,
@@ -268,7 +268,7 @@ struct Applying<'a> {
 }
 
 impl Applying<'_> {
-    /// [`World::apply`] for this run's vehicles, `now`.
+    /// `World::apply` for this run's vehicles, `now`.
     fn apply(mut self, now: Now, on_event: &mut dyn FnMut(Event)) {
         let Now { t, v_max } = now;
         for (i, (a, m)) in self.arrivals.iter().zip(self.measurements).enumerate() {
@@ -439,7 +439,7 @@ impl World {
     }
 
     /// [`World::sense`], each vehicle's measurement handed to `answer` with
-    /// its own answerer as soon as it is taken, and [`World::apply`] of what
+    /// its own answerer as soon as it is taken, and `World::apply` of what
     /// comes back, in one pass: from [`crate::parallel::SPREAD_FROM_VEHICLES`] vehicles on,
     /// chunk by chunk on the threads (one fork where the three steps take
     /// three), with the same bits as the three steps one after the other.
@@ -495,7 +495,7 @@ impl World {
     }
 
     /// Senses every vehicle and, given answerers, answers and applies as
-    /// [`World::sense_answer_apply`] says, in pieces of
+    /// `World::sense_answer_apply` says, in pieces of
     /// [`crate::parallel::piece_len`] vehicles (one piece, on this thread,
     /// below [`crate::parallel::SPREAD_FROM_VEHICLES`]), the close pairs and
     /// events joined in piece order.

@@ -228,7 +228,7 @@ impl FaultyLinks {
 
     /// A command for vehicle `i` arrived during sample `tick`: what reaches the
     /// world now (none, one, two copies, or corrupted bytes; delayed ones later,
-    /// from [`FaultyLinks::due_cmds`]).
+    /// from `FaultyLinks::due_cmds`).
     pub fn cmd(&mut self, i: usize, tick: u64, t: f64, payload: &[u8]) -> Vec<Vec<u8>> {
         let fate = self.injector.fate(Link::Cmd, i, tick);
         self.note(Link::Cmd, fate, t, i);

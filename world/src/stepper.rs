@@ -8,7 +8,7 @@
 //!    and applied at once;
 //! 3. the caller may wait here (the world process's clock);
 //! 4. unless the answers were applied in step 2, [`Boundary::collect`] says
-//!    what arrived for each vehicle and [`World::apply`] keeps the zero-order
+//!    what arrived for each vehicle and `World::apply` keeps the zero-order
 //!    hold and the failsafe; the sample and its events are recorded; the
 //!    world advances by T (not after the last).
 //!
@@ -35,7 +35,7 @@ pub trait Boundary {
     /// the answers come later ([`Exchange::Later`]: [`Boundary::collect`]
     /// takes them), or controllers in this process answered each measurement
     /// as it was taken and the world applied them in the same pass
-    /// ([`World::sense_answer_apply`]; [`Exchange::Applied`], with the applied
+    /// (`World::sense_answer_apply`; [`Exchange::Applied`], with the applied
     /// events in `events`).
     fn exchange(
         &mut self,

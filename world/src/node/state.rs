@@ -1,5 +1,5 @@
 //! The world's state on `swarm/{run}/world/state` ([`WorldState`]), rebuilt at
-//! most every [`STATE_REFRESH`] (and on every phase change) rather than every
+//! most every `STATE_REFRESH` (and on every phase change) rather than every
 //! tick: queries come a few times a second at most. Lockstep round trips go
 //! into a histogram, so the state's percentiles cost the same on the millionth
 //! tick as on the first.
@@ -109,7 +109,7 @@ impl StateBoard {
         }
     }
 
-    /// Rebuilds the answer, unless it is younger than [`STATE_REFRESH`] and of the same phase.
+    /// Rebuilds the answer, unless it is younger than `STATE_REFRESH` and of the same phase.
     pub(crate) fn publish(
         &mut self,
         shared: &Shared,
