@@ -37,15 +37,14 @@ pub fn mean(xs: &[f64]) -> f64 {
 
 /// Mean and 95% CI of `xs`; the half-width is NaN for fewer than two values.
 pub fn estimate(xs: &[f64]) -> Estimate {
+    estimate_at(xs, 0.05)
+}
+
+/// Mean and (1 − `alpha`) CI of `xs` (Student's t); the half-width is NaN
+/// for fewer than two values.
+pub fn estimate_at(xs: &[f64], alpha: f64) -> Estimate {
     let n = xs.len();
     let mean = mean(xs);
-    if n == 0 {
-        return Estimate {
-            mean,
-            half_width: f64::NAN,
-            n,
-        };
-    }
     if n < 2 {
         return Estimate {
             mean,
@@ -55,7 +54,7 @@ pub fn estimate(xs: &[f64]) -> Estimate {
     }
     let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
     let t = StudentsT::new(0.0, 1.0, (n - 1) as f64)
-        .map(|d| d.inverse_cdf(0.975))
+        .map(|d| d.inverse_cdf(1.0 - alpha / 2.0))
         .unwrap_or(f64::NAN);
     Estimate {
         mean,

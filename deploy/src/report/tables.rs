@@ -2,6 +2,7 @@
 //! as rows ([`Row`]) rendered by one writer to Markdown and CSV, and verdicts on
 //! claims as values ([`Verdict`]), so nothing is found again by searching text.
 
+use crate::report::sequential::Outcome;
 use crate::ui::progress_bar;
 use anyhow::Context;
 use rayon::prelude::*;
@@ -45,28 +46,60 @@ pub struct Verdict {
     pub claim: String,
     /// Whether our numbers support it.
     pub holds: bool,
+    /// Holds, does not hold (contradicted, or no difference that matters), or undecided.
+    pub outcome: Outcome,
+    /// The seeds the verdict was reached with (none for a claim that no seed decides).
+    pub seeds: Option<u32>,
+    /// How the seeds were judged: `sequential` (rounds, a confidence
+    /// sequence) or `fixed` (a number of seeds chosen beforehand).
+    pub method: &'static str,
     /// Why, in a few words (empty when the section says it).
     pub reason: String,
 }
 
 impl Verdict {
-    /// A verdict on `claim`.
+    /// A verdict on `claim` that holds or is contradicted, judged once.
     pub fn new(claim: &str, holds: bool, reason: impl Into<String>) -> Self {
+        let outcome = if holds {
+            Outcome::Holds
+        } else {
+            Outcome::Contradicted
+        };
+        Self::settled(claim, outcome, None, "", reason)
+    }
+
+    /// A verdict on `claim` reached with `seeds` seeds by `method`.
+    pub fn settled(
+        claim: &str,
+        outcome: Outcome,
+        seeds: Option<u32>,
+        method: &'static str,
+        reason: impl Into<String>,
+    ) -> Self {
         Self {
             claim: claim.to_string(),
-            holds,
+            holds: outcome == Outcome::Holds,
+            outcome,
+            seeds,
+            method,
             reason: reason.into(),
         }
     }
 
-    /// Its line in a report: `**Verdict (claim 1): holds.**`, with the reason.
+    /// Its line in a report: `**Verdict (claim 1): holds.**`, with the seeds
+    /// it took and the reason.
     pub fn line(&self) -> String {
-        let word = if self.holds { "holds" } else { "does not hold" };
+        let words = match (self.seeds, self.outcome) {
+            (None, Outcome::Holds) => "holds".to_string(),
+            (None, _) => "does not hold".to_string(),
+            (Some(n), Outcome::Undecided) => format!("undecided at {n} seeds"),
+            (Some(n), o) => format!("{} at {n} seeds", o.words()),
+        };
         if self.reason.is_empty() {
-            format!("**Verdict (claim {}): {word}.**", self.claim)
+            format!("**Verdict (claim {}): {words}.**", self.claim)
         } else {
             format!(
-                "**Verdict (claim {}): {word}** ({}).",
+                "**Verdict (claim {}): {words}** ({}).",
                 self.claim, self.reason
             )
         }

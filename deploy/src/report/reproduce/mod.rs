@@ -2,12 +2,19 @@
 //! report that gives every metric as a mean and 95% confidence interval per
 //! controller, a verdict on each of the paper's claims, and the figures.
 //!
-//! Runs: `single` (1000 s) and `multi` (780 s) for the exact, fuzzy and Kalman
-//! controllers under the paper's noise and a 1 s hold, seeds 1..=N. Comparisons
-//! between controllers pair runs of the same seed (same start, same noise draws).
+//! Runs: `single` (1000 s) and `multi` (780 s) for the exact, fuzzy, Kalman
+//! and fuzzy-fixed controllers under the paper's noise and a 1 s hold, seeds
+//! 1..=N. Comparisons between controllers pair runs of the same seed (same
+//! start, same noise draws). By default the seeds come in rounds (100, then
+//! doubling) until every claim settles or `--max-seeds` is reached; each
+//! verdict is written from the seeds it settled with
+//! ([`crate::report::sequential`]). `--seeds N` is a fixed-N report.
 
 mod claims;
 mod figures;
+
+use crate::report::sequential::{Method, rounds};
+use claims::Judging;
 
 use crate::report::stats::{Estimate, estimate};
 use crate::report::tables as report;
@@ -28,9 +35,17 @@ use std::process::ExitCode;
 /// `scentswarm reproduce`.
 #[derive(Debug, Args)]
 pub struct ReproduceArgs {
-    /// Seeds per scenario and controller.
+    /// A fixed-N report: exactly this many seeds per scenario and controller,
+    /// judged once (Student's t). Without it, seeds come in rounds until every
+    /// claim settles.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(2..=100_000), conflicts_with_all = ["first_seeds", "max_seeds"])]
+    pub seeds: Option<u32>,
+    /// Seeds of the first round (the rounds then double).
     #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u32).range(2..=100_000))]
-    pub seeds: u32,
+    pub first_seeds: u32,
+    /// Most seeds the rounds go to; a claim still open then is undecided.
+    #[arg(long, default_value_t = 6400, value_parser = clap::value_parser!(u32).range(2..=100_000))]
+    pub max_seeds: u32,
     /// Directory for REPORT.md and the figures.
     #[arg(long)]
     pub out: PathBuf,
@@ -102,19 +117,52 @@ impl Results {
     }
 
     /// Per-seed differences a − b of a metric, over seeds where both have it.
+    fn diffs(
+        &self,
+        scen: &str,
+        a: ControllerKind,
+        b: ControllerKind,
+        f: &dyn Fn(&Summary) -> Option<f64>,
+    ) -> Vec<f64> {
+        let (Some(ra), Some(rb)) = (self.runs.get(&(scen, a)), self.runs.get(&(scen, b))) else {
+            return Vec::new();
+        };
+        ra.iter()
+            .filter_map(|(seed, sa)| Some(f(sa)? - f(rb.get(seed)?)?))
+            .collect()
+    }
+
+    /// The mean and 95% CI of the per-seed differences a − b of a metric.
     fn paired(
         &self,
-        scen: &'static str,
+        scen: &str,
         a: ControllerKind,
         b: ControllerKind,
         f: &dyn Fn(&Summary) -> Option<f64>,
     ) -> Estimate {
-        let (ra, rb) = (&self.runs[&(scen, a)], &self.runs[&(scen, b)]);
-        let diffs: Vec<f64> = ra
-            .iter()
-            .filter_map(|(seed, sa)| Some(f(sa)? - f(rb.get(seed)?)?))
-            .collect();
-        estimate(&diffs)
+        estimate(&self.diffs(scen, a, b, f))
+    }
+
+    /// These results with seeds 1..=`n` only (the runs and the sweep; the
+    /// paths of seed 1 stay).
+    fn upto(&self, n: u32) -> Results {
+        Results {
+            seeds: n.min(self.seeds),
+            runs: self
+                .runs
+                .iter()
+                .map(|(k, r)| {
+                    (
+                        *k,
+                        r.range(..=u64::from(n))
+                            .map(|(s, m)| (*s, m.clone()))
+                            .collect(),
+                    )
+                })
+                .collect(),
+            paths: BTreeMap::new(),
+            sweep: self.sweep.clone(),
+        }
     }
 }
 
@@ -122,55 +170,56 @@ impl Results {
 pub fn run(a: &ReproduceArgs) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("cannot create the report directory {}", a.out.display()))?;
-    let mut jobs = Vec::new();
-    for scen in SCENARIOS {
-        for c in ControllerKind::BUILT_IN {
-            for seed in 1..=u64::from(a.seeds) {
-                jobs.push(Job::Run(scen, c, seed));
-            }
-        }
-    }
-    jobs.extend(BIASES_DEG.iter().map(|&b| Job::Bias(b)));
-    let runs_dir = a.out.join("runs");
-    let done = report::run_jobs(&jobs, "runs", |job| match *job {
-        Job::Run(scen, c, seed) => {
-            // Seed 1 of each scenario and controller is kept as a run directory.
-            let keep = (seed == 1).then(|| runs_dir.join(format!("{scen}-{}", c.name())));
-            let (m, paths) = run_one(&scenario(scen, c, seed)?, keep.as_deref())?;
-            Ok(Done::Run(scen, c, seed, Box::new(m.summary), paths))
-        }
-        Job::Bias(b) => {
-            let (m, _) = run_one(&bias_scenario(b)?, None)?;
-            let s = m.summary;
-            Ok(Done::Bias(
-                b,
-                s.mean_final_distance_m / s.mean_initial_distance_m,
-            ))
-        }
-    })?;
+    let (judging, plan) = match a.seeds {
+        Some(n) => (
+            Judging {
+                method: Method::Fixed,
+            },
+            vec![n],
+        ),
+        None => (
+            Judging {
+                method: Method::Sequential,
+            },
+            rounds(a.first_seeds, a.max_seeds),
+        ),
+    };
     let mut results = Results {
-        seeds: a.seeds,
+        seeds: 0,
         runs: BTreeMap::new(),
         paths: BTreeMap::new(),
         sweep: Vec::new(),
     };
-    for d in done {
-        match d {
-            Done::Run(scen, c, seed, summary, paths) => {
-                results
-                    .runs
-                    .entry((scen, c))
-                    .or_default()
-                    .insert(seed, *summary);
-                if let Some(p) = paths {
-                    results.paths.insert((scen, c), p);
-                }
+    // Each claim's seeds when it settled (the last round's when it never does).
+    let mut settled: BTreeMap<String, u32> = BTreeMap::new();
+    for (round, &n) in plan.iter().enumerate() {
+        let from = results.seeds + 1;
+        add_seeds(&mut results, &a.out, from, n, round == 0)?;
+        let verdicts = claims::verdicts(&results, judging);
+        for v in &verdicts {
+            if v.outcome.is_decided() {
+                settled.entry(v.claim.clone()).or_insert(n);
             }
-            Done::Bias(b, ratio) => results.sweep.push((b, ratio)),
+        }
+        let open = verdicts.iter().filter(|v| !settled.contains_key(&v.claim));
+        let open: Vec<&str> = open.map(|v| v.claim.as_str()).collect();
+        if judging.method == Method::Sequential {
+            eprintln!(
+                "{n} seeds: {}",
+                if open.is_empty() {
+                    "every claim settled".to_string()
+                } else {
+                    format!("open: {}", open.join("; "))
+                }
+            );
+        }
+        if open.is_empty() {
+            break;
         }
     }
     let figures = figures::write_figures(&a.out, &results)?;
-    let (text, verdicts) = claims::report_text(&results, &figures);
+    let at = |claim: &str| results.upto(settled.get(claim).copied().unwrap_or(results.seeds));
+    let (text, verdicts) = claims::report_text(&results, &at, judging, &figures);
     report::write(&a.out, "REPORT.md", &text)?;
     report::write(
         &a.out,
@@ -187,6 +236,63 @@ pub fn run(a: &ReproduceArgs) -> anyhow::Result<ExitCode> {
     }
     println!("report: {}", a.out.join("REPORT.md").display());
     Ok(ExitCode::SUCCESS)
+}
+
+/// Runs seeds `from..=to` of every scenario and controller into `results`
+/// (with `first`, the bias sweep too, and seed 1 of each kept as a run
+/// directory for the view).
+fn add_seeds(
+    results: &mut Results,
+    out: &Path,
+    from: u32,
+    to: u32,
+    first: bool,
+) -> anyhow::Result<()> {
+    let mut jobs = Vec::new();
+    for scen in SCENARIOS {
+        for c in ControllerKind::BUILT_IN {
+            for seed in u64::from(from)..=u64::from(to) {
+                jobs.push(Job::Run(scen, c, seed));
+            }
+        }
+    }
+    if first {
+        jobs.extend(BIASES_DEG.iter().map(|&b| Job::Bias(b)));
+    }
+    let runs_dir = out.join("runs");
+    let done = report::run_jobs(&jobs, "runs", |job| match *job {
+        Job::Run(scen, c, seed) => {
+            // Seed 1 of each scenario and controller is kept as a run directory.
+            let keep = (seed == 1).then(|| runs_dir.join(format!("{scen}-{}", c.name())));
+            let (m, paths) = run_one(&scenario(scen, c, seed)?, keep.as_deref())?;
+            Ok(Done::Run(scen, c, seed, Box::new(m.summary), paths))
+        }
+        Job::Bias(b) => {
+            let (m, _) = run_one(&bias_scenario(b)?, None)?;
+            let s = m.summary;
+            Ok(Done::Bias(
+                b,
+                s.mean_final_distance_m / s.mean_initial_distance_m,
+            ))
+        }
+    })?;
+    for d in done {
+        match d {
+            Done::Run(scen, c, seed, summary, paths) => {
+                results
+                    .runs
+                    .entry((scen, c))
+                    .or_default()
+                    .insert(seed, *summary);
+                if let Some(p) = paths {
+                    results.paths.insert((scen, c), p);
+                }
+            }
+            Done::Bias(b, ratio) => results.sweep.push((b, ratio)),
+        }
+    }
+    results.seeds = to;
+    Ok(())
 }
 
 /// One run of the report.
