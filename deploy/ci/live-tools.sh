@@ -59,12 +59,18 @@ print('  ', len(keys), 'replies')
 echo "== curl: the live view that up starts by default (http://127.0.0.1:8080/)"
 head -n1 "$work/up.err" | grep -q '^view: http://127.0.0.1:8080/' || fail "up did not print the view's address first"
 curl -sf 'http://127.0.0.1:8080/' | grep -q '<title>scentswarm view</title>' || fail "the view's page is not served"
-curl -sf 'http://127.0.0.1:8080/api/info' > "$work/info.json"
+# The address up printed carries the view's token; without it the API refuses.
+view_url=$(head -n1 "$work/up.err" | grep -o 'http://127.0.0.1:8080/?token=[0-9a-f]*' | head -n1)
+[ -n "$view_url" ] || fail "up's view address has no token"
+token=${view_url#*token=}
+curl -sf "http://127.0.0.1:8080/api/info?token=$token" > "$work/info.json"
 check "
 import json
 d = json.load(open('$work/info.json'))
 assert d == {'mode': 'live', 'run': 'demo', 'operator': True}, d
 " "the view's /api/info is not what it should be"
+code=$(curl -s -o /dev/null -w '%{http_code}' 'http://127.0.0.1:8080/api/info')
+[ "$code" = 401 ] || fail "the view's /api/info answered $code without its token (401 expected)"
 
 echo "== curl: a stream of poses (server-sent events)"
 timeout 3 curl -s -N -H 'Accept: text/event-stream' 'http://127.0.0.1:8000/swarm/demo/world/pose/*' > "$work/sse.txt" || true

@@ -24,6 +24,23 @@ fn opt(v: Option<f64>, unit: &str) -> String {
     v.map_or_else(|| "—".to_string(), |x| format!("{x:.2} {unit}"))
 }
 
+/// How far the vehicles that went past the goal went (the metric itself,
+/// docs/model.md §3, is negative for a vehicle that stopped short: a mean
+/// over all of them would read as a negative overshoot).
+fn overshoot_text(overshoots: &[f64]) -> String {
+    let past: Vec<f64> = overshoots.iter().copied().filter(|o| *o > 0.0).collect();
+    if past.is_empty() {
+        return format!("none went past the goal (0 of {})", overshoots.len());
+    }
+    let mean = past.iter().sum::<f64>() / past.len() as f64;
+    let max = past.iter().copied().fold(0.0, f64::max);
+    format!(
+        "{mean:.2} m mean, {max:.2} m max, of the {} of {} that went past the goal",
+        past.len(),
+        overshoots.len()
+    )
+}
+
 /// A short human-readable summary of a run.
 pub fn summary_text(m: &RunMetrics) -> String {
     let s: &Summary = &m.summary;
@@ -35,7 +52,7 @@ pub fn summary_text(m: &RunMetrics) -> String {
          min separation       {}\n\
          collisions           {} pairs ({} contacts)\n\
          smoothness           mean |Δu| {:.4} m/s, {:.3} rad turned per metre, path ratio {:.2}\n\
-         overshoot            {:.2} m mean, {:.2} m max; RMS after arrival {}\n\
+         overshoot            {}; RMS after arrival {}\n\
          success              {}\n",
         s.vehicles,
         s.duration_s,
@@ -52,9 +69,30 @@ pub fn summary_text(m: &RunMetrics) -> String {
         s.mean_abs_du_m_s,
         s.turn_per_metre_rad_m,
         s.path_ratio,
-        s.mean_overshoot_m,
-        s.max_overshoot_m,
+        overshoot_text(
+            &m.vehicles
+                .iter()
+                .map(|(_, v)| v.overshoot_m)
+                .collect::<Vec<_>>()
+        ),
         opt(s.mean_rms_after_arrival_m, "m"),
         if s.success { "yes" } else { "no" },
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::overshoot_text;
+
+    #[test]
+    fn overshoot_counts_only_the_vehicles_that_went_past_the_goal() {
+        assert_eq!(
+            overshoot_text(&[-21.6, -3.0]),
+            "none went past the goal (0 of 2)"
+        );
+        assert_eq!(
+            overshoot_text(&[-5.0, 0.5, 1.5]),
+            "1.00 m mean, 1.50 m max, of the 2 of 3 that went past the goal"
+        );
+    }
 }

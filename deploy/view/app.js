@@ -412,8 +412,18 @@ async function main() {
   wireArena();
   requestAnimationFrame(loop);
   let info;
-  try { info = await (await fetch("/api/info")).json(); }
-  catch (e) { banner(`the viewer does not answer: ${e}`); return; }
+  try {
+    const r = await fetch("/api/info");
+    info = await r.json();
+    if (!r.ok) {
+      page.status = r.status === 401 ? "needs its token" : "refused";
+      $("title").textContent = page.status === "refused" ? `refused (${r.status})` : "needs its token";
+      banner(info.error ?? `the viewer answered ${r.status}`);
+      return;
+    }
+  } catch (e) { banner(`the viewer does not answer: ${e}`); return; }
+  // The token is in the page's cookie now: keep it out of the address bar.
+  if (new URLSearchParams(location.search).has("token")) history.replaceState(null, "", location.pathname);
   page.run = info.run; page.mode = info.mode; page.operator = info.operator;
   showInfo(infoRows([]));
   if (info.mode === "live") startLive(); else await startReplay();

@@ -37,6 +37,13 @@ fn run(args: WorldArgs) -> anyhow::Result<ExitCode> {
             None,
         ),
     };
+    anyhow::ensure!(
+        scenario.vehicles.len() <= scentswarm_model::scenario::MAX_PROCESS_VEHICLES,
+        "{} vehicles is more than a run over processes can have ({}: one router session \
+         each); run it in process with `scentswarm sim`",
+        scenario.vehicles.len(),
+        scentswarm_model::scenario::MAX_PROCESS_VEHICLES
+    );
     let clock = args.clock()?;
     let network = if args.connect.is_empty() {
         Network::Embedded {

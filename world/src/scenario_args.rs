@@ -75,6 +75,15 @@ impl ScenarioArgs {
         }
         v
     }
+
+    /// Where the number of vehicles came from, as an error names it.
+    pub fn vehicles_source(&self) -> &'static str {
+        if self.agents.is_some() {
+            "--agents"
+        } else {
+            "the scenario's vehicles"
+        }
+    }
 }
 
 /// How the command line spells `v`.

@@ -72,7 +72,13 @@ def positions(path: Path) -> list[tuple[float, float]]:
 def test_a_lockstep_mixed_swarm_equals_sim(tmp_path: Path, controller: str) -> None:
     r = Run(tmp_path, controller, ["--clock", "lockstep"], 300)
     assert r.wait(300) == 0, r.text()
-    assert "python -m scentswarm_agent" in r.text(), "up did not say how to start the external agents"
+    text = r.text()
+    for i in PYTHON_IDS:
+        how = [line for line in text.splitlines() if f" --id {i} " in line]
+        assert len(how) == 2 and "python -m scentswarm_agent" in how[0] and "/agent --run" in how[1], \
+            f"up should say once how to start agent {i} in Python and once in Rust: {how}"
+    assert "ticks/s (lockstep)" in text, "up's summary lacks the run's pace"
+    assert "overshoot" in text and "overshoot            -" not in text, text
     sim = tmp_path / "sim"
     subprocess.run([binary("scentswarm"), "sim", "--scenario", "multi", "--controller", controller, "--duration", "300",
                     "--out", str(sim)], check=True, capture_output=True)

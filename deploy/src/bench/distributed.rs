@@ -336,11 +336,14 @@ fn attach_viewer(
     stop: &Arc<AtomicBool>,
 ) -> anyhow::Result<(Child, std::thread::JoinHandle<u64>)> {
     let http = procs::free_port()?;
-    let view = ViewArgs::live(
+    let mut view = ViewArgs::live(
         run.clone(),
         format!("tcp/127.0.0.1:{port}"),
         format!("127.0.0.1:{http}"),
     );
+    // A token of the bench's own, so its reader gets through the guard.
+    let token = format!("bench-{:016x}", rand::random::<u64>());
+    view.token = Some(token.clone());
     let viewer = procs::spawn(&procs::beside("scentswarm")?, &view.to_args(), &[], None)?;
     let stop = Arc::clone(stop);
     let reader = std::thread::spawn(move || {
@@ -354,7 +357,9 @@ fn attach_viewer(
             }
         };
         let _ = stream.set_read_timeout(Some(Duration::from_millis(200)));
-        let _ = stream.write_all(b"GET /api/stream HTTP/1.1\r\nHost: bench\r\n\r\n");
+        let request =
+            format!("GET /api/stream?token={token} HTTP/1.1\r\nHost: 127.0.0.1:{http}\r\n\r\n");
+        let _ = stream.write_all(request.as_bytes());
         // Frames seen: "event: frame" lines (a line split across two reads is
         // missed, which only undercounts).
         let (mut buf, mut frames) = (vec![0u8; 1 << 16], 0u64);

@@ -5,6 +5,7 @@
 //! hand); the supervisors of agents and of the world, and the processes'
 //! plumbing.
 
+pub mod capacity;
 pub mod joined;
 pub mod nemesis;
 pub mod procs;

@@ -9,6 +9,7 @@ use crate::launch::procs;
 use crate::launch::secure::{self, SecureFiles};
 use crate::launch::supervise::{self, RestartPolicy, Supervisor};
 use crate::launch::world_proc::{SupervisedWorld, WorldPoll, WorldSpawner};
+use crate::live::view::Page;
 use crate::ui::{progress_bar, summary_text};
 use anyhow::{Context, bail};
 use clap::Args;
@@ -21,7 +22,7 @@ use scentswarm_net::runtime::{self, LEAN_ZENOH_RUNTIME};
 use scentswarm_net::session::{self, ClientOptions};
 use scentswarm_protocol::access::Identity;
 use scentswarm_protocol::keys::{self, RunName};
-use scentswarm_protocol::{ClockKind, WorldState};
+use scentswarm_protocol::{ClockKind, Timing, WorldState};
 use scentswarm_records::RunDir;
 use scentswarm_world::cli::WorldArgs;
 use scentswarm_world::scenario_args::{self, ScenarioArgs};
@@ -57,6 +58,14 @@ pub struct UpArgs {
     /// port), or `none`.
     #[arg(long, default_value = "127.0.0.1:8080")]
     pub view: String,
+    /// The view's token, or `none` (loopback only): random by default, printed
+    /// in its address; a look-only token is printed beside it.
+    #[arg(long, value_name = "TOKEN|none")]
+    pub view_token: Option<String>,
+    /// A name the view answers to besides IP addresses and localhost (its
+    /// Host header); repeatable.
+    #[arg(long, value_name = "NAME")]
+    pub view_host: Vec<String>,
     /// Also serve the live run to Foxglove or Lichtblick over the Foxglove
     /// WebSocket protocol, HOST:PORT (off by default).
     #[arg(long)]
@@ -105,6 +114,9 @@ pub struct UpArgs {
     /// Seed of the nemesis's choices.
     #[arg(long, default_value_t = 1)]
     pub chaos_seed: u64,
+    /// Start the agents even if this machine looks too small for them.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// The world's flags: a fresh run, or (`resume`) the same run going on from
@@ -205,15 +217,22 @@ fn client_of(plan: &Plan, who: Identity) -> ClientOptions {
     }
 }
 
-/// The live view's listener (none with `--view none`), bound before anything
-/// starts so that an address in use is one clear sentence.
-fn bind_view(a: &UpArgs) -> anyhow::Result<Option<std::net::TcpListener>> {
+/// The live view's listener and its guard (none with `--view none`), bound
+/// before anything starts so that an address in use is one clear sentence.
+fn bind_view(a: &UpArgs) -> anyhow::Result<Option<Page>> {
     if a.view.eq_ignore_ascii_case("none") {
         return Ok(None);
     }
-    crate::live::view::bind(&a.view, "--view")
-        .map(Some)
-        .map_err(|e| anyhow::anyhow!("{e:#} (or --view none)"))
+    let l = crate::live::view::bind(&a.view, "--view")
+        .map_err(|e| anyhow::anyhow!("{e:#} (or --view none)"))?;
+    let guard = crate::live::view::guard_for(
+        &l,
+        "--view-token",
+        a.view_token.as_deref(),
+        &a.view_host,
+        true,
+    )?;
+    Ok(Some(Page { listener: l, guard }))
 }
 
 /// Serves the live view on its outlets (as the operator in a secure run) until
@@ -229,10 +248,10 @@ fn start_view(
     tokio::spawn(async move {
         let served = match session::open_client(&options).await {
             Ok(s) => {
-                let r = crate::live::view::serve_live(outlets, s.clone(), run, true, async {
+                let stopped = async {
                     let _ = stop.await;
-                })
-                .await;
+                };
+                let r = crate::live::view::serve_live(outlets, s.clone(), run, true, stopped).await;
                 let _ = s.close().await;
                 r
             }
@@ -323,6 +342,12 @@ fn external_commands(a: &UpArgs, plan: &Plan, id: VehicleId) -> [String; 2] {
 /// and refuses a port in use, all before any process starts.
 fn prepare(a: &UpArgs) -> anyhow::Result<Plan> {
     let mut scenario = scenario_args::resolve(&a.scenario)?;
+    let external = external_ids(a, &scenario)?;
+    // Before anything is written or started: does the swarm fit?
+    let agents = scenario.vehicles.len() - external.len();
+    crate::launch::capacity::Capacity::of_this_machine()
+        .check(agents, a.force)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", a.scenario.vehicles_source()))?;
     let chips = avr_ids(a, &scenario)?;
     for v in &mut scenario.vehicles {
         if chips.contains(&v.id) {
@@ -378,7 +403,6 @@ fn prepare(a: &UpArgs) -> anyhow::Result<Plan> {
             a.port
         );
     }
-    let external = external_ids(a, &scenario)?;
     let avr = if chips.is_empty() {
         None
     } else {
@@ -513,6 +537,9 @@ struct Ended {
     gave_up: Option<String>,
     /// The run's memory, read every two seconds.
     memory: procs::Memory,
+    /// The world's pace at the latest look: samples taken per second of wall
+    /// time since it (last) started, and its tick's p50 and p99.
+    pace: Option<Timing>,
 }
 
 /// Watches the run until the world ends or the shutdown signal comes: resumes
@@ -550,6 +577,7 @@ async fn watch(
     let mut tick = 0;
     let mut start_watch = crate::launch::joined::StartWatch::default();
     let (mut memory, mut polls) = (procs::Memory::default(), 0u32);
+    let mut pace = None;
     let ended = loop {
         let mut said = match world.poll()? {
             WorldPoll::Ended(status, gave_up) => {
@@ -558,6 +586,7 @@ async fn watch(
                     interrupted: false,
                     gave_up,
                     memory,
+                    pace,
                 };
             }
             WorldPoll::Running(said) => said,
@@ -570,7 +599,7 @@ async fn watch(
             () = &mut stop => {
                 bar.set_message("stopping");
                 let status = world.stop(Duration::from_secs(15)).unwrap_or_default();
-                break Ended { status, interrupted: true, gave_up: None, memory };
+                break Ended { status, interrupted: true, gave_up: None, memory, pace };
             }
             () = tokio::time::sleep(Duration::from_millis(250)) => {}
         }
@@ -585,6 +614,7 @@ async fn watch(
                     .await
         {
             tick = state.tick;
+            pace = Some(state.timing);
             said.extend(world.answered(state.tick));
             said.extend(start_watch.look(&state));
             bar.set_position(state.tick);
@@ -605,13 +635,32 @@ async fn watch(
     Ok(ended)
 }
 
+/// The run's pace for the summary: ticks per second of wall time and, in
+/// lockstep, the tick's round trip.
+fn pace_line(clock: ClockKind, speed: f64, p: &Timing) -> String {
+    match clock {
+        ClockKind::Lockstep => format!(
+            "pace                 {:.1} ticks/s (lockstep); a tick's round trip p50 {:.2} ms, p99 {:.2} ms",
+            p.ticks_per_s, p.p50_ms, p.p99_ms
+        ),
+        ClockKind::Realtime => format!(
+            "pace                 {:.2} ticks/s (realtime ×{speed})",
+            p.ticks_per_s
+        ),
+    }
+}
+
 /// The summary and the exit code, from the world's records and exit status.
-fn conclude(plan: &Plan, ended: &Ended, restarts: u32) -> anyhow::Result<ExitCode> {
+fn conclude(a: &UpArgs, plan: &Plan, ended: &Ended, restarts: u32) -> anyhow::Result<ExitCode> {
     let (status, interrupted) = (ended.status, ended.interrupted);
     let run_dir = RunDir::new(&plan.out);
     let metrics = run_dir.read_metrics().ok();
     if let Some(m) = &metrics {
         print!("{}", summary_text(m));
+    }
+    // The world's own figures for the whole run when it finished, else the latest it served.
+    if let Some(p) = run_dir.read_timing().ok().or(ended.pace) {
+        println!("{}", pace_line(a.clock, a.speed, &p));
     }
     println!("{}", ended.memory.line());
     println!("run directory: {}", plan.out.display());
@@ -667,11 +716,13 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
     // A log file and pipes per agent: a thousand agents pass the usual soft limit.
     runtime::raise_open_file_limit();
     let view = bind_view(a)?;
-    if let Some(l) = &view {
+    if let Some(Page { listener, guard }) = &view {
+        let t = guard.tokens();
         eprintln!(
-            "view: {} (live view of run '{}')",
-            crate::live::view::url(l),
-            a.run
+            "view: {} (live view of run '{}'; look only: {})",
+            crate::live::view::url(listener, t.main()),
+            a.run,
+            crate::live::view::url(listener, t.look_only().or(t.main()))
         );
     }
     let rt = tokio::runtime::Builder::new_multi_thread()
@@ -742,6 +793,6 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
         if let Some(v) = view {
             let _ = tokio::time::timeout(Duration::from_secs(3), v).await;
         }
-        conclude(&plan, &ended, world.restarts())
+        conclude(a, &plan, &ended, world.restarts())
     })
 }

@@ -11,6 +11,7 @@ mod chip;
 mod distributed;
 mod faults;
 mod fuzz_decoders;
+mod guard;
 mod layout;
 mod netns;
 mod paper;

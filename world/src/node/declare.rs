@@ -155,6 +155,7 @@ async fn fault_puts(
                 Err(why) => {
                     sh.fault_requests.fetch_add(1, Ordering::Relaxed);
                     tracing::warn!("{}: refused: {why}", sample.key_expr());
+                    *lock(&sh.fault_refusal) = Some(format!("refused: {why}"));
                 }
             },
         )

@@ -94,6 +94,7 @@ fn new_shared(o: &WorldOptions) -> Shared {
         state: Mutex::new(None),
         liveliness: Mutex::new(Vec::new()),
         fault_requests: AtomicU64::new(0),
+        fault_refusal: Mutex::new(None),
         faults: Mutex::new(
             (!s.faults.is_empty())
                 .then(|| FaultyLinks::new(s.faults.clone(), &ids, s.sample_period_s, s.seed)),

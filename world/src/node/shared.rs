@@ -21,6 +21,8 @@ pub(crate) struct Shared {
     pub liveliness: Mutex<Vec<(VehicleId, bool)>>,
     /// Puts on `ctl/faults` refused.
     pub fault_requests: AtomicU64,
+    /// Why the last refused put on `ctl/faults` was refused.
+    pub fault_refusal: Mutex<Option<String>>,
     /// The faults in force (locked before `intake` wherever both are held).
     pub faults: Mutex<Option<FaultyLinks>>,
     /// A fault list put on `ctl/faults`, installed at the next sample.

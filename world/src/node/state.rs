@@ -151,6 +151,7 @@ impl StateBoard {
             fault_counters: faults.as_ref().map(|f| f.counters()),
             unknown_commands: intake.record.unknown,
             fault_requests_rejected: shared.fault_requests.load(Ordering::Relaxed),
+            fault_request_refused: lock(&shared.fault_refusal).clone(),
             timing,
             vehicles: (0..ids.len())
                 .map(|i| {

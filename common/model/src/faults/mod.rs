@@ -34,3 +34,10 @@ pub use spec::{
     Direction, Effect, FaultError, FaultFields, FaultKind, FaultSpec, Link, Probability, Target,
     Window,
 };
+
+/// The most faults a list holds, in a scenario or put at run time (every
+/// message passes every one of them).
+pub const MAX_FAULTS: usize = 256;
+
+/// The most vehicle ids one fault names.
+pub const MAX_IDS_PER_FAULT: usize = 65_536;

@@ -462,6 +462,14 @@ impl FaultFields {
         match (&self.ids, self.fraction) {
             (Some(_), Some(_)) => err("fraction", "give ids or fraction, not both"),
             (Some(v), None) if v.is_empty() => err("ids", "must list at least one vehicle"),
+            (Some(v), None) if v.len() > super::MAX_IDS_PER_FAULT => err(
+                "ids",
+                format!(
+                    "{} ids is more than the limit of {}",
+                    v.len(),
+                    super::MAX_IDS_PER_FAULT
+                ),
+            ),
             (Some(v), None) => Ok(Target::Ids(v.clone())),
             (None, Some(f)) if !(f > 0.0 && f <= 1.0) => {
                 err("fraction", format!("must be in (0, 1], got {f}"))

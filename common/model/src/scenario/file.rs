@@ -331,12 +331,61 @@ pub struct ScenarioFile {
 /// Reads and validates a scenario file.
 pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+    let read = |source| ScenarioError::Read {
         file: file.clone(),
         source,
-    })?;
+    };
+    let len = std::fs::metadata(path).map_err(read)?.len();
+    if len > super::MAX_FILE_BYTES {
+        return Err(ScenarioError::invalid_at(
+            &file,
+            "",
+            None,
+            "file",
+            format!(
+                "{len} bytes is more than the limit of {} for a scenario file",
+                super::MAX_FILE_BYTES
+            ),
+        ));
+    }
+    let text = std::fs::read_to_string(path).map_err(read)?;
     let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned());
     parse(&file, &text, stem.as_deref().unwrap_or("scenario"))
+}
+
+/// The scenario's faults, each checked against its vehicles' ids, at most
+/// [`crate::faults::MAX_FAULTS`] of them.
+fn faults_of(
+    file: &str,
+    text: &str,
+    raw: &[Spanned<crate::faults::FaultFields>],
+    vehicles: &[VehicleSpec],
+) -> Result<Vec<crate::faults::FaultSpec>, ScenarioError> {
+    if raw.len() > crate::faults::MAX_FAULTS {
+        return Err(ScenarioError::invalid_at(
+            file,
+            text,
+            None,
+            "faults",
+            format!(
+                "{} faults is more than the limit of {}",
+                raw.len(),
+                crate::faults::MAX_FAULTS
+            ),
+        ));
+    }
+    let ids: Vec<u32> = vehicles.iter().map(|v| v.id.0).collect();
+    raw.iter()
+        .enumerate()
+        .map(|(n, f)| {
+            crate::faults::FaultSpec::try_from(f.get_ref().clone())
+                .and_then(|spec| spec.check_ids(&ids).map(|()| spec))
+                .map_err(|e| {
+                    let field = format!("faults[{n}].{}", e.field);
+                    ScenarioError::invalid_at(file, text, Some(f.span()), field, e.message)
+                })
+        })
+        .collect()
 }
 
 /// Parses and validates scenario text; `file` names it in errors.
@@ -442,13 +491,7 @@ pub fn parse(file: &str, text: &str, default_name: &str) -> Result<Scenario, Sce
             }
         }
     }
-    let ids: Vec<u32> = s.vehicles.iter().map(|v| v.id.0).collect();
-    for (n, f) in raw.faults.iter().enumerate() {
-        let spec = crate::faults::FaultSpec::try_from(f.get_ref().clone())
-            .and_then(|spec| spec.check_ids(&ids).map(|()| spec))
-            .map_err(|e| at(f.span(), &format!("faults[{n}].{}", e.field), e.message))?;
-        s.faults.push(spec);
-    }
+    s.faults = faults_of(file, text, &raw.faults, &s.vehicles)?;
     if let Err(message) = s.check_fuzzy_fixed() {
         return Err(ScenarioError::invalid_at(
             file,

@@ -145,6 +145,12 @@ pub struct Overrides {
 pub const MAX_VEHICLES: u32 = 1_000_000;
 /// Longest run, in samples.
 pub const MAX_SAMPLES: u64 = 100_000_000;
+/// Largest scenario file read, bytes (a million listed vehicles fit).
+pub const MAX_FILE_BYTES: u64 = 128 * 1024 * 1024;
+/// Most vehicles of a run over processes: one agent each, one router
+/// session each (the world's router admits 65 536); bigger swarms run in
+/// process (`scentswarm sim`).
+pub const MAX_PROCESS_VEHICLES: usize = 65_536;
 
 impl Scenario {
     /// Number of control samples: duration / T.

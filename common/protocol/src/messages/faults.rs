@@ -34,9 +34,23 @@ pub struct FaultProfile {
     pub faults: Vec<FaultFields>,
 }
 
+/// The largest put on `ctl/faults`, bytes (a partition of 65 536 vehicles fits).
+pub const MAX_FAULT_PUT_BYTES: usize = 1024 * 1024;
+pub use scentswarm_model::faults::{MAX_FAULTS, MAX_IDS_PER_FAULT};
+
 /// Why a put on `ctl/faults` is refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ProfileError {
+    /// Over one of the limits; nothing of it is read further.
+    #[error("{what}: {got} is more than the limit of {limit}")]
+    TooLarge {
+        /// What is too large.
+        what: String,
+        /// How large it is.
+        got: usize,
+        /// The limit.
+        limit: usize,
+    },
     /// Not a fault list at all.
     #[error("not a fault list: {0}")]
     Malformed(String),
@@ -58,10 +72,20 @@ impl FaultProfile {
         }
     }
 
-    /// Decodes a put strictly and checks every fault against the run's `ids`.
+    /// Decodes a put strictly, within the limits ([`MAX_FAULT_PUT_BYTES`],
+    /// [`MAX_FAULTS`], [`MAX_IDS_PER_FAULT`]), and checks every fault against
+    /// the run's `ids`.
     pub fn decode(bytes: &[u8], ids: &[u32]) -> Result<Vec<FaultSpec>, ProfileError> {
+        if bytes.len() > MAX_FAULT_PUT_BYTES {
+            return Err(ProfileError::TooLarge {
+                what: "a fault list put (bytes)".into(),
+                got: bytes.len(),
+                limit: MAX_FAULT_PUT_BYTES,
+            });
+        }
         let p: FaultProfile =
             serde_json::from_slice(bytes).map_err(|e| ProfileError::Malformed(e.to_string()))?;
+        check_sizes(&p.faults)?;
         p.faults
             .into_iter()
             .enumerate()
@@ -72,6 +96,19 @@ impl FaultProfile {
             })
             .collect()
     }
+}
+
+/// The fault list's length against [`MAX_FAULTS`] (each fault's ids are
+/// held to [`MAX_IDS_PER_FAULT`] as it is checked).
+pub fn check_sizes(faults: &[FaultFields]) -> Result<(), ProfileError> {
+    if faults.len() > MAX_FAULTS {
+        return Err(ProfileError::TooLarge {
+            what: "faults (entries)".into(),
+            got: faults.len(),
+            limit: MAX_FAULTS,
+        });
+    }
+    Ok(())
 }
 
 impl FaultList {
@@ -120,5 +157,36 @@ mod tests {
         let back: FaultList =
             serde_json::from_str(&serde_json::to_string(&list).expect("json")).expect("parse");
         assert_eq!(back.specs(), Ok(vec![cut]));
+    }
+
+    #[test]
+    fn a_list_over_its_limits_is_refused_naming_them() {
+        let loss = r#"{"kind":"loss","probability":0.1}"#;
+        let many = format!("{{\"faults\":[{}]}}", vec![loss; MAX_FAULTS + 1].join(","));
+        let e = FaultProfile::decode(many.as_bytes(), &[0]).expect_err("too many");
+        assert_eq!(
+            e.to_string(),
+            "faults (entries): 257 is more than the limit of 256"
+        );
+        let just = format!("{{\"faults\":[{}]}}", vec![loss; MAX_FAULTS].join(","));
+        assert_eq!(
+            FaultProfile::decode(just.as_bytes(), &[0]).map(|v| v.len()),
+            Ok(MAX_FAULTS)
+        );
+        let huge = vec![b' '; MAX_FAULT_PUT_BYTES + 1];
+        assert!(matches!(
+            FaultProfile::decode(&huge, &[0]),
+            Err(ProfileError::TooLarge { .. })
+        ));
+        let ids: Vec<String> = (0..=MAX_IDS_PER_FAULT).map(|i| i.to_string()).collect();
+        let wide = format!(
+            "{{\"faults\":[{{\"kind\":\"partition\",\"ids\":[{}]}}]}}",
+            ids.join(",")
+        );
+        let e = FaultProfile::decode(wide.as_bytes(), &[0]).expect_err("too many ids");
+        assert_eq!(
+            e.to_string(),
+            "faults[0].ids: 65537 ids is more than the limit of 65536"
+        );
     }
 }

@@ -10,7 +10,10 @@ mod frame;
 mod world;
 
 pub use agent::{AgentCounters, AgentState, CmdReport, EkfState, SenseReport};
-pub use faults::{FaultEntry, FaultList, FaultProfile, ProfileError};
+pub use faults::{
+    FaultEntry, FaultList, FaultProfile, MAX_FAULT_PUT_BYTES, MAX_FAULTS, MAX_IDS_PER_FAULT,
+    ProfileError, check_sizes,
+};
 pub use frame::{Close, Scene, SwarmFrame, SwarmMetrics, SwarmVehicle, VehicleStatus, near_miss_m};
 pub use scentswarm_model::controller::ChipReport;
 pub use world::{

@@ -244,8 +244,11 @@ pub struct WorldState {
     pub fault_counters: Option<FaultCounters>,
     /// Messages on cmd keys of no vehicle of this run.
     pub unknown_commands: u64,
-    /// Puts on `ctl/faults` refused (malformed or invalid; each is logged).
+    /// Puts on `ctl/faults` refused (malformed, invalid or too large; each is logged).
     pub fault_requests_rejected: u64,
+    /// Why the last refused put was refused, in one sentence.
+    #[serde(default)]
+    pub fault_request_refused: Option<String>,
     /// Round-trip times.
     pub timing: Timing,
     /// Every vehicle, in scenario order.

@@ -5,6 +5,7 @@
 //! live view by default ([`serve_live`]).
 
 pub mod bridge;
+pub mod guard;
 pub mod live;
 pub mod page_sample;
 pub mod replay;
@@ -51,6 +52,14 @@ pub struct ViewArgs {
     /// WebSocket protocol, HOST:PORT (they connect to ws://HOST:PORT).
     #[arg(long, conflicts_with = "rundir")]
     pub foxglove: Option<String>,
+    /// The page's token, or `none` (loopback only): random by default,
+    /// printed in the address. An operator's view also gets a look-only token.
+    #[arg(long, value_name = "TOKEN|none")]
+    pub token: Option<String>,
+    /// A name the page answers to besides IP addresses and localhost (its
+    /// Host header); repeatable.
+    #[arg(long, value_name = "NAME")]
+    pub view_host: Vec<String>,
 }
 
 impl ViewArgs {
@@ -64,6 +73,8 @@ impl ViewArgs {
             http,
             read_only: false,
             foxglove: None,
+            token: None,
+            view_host: Vec::new(),
         }
     }
 
@@ -87,6 +98,12 @@ impl ViewArgs {
         if let Some(f) = &self.foxglove {
             v.extend(["--foxglove".into(), f.clone()]);
         }
+        if let Some(t) = &self.token {
+            v.extend(["--token".into(), t.clone()]);
+        }
+        for h in &self.view_host {
+            v.extend(["--view-host".into(), h.clone()]);
+        }
         v
     }
 }
@@ -106,12 +123,35 @@ pub fn bind(addr: &str, flag: &str) -> anyhow::Result<std::net::TcpListener> {
     Ok(l)
 }
 
-/// The page's address, for people.
-pub fn url(l: &std::net::TcpListener) -> String {
-    match l.local_addr() {
-        Ok(a) => format!("http://{a}/"),
-        Err(_) => "(unknown address)".to_string(),
+/// The page's address with `token`, for people.
+pub fn url(l: &std::net::TcpListener, token: Option<&str>) -> String {
+    match (l.local_addr(), token) {
+        (Ok(a), Some(t)) => format!("http://{a}/?token={t}"),
+        (Ok(a), None) => format!("http://{a}/"),
+        (Err(_), _) => "(unknown address)".to_string(),
     }
+}
+
+/// The guard of a page served on `l`: its tokens from `flag` (`--view-token`
+/// or `--token`: none, given or random; a look-only one too when the page
+/// `may_change` faults) and the names it answers to. A page off loopback
+/// must have a token.
+pub fn guard_for(
+    l: &std::net::TcpListener,
+    flag: &str,
+    token: Option<&str>,
+    hosts: &[String],
+    may_change: bool,
+) -> anyhow::Result<Arc<guard::Guard>> {
+    let addr = l.local_addr()?;
+    let tokens =
+        guard::Tokens::from_flag(token, may_change).map_err(|e| anyhow::anyhow!("{flag}: {e}"))?;
+    if tokens.is_none() && !addr.ip().is_loopback() {
+        anyhow::bail!(
+            "{flag} none: a view on {addr}, off loopback, must have a token (leave {flag} out for a random one)"
+        );
+    }
+    Ok(guard::Guard::new(tokens, addr.port(), hosts))
 }
 
 /// Whether a viewer with this client configuration may change faults: without
@@ -128,17 +168,26 @@ pub fn is_operator(config: Option<&Path>) -> anyhow::Result<bool> {
     Ok(user.trim_matches('"') == "operator")
 }
 
-/// Where a live run is shown: the page's listener, the Foxglove bridge, or both.
+/// The page's listener and the guard in front of it.
+#[derive(Debug)]
+pub struct Page {
+    /// Where the page is served.
+    pub listener: std::net::TcpListener,
+    /// Who may use it.
+    pub guard: Arc<guard::Guard>,
+}
+
+/// Where a live run is shown: the page, the Foxglove bridge, or both.
 #[derive(Debug)]
 pub struct Outlets {
-    /// The page's listener.
-    pub page: Option<std::net::TcpListener>,
+    /// The page.
+    pub page: Option<Page>,
     /// The Foxglove WebSocket server.
     pub foxglove: Option<Arc<bridge::Bridge>>,
 }
 
-/// Serves the live view of `run` over `session` until `shutdown`: the page on
-/// its listener (fault controls if `operator`) and frames to the Foxglove bridge.
+/// Serves the live view of `run` over `session` until `shutdown`: the page
+/// (fault controls if `operator`) and frames to the Foxglove bridge.
 pub async fn serve_live(
     outlets: Outlets,
     session: zenoh::Session,
@@ -149,14 +198,14 @@ pub async fn serve_live(
     let hub = Arc::new(live::Hub::default());
     let _live = live::Live::start(&session, &run, Arc::clone(&hub), outlets.foxglove).await?;
     match outlets.page {
-        Some(listener) => {
+        Some(Page { listener, guard }) => {
             let source = server::Source::Live {
                 session,
                 run,
                 hub,
                 operator,
             };
-            serve(listener, source, shutdown).await
+            serve(listener, source, guard, shutdown).await
         }
         None => {
             shutdown.await;
@@ -168,10 +217,11 @@ pub async fn serve_live(
 async fn serve(
     listener: std::net::TcpListener,
     source: server::Source,
+    guard: Arc<guard::Guard>,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> anyhow::Result<()> {
     let listener = tokio::net::TcpListener::from_std(listener)?;
-    axum::serve(listener, server::router(source))
+    axum::serve(listener, server::router(source, guard))
         .with_graceful_shutdown(shutdown)
         .await
         .context("the viewer's HTTP server failed")
@@ -196,12 +246,26 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<ExitCode> {
                     replay.scene.ids.len(),
                     started.elapsed().as_secs_f64()
                 );
-                announce(&listener, &format!("replay of {}", dir.display()))?;
+                let guard = guard_for(
+                    &listener,
+                    "--token",
+                    a.token.as_deref(),
+                    &a.view_host,
+                    false,
+                )?;
+                announce(&listener, &guard, &format!("replay of {}", dir.display()))?;
                 let source = server::Source::Replay(Arc::new(replay));
-                serve(listener, source, scentswarm_net::shutdown_signal()).await?;
+                serve(listener, source, guard, scentswarm_net::shutdown_signal()).await?;
             }
             None => {
                 let operator = !a.read_only && is_operator(a.zenoh_config.as_deref())?;
+                let guard = guard_for(
+                    &listener,
+                    "--token",
+                    a.token.as_deref(),
+                    &a.view_host,
+                    operator,
+                )?;
                 let foxglove = match &a.foxglove {
                     Some(addr) => Some(bridge::Bridge::start(addr, "--foxglove").await?),
                     None => None,
@@ -214,6 +278,7 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<ExitCode> {
                 .await?;
                 announce(
                     &listener,
+                    &guard,
                     &format!(
                         "run '{}' through {}{}",
                         a.run,
@@ -228,7 +293,7 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<ExitCode> {
                     );
                 }
                 let outlets = Outlets {
-                    page: Some(listener),
+                    page: Some(Page { listener, guard }),
                     foxglove,
                 };
                 let served = serve_live(
@@ -247,10 +312,18 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<ExitCode> {
     })
 }
 
-/// Prints the page's address (stdout, so scripts can read it).
-fn announce(l: &std::net::TcpListener, what: &str) -> anyhow::Result<()> {
+/// Prints the page's address (stdout, so scripts can read it), and its
+/// look-only one when it has both.
+fn announce(l: &std::net::TcpListener, g: &guard::Guard, what: &str) -> anyhow::Result<()> {
     let mut out = std::io::stdout().lock();
-    writeln!(out, "view: {} ({what}); Ctrl-C stops", url(l))?;
+    writeln!(
+        out,
+        "view: {} ({what}); Ctrl-C stops",
+        url(l, g.tokens().main())
+    )?;
+    if let Some(look) = g.tokens().look_only() {
+        writeln!(out, "view, look only: {}", url(l, Some(look)))?;
+    }
     out.flush()?;
     Ok(())
 }

@@ -3,17 +3,19 @@
 //! `state`, `frame`), `/api/agent/{id}` (the agent's own state, asked over
 //! Zenoh) and `POST /api/faults` (operators only: a put on `ctl/faults`, as
 //! `scentswarm fault` does). Replay: `/api/replay` (scene, timeline marks,
-//! plots) and `/api/frames?from=K&count=N`. `/api/info` says which.
+//! plots) and `/api/frames?from=K&count=N`. `/api/info` says which. Every
+//! request passes [`super::guard`] first.
 
+use super::guard::{self, Access, Guard};
 use super::live::Hub;
 use super::replay::Replay;
 use crate::live::fault;
-use axum::Router;
-use axum::extract::{Path, Query, State};
+use axum::extract::{DefaultBodyLimit, Path, Query, State};
 use axum::http::{StatusCode, header};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
+use axum::{Extension, Router};
 use futures_util::stream::{self, Stream};
 use scentswarm_model::faults::{FaultFields, FaultKind, FaultSpec};
 use scentswarm_model::scenario::VehicleId;
@@ -93,8 +95,8 @@ fn error(code: StatusCode, message: impl std::fmt::Display) -> Response {
     (code, axum::Json(json!({ "error": message.to_string() }))).into_response()
 }
 
-/// The router of the viewer for `source`.
-pub fn router(source: Source) -> Router {
+/// The router of the viewer for `source`, behind `guard`.
+pub fn router(source: Source, guard: Arc<Guard>) -> Router {
     let mut r = Router::new();
     for &(path, kind, body) in ASSETS {
         r = r.route(
@@ -109,11 +111,15 @@ pub fn router(source: Source) -> Router {
         .route("/api/replay", get(replay))
         .route("/api/frames", get(frames))
         .with_state(source)
+        .layer(Extension(Arc::clone(&guard)))
+        .layer(DefaultBodyLimit::max(guard::MAX_BODY_BYTES))
+        .layer(axum::middleware::from_fn_with_state(guard, guard::check))
 }
 
-async fn info(State(s): State<Source>) -> Response {
+async fn info(State(s): State<Source>, Extension(access): Extension<Access>) -> Response {
     match s {
         Source::Live { run, operator, .. } => {
+            let operator = operator && access == Access::Operator;
             axum::Json(json!({ "mode": "live", "run": run.to_string(), "operator": operator }))
                 .into_response()
         }
@@ -125,19 +131,30 @@ async fn info(State(s): State<Source>) -> Response {
 
 async fn stream_events(
     State(s): State<Source>,
+    Extension(guard): Extension<Arc<Guard>>,
 ) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, Response> {
     let Source::Live { hub, .. } = s else {
         return Err(error(StatusCode::NOT_FOUND, "a replay has no live stream"));
+    };
+    let Some(slot) = guard.open_stream() else {
+        return Err(error(
+            StatusCode::SERVICE_UNAVAILABLE,
+            format!(
+                "{} event streams are open, the most this view serves; close a page",
+                guard::MAX_STREAMS
+            ),
+        ));
     };
     let (last, rx) = hub.subscribe();
     let first = stream::iter(
         last.into_iter()
             .map(|(n, d)| Ok(Event::default().event(n).data(&*d))),
     );
-    let rest = stream::unfold(rx, |mut rx| async move {
+    // The slot goes with the stream: counted until the page goes away.
+    let rest = stream::unfold((rx, slot), |(mut rx, slot)| async move {
         loop {
             match rx.recv().await {
-                Ok((n, d)) => return Some((Ok(Event::default().event(n).data(&*d)), rx)),
+                Ok((n, d)) => return Some((Ok(Event::default().event(n).data(&*d)), (rx, slot))),
                 // A slow page skips frames rather than holding the others back.
                 Err(RecvError::Lagged(_)) => {}
                 Err(RecvError::Closed) => return None,
@@ -189,7 +206,11 @@ enum FaultRequest {
     Clear,
 }
 
-async fn faults(State(s): State<Source>, body: axum::body::Bytes) -> Response {
+async fn faults(
+    State(s): State<Source>,
+    Extension(access): Extension<Access>,
+    body: axum::body::Bytes,
+) -> Response {
     let Source::Live {
         session,
         run,
@@ -203,6 +224,12 @@ async fn faults(State(s): State<Source>, body: axum::body::Bytes) -> Response {
         return error(
             StatusCode::FORBIDDEN,
             "view only: this viewer has no operator's credentials",
+        );
+    }
+    if access != Access::Operator {
+        return error(
+            StatusCode::FORBIDDEN,
+            "this token may look but not change faults: open the operator's address that `scentswarm up` printed",
         );
     }
     let req: FaultRequest = match serde_json::from_slice(&body) {

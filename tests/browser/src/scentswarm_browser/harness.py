@@ -49,12 +49,12 @@ class Proc:
         return self.out_path.read_text(errors="replace") + self.err_path.read_text(errors="replace")
 
     def url(self, timeout: float = 60.0) -> str:
-        """The page address the process printed ("view: http://...")."""
+        """The page address the process printed ("view: http://.../?token=..."), its token included."""
 
         def find() -> str | None:
             if self.p.poll() is not None:
                 raise AssertionError(f"{self.name} exited with {self.p.returncode}:\n{self.text()}")
-            m = re.search(r"view: (http://\S+/)", self.text())
+            m = re.search(r"view: (http://\S+/(?:\?token=[0-9A-Za-z_-]+)?)", self.text())
             return m.group(1) if m else None
 
         return wait_for(f"{self.name} to print its view address", find, timeout)
