@@ -46,6 +46,9 @@ pub struct Figures {
     /// the echo's router and session, or the raw hub) and of one agent on
     /// average; NaN where not read (the swarm's world, which times itself).
     pub cpu_us_per_tick: (f64, f64),
+    /// From starting the agent processes to the world's first sample with
+    /// every answer in, ms (the swarm only; NaN elsewhere).
+    pub first_tick_ms: f64,
 }
 
 impl Figures {
@@ -68,6 +71,7 @@ impl Figures {
             ticks_per_s: f64::from(ticks) / took.as_secs_f64(),
             memory,
             cpu_us_per_tick,
+            first_tick_ms: f64::NAN,
         }
     }
 }
@@ -424,6 +428,7 @@ fn protocol_run(
     } else {
         None
     };
+    let agents_started = std::time::SystemTime::now();
     let mut agents = spawn_agents(&run, n, port, who)?;
     let flooder = flood_per_s.map(|per_s| {
         let (stop, run) = (Arc::clone(&stop), run.clone());
@@ -478,8 +483,21 @@ fn protocol_run(
         ticks_per_s: timing.ticks_per_s,
         memory,
         cpu_us_per_tick: (f64::NAN, f64::NAN),
+        first_tick_ms: first_tick_ms(agents_started, timing.first_tick_unix_ms),
     };
     Ok((figures, flooded, frames))
+}
+
+/// Milliseconds from `started` to the world's first answered tick (NaN if it
+/// did not say when that was).
+fn first_tick_ms(started: std::time::SystemTime, first_tick_unix_ms: Option<u64>) -> f64 {
+    let Some(at) = first_tick_unix_ms else {
+        return f64::NAN;
+    };
+    let from = started
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64() * 1e3);
+    at as f64 - from
 }
 
 /// `bench flood`: the world's lockstep tick with and without a flood on `cmd/0`.

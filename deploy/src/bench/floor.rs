@@ -178,6 +178,19 @@ pub fn raw_floor(n: u32, ticks: u32) -> anyhow::Result<Figures> {
     result
 }
 
+/// The release binaries' sizes, beside this one (what each process start
+/// and each container image carries).
+pub fn binary_sizes() -> String {
+    ["scentswarm", "world", "agent"]
+        .iter()
+        .map(|b| match procs::beside(b).and_then(|p| Ok(std::fs::metadata(p)?.len())) {
+            Ok(bytes) => format!("{b} {:.1} MB", bytes as f64 / 1e6),
+            Err(_) => format!("{b} (not found)"),
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// One size's three measurements, as `--json` prints them.
 fn json_line(n: u32, ours: &Figures, echo: &Figures, raw: &Figures) -> serde_json::Value {
     serde_json::json!({
@@ -188,6 +201,8 @@ fn json_line(n: u32, ours: &Figures, echo: &Figures, raw: &Figures) -> serde_jso
         "echo_ticks_per_s": echo.ticks_per_s,
         "echo_p50_ms": echo.p50_ms,
         "echo_p99_ms": echo.p99_ms,
+        "protocol_of_echo": ours.ticks_per_s / echo.ticks_per_s,
+        "agents_start_to_first_tick_ms": ours.first_tick_ms,
         "raw_ticks_per_s": raw.ticks_per_s,
         "raw_p50_ms": raw.p50_ms,
         "raw_p99_ms": raw.p99_ms,
@@ -217,13 +232,15 @@ pub fn run(agents: &[u32], ticks: u32, json: bool) -> anyhow::Result<()> {
             "distributed lockstep: world + N agent processes vs a bare Zenoh echo vs the raw-socket floor (no Zenoh: one hub, TCP loopback, epoll), {ticks} ticks each"
         );
         println!(
-            "  {:>5} | {:>19} | {:>19} | {:>19} | {:>25} | {:>10} | {:>10} | {:>10} | {:>29}",
+            "  {:>5} | {:>19} | {:>19} | {:>19} | {:>25} | {:>6} | {:>8} | {:>13} | {:>10} | {:>10} | {:>29}",
             "N",
             "protocol p50/p99 ms",
             "echo p50/p99 ms",
             "raw p50/p99 ms",
             "ticks/s protocol/echo/raw",
+            "÷ echo",
             "of floor",
+            "start→tick ms",
             "agent RSS",
             "world, all",
             "CPU µs/tick echo / raw"
@@ -238,7 +255,7 @@ pub fn run(agents: &[u32], ticks: u32, json: bool) -> anyhow::Result<()> {
             continue;
         }
         println!(
-            "  {:>5} | {:>8.2} / {:>8.2} | {:>8.2} / {:>8.2} | {:>8.3} / {:>8.3} | {:>7.1} / {:>7.1} / {:>7.0} | {:>9.2}× | {:.1} MB (max {:.1}) | {:.0} MB, {:.0} MB | {:>6.0} + {:>4.0} / {:>4.0} + {:>3.0}",
+            "  {:>5} | {:>8.2} / {:>8.2} | {:>8.2} / {:>8.2} | {:>8.3} / {:>8.3} | {:>7.1} / {:>7.1} / {:>7.0} | {:>5.2}× | {:>7.2}× | {:>13.0} | {:.1} MB (max {:.1}) | {:.0} MB, {:.0} MB | {:>6.0} + {:>4.0} / {:>4.0} + {:>3.0}",
             n,
             ours.p50_ms,
             ours.p99_ms,
@@ -249,7 +266,9 @@ pub fn run(agents: &[u32], ticks: u32, json: bool) -> anyhow::Result<()> {
             ours.ticks_per_s,
             echo.ticks_per_s,
             raw.ticks_per_s,
+            ours.ticks_per_s / echo.ticks_per_s,
             ours.ticks_per_s / raw.ticks_per_s,
+            ours.first_tick_ms,
             ours.memory.agent_mean_mb,
             ours.memory.agent_max_mb,
             ours.memory.world_mb,
@@ -262,9 +281,11 @@ pub fn run(agents: &[u32], ticks: u32, json: bool) -> anyhow::Result<()> {
     }
     if !json {
         println!(
-            "  (of floor = protocol ticks/s ÷ raw ticks/s; targets: ≥ 1/4 at N = 10, ≥ 1/3 at 100, 500 and 1 000; agent RSS ≤ 15 MB; world, all: the world's RSS and that of the world and every agent together;
+            "  (÷ echo = protocol ticks/s ÷ echo ticks/s, target ≥ 0.85; of floor = protocol ticks/s ÷ raw ticks/s, targets ≥ 1/4 at N = 10, ≥ 1/3 at 100, 500 and 1 000;
+  start→tick: from starting the N agent processes to the world's first sample with every answer in; agent RSS ≤ 15 MB; world, all: the world's RSS and that of the world and every agent together;
   CPU µs/tick: the hub's (the echo's router and session, or the raw hub) + one agent's, time on the CPU over the timed ticks)"
         );
+        println!("  binaries: {}", binary_sizes());
     }
     Ok(())
 }

@@ -173,8 +173,12 @@ impl RunRecorder {
         let (csv_path, events_path) = (self.dir.trajectory(), self.dir.events());
         self.csv.flush().map_err(io_at(&csv_path))?;
         self.events.flush().map_err(io_at(&events_path))?;
-        let len = |p: &Path| fs::metadata(p).map(|m| m.len()).map_err(io_at(p));
-        Ok((len(&csv_path)?, len(&events_path)?))
+        // The open files' own lengths (fstat): no path to look up each sample.
+        let len = |f: &File, p: &Path| f.metadata().map(|m| m.len()).map_err(io_at(p));
+        Ok((
+            len(self.csv.get_ref().get_ref(), &csv_path)?,
+            len(self.events.get_ref(), &events_path)?,
+        ))
     }
 
     /// Reopens the records of `dir` to go on after a checkpoint: cuts

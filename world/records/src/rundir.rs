@@ -12,7 +12,7 @@
 //! | `timing.json` | the lockstep round trips ([`scentswarm_protocol::Timing`]) | the world process |
 //! | `paths.svg`, `paths.png` | the picture of the paths | [`crate::RunRecorder::finish`] |
 //! | `run.mcap` | the run for robotics tools | [`crate::mcap`] |
-//! | `checkpoint.bin` | what a killed world resumes from | the world process |
+//! | `checkpoint.bin`, `checkpoint-b.bin` | what a killed world resumes from: two slots, written in turn | the world process |
 //! | `logs/` | `world.log`, `agent-{id}.log`, `supervisor.log` | `up` |
 //! | `secure/`, `avr/` | a secure run's credentials; the chips' firmware | `up --secure`, `up --avr` |
 
@@ -36,8 +36,10 @@ pub const TIMING: &str = "timing.json";
 pub const PATHS: &str = "paths";
 /// The recording for Foxglove, Lichtblick and Rerun.
 pub const MCAP: &str = "run.mcap";
-/// The world process's checkpoint.
+/// The world process's checkpoint (its first slot).
 pub const CHECKPOINT: &str = "checkpoint.bin";
+/// The checkpoint's second slot.
+pub const CHECKPOINT_B: &str = "checkpoint-b.bin";
 /// The processes' logs.
 pub const LOGS: &str = "logs";
 /// The world's log, in [`LOGS`].
@@ -104,6 +106,11 @@ impl RunDir {
     /// `checkpoint.bin`.
     pub fn checkpoint(&self) -> PathBuf {
         self.root.join(CHECKPOINT)
+    }
+
+    /// The checkpoint's two slots, `checkpoint.bin` and `checkpoint-b.bin`.
+    pub fn checkpoint_slots(&self) -> [PathBuf; 2] {
+        [self.root.join(CHECKPOINT), self.root.join(CHECKPOINT_B)]
     }
 
     /// `logs/`.

@@ -21,7 +21,7 @@ use crate::record::Both;
 use crate::stepper::Stepper;
 use anyhow::Context;
 use boundary::ZenohBoundary;
-use checkpoint::{Checkpoint, NodeRecord};
+use checkpoint::{Checkpoint, NodeRecord, Slots};
 pub use clock::Clock;
 use clock::Waited;
 use live::LivePublisher;
@@ -78,6 +78,7 @@ struct Node {
     live: LivePublisher,
     board: StateBoard,
     trips: RoundTrips,
+    slots: Slots,
 }
 
 fn new_shared(o: &WorldOptions) -> Shared {
@@ -148,6 +149,7 @@ pub async fn run(
             stepper.last_tick(),
         ),
         trips: RoundTrips::new(),
+        slots: Slots::open(&options.out, resumed)?,
         shared,
         options,
     };
@@ -217,7 +219,7 @@ impl Node {
     }
 
     /// Flushes the records and writes the checkpoint of the sample just taken.
-    fn checkpoint(&self, stepper: &Stepper, recorder: &mut RunRecorder) -> anyhow::Result<()> {
+    fn checkpoint(&mut self, stepper: &Stepper, recorder: &mut RunRecorder) -> anyhow::Result<()> {
         let (csv_len, events_len) = recorder.flush()?;
         let faults = lock(&self.shared.faults);
         let intake = lock(&self.shared.intake);
@@ -233,7 +235,7 @@ impl Node {
             csv_len,
             events_len,
         }
-        .write(&self.options.out)
+        .write(&mut self.slots)
     }
 
     /// Ends the records: the last event, metrics, pictures and timing.json.

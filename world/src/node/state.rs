@@ -32,6 +32,7 @@ pub(crate) struct RoundTrips {
     micros: Histogram<u64>,
     started: Instant,
     ticks: u64,
+    first_tick_unix_ms: Option<u64>,
 }
 
 impl RoundTrips {
@@ -42,6 +43,7 @@ impl RoundTrips {
                 .unwrap_or_else(|_| unreachable!("valid histogram bounds")),
             started: Instant::now(),
             ticks: 0,
+            first_tick_unix_ms: None,
         }
     }
 
@@ -61,6 +63,12 @@ impl RoundTrips {
     /// A sample was taken (lockstep or realtime).
     pub(crate) fn count_tick(&mut self) {
         self.ticks += 1;
+        if self.first_tick_unix_ms.is_none() {
+            self.first_tick_unix_ms = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .ok()
+                .and_then(|d| u64::try_from(d.as_millis()).ok());
+        }
     }
 
     /// The figures so far.
@@ -82,6 +90,7 @@ impl RoundTrips {
             } else {
                 0.0
             },
+            first_tick_unix_ms: self.first_tick_unix_ms,
         }
     }
 }

@@ -169,6 +169,11 @@ pub struct Timing {
     pub p99_ms: f64,
     /// Ticks per second of wall time so far.
     pub ticks_per_s: f64,
+    /// When this world process's first sample ended (its answers all in, in
+    /// lockstep), milliseconds since the Unix epoch: what the agents' start
+    /// is timed against (`scentswarm bench distributed`).
+    #[serde(default)]
+    pub first_tick_unix_ms: Option<u64>,
 }
 
 /// Where a run is.
