@@ -183,10 +183,12 @@ pub fn raw_floor(n: u32, ticks: u32) -> anyhow::Result<Figures> {
 pub fn binary_sizes() -> String {
     ["scentswarm", "world", "agent"]
         .iter()
-        .map(|b| match procs::beside(b).and_then(|p| Ok(std::fs::metadata(p)?.len())) {
-            Ok(bytes) => format!("{b} {:.1} MB", bytes as f64 / 1e6),
-            Err(_) => format!("{b} (not found)"),
-        })
+        .map(
+            |b| match procs::beside(b).and_then(|p| Ok(std::fs::metadata(p)?.len())) {
+                Ok(bytes) => format!("{b} {:.1} MB", bytes as f64 / 1e6),
+                Err(_) => format!("{b} (not found)"),
+            },
+        )
         .collect::<Vec<_>>()
         .join(", ")
 }

@@ -131,7 +131,10 @@ impl Slots {
     }
 
     /// Writes what `fill` appends, in a frame, over the older slot.
-    fn write_with(&mut self, fill: impl FnOnce(&mut Vec<u8>) -> anyhow::Result<()>) -> anyhow::Result<()> {
+    fn write_with(
+        &mut self,
+        fill: impl FnOnce(&mut Vec<u8>) -> anyhow::Result<()>,
+    ) -> anyhow::Result<()> {
         let slot = (self.next % 2) as usize;
         self.buf.clear();
         self.buf.resize(FRAME, 0);
@@ -144,7 +147,9 @@ impl Slots {
         self.buf[20..24].copy_from_slice(&crc.to_le_bytes());
         self.files[slot]
             .write_all_at(&self.buf, 0)
-            .with_context(|| format!("cannot write the checkpoint {}", self.paths[slot].display()))?;
+            .with_context(|| {
+                format!("cannot write the checkpoint {}", self.paths[slot].display())
+            })?;
         self.next += 1;
         Ok(())
     }
@@ -160,7 +165,8 @@ impl Slots {
 
 /// A slot's sequence number and checkpoint bytes, if its frame is whole.
 fn read_slot(path: &Path) -> anyhow::Result<(u64, Vec<u8>)> {
-    let mut bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut bytes =
+        std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
     let torn = || anyhow::anyhow!("{}: no whole checkpoint in it", path.display());
     if bytes.len() < FRAME || &bytes[..4] != MAGIC {
         return Err(torn());
