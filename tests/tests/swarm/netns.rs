@@ -239,18 +239,31 @@ fn survives_loss_and_a_cut(transport: &str) {
     assert!(ev.iter().any(|e| e["event"] == "run_finished"), "{all}");
     assert!(!ev.iter().any(|e| e["event"] == "collision"), "{all}");
     for id in [1, 2] {
-        let t = |kind: &str, after: f64| {
+        let times = |kind: &str| -> Vec<f64> {
             ev.iter()
                 .filter(|e| e["event"] == kind && e["id"] == id)
                 .filter_map(|e| e["t"].as_f64())
-                .find(|t| *t >= after)
+                .collect()
         };
-        // The cut starts about 9.5 s into the run and lasts 10 s.
-        let stop =
-            t("stale_stop", 8.0).unwrap_or_else(|| panic!("vehicle {id} never stopped:\n{all}"));
-        assert!(stop <= 16.0, "vehicle {id} stopped at {stop} s:\n{all}");
-        let resumed =
-            t("resumed", stop).unwrap_or_else(|| panic!("vehicle {id} never resumed:\n{all}"));
+        let (stops, resumes) = (times("stale_stop"), times("resumed"));
+        // The cut starts about 9.5 s into the run and lasts 10 s: by 16 s the
+        // vehicle is stopped (the 20% loss may have stopped it a little
+        // before the cut already), and it resumes only after the heal.
+        let stop = stops
+            .iter()
+            .copied()
+            .filter(|t| *t <= 16.0)
+            .last()
+            .unwrap_or_else(|| panic!("vehicle {id} never stopped by 16 s:\n{all}"));
+        assert!(
+            !resumes.iter().any(|t| *t > stop && *t <= 16.0),
+            "vehicle {id} was not stopped through the cut (stopped at {stop} s, resumed before 16 s):\n{all}"
+        );
+        let resumed = resumes
+            .iter()
+            .copied()
+            .find(|t| *t > stop)
+            .unwrap_or_else(|| panic!("vehicle {id} never resumed:\n{all}"));
         assert!(
             resumed >= 18.0,
             "vehicle {id} resumed at {resumed} s, inside the cut:\n{all}"
