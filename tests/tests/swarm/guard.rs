@@ -8,6 +8,7 @@
 //! done right goes through, so the refusal is the guard's.
 
 use crate::support::*;
+use nix::sys::signal::Signal;
 use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
@@ -61,6 +62,18 @@ struct Up {
     operator: String,
     look: String,
     _dir: tempfile::TempDir,
+}
+
+impl Drop for Up {
+    /// Stops `up` as Ctrl-C does, so that it stops its agents (killed, it
+    /// would leave them running: they ride out a world that went away).
+    fn drop(&mut self) {
+        self.proc.signal(Signal::SIGINT);
+        let until = Instant::now() + Duration::from_secs(20);
+        while self.proc.is_running() && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
 }
 
 /// `up` with a view (and its tokens) or without one.
@@ -301,7 +314,6 @@ fn the_view_refuses_what_it_should_and_serves_its_token() {
     );
     drop(streams);
     let _ = u.rest;
-    drop(u.proc);
 }
 
 #[test]
