@@ -252,8 +252,7 @@ fn survives_loss_and_a_cut(transport: &str) {
         let stop = stops
             .iter()
             .copied()
-            .filter(|t| *t <= 16.0)
-            .last()
+            .rfind(|t| *t <= 16.0)
             .unwrap_or_else(|| panic!("vehicle {id} never stopped by 16 s:\n{all}"));
         assert!(
             !resumes.iter().any(|t| *t > stop && *t <= 16.0),
