@@ -369,23 +369,22 @@ fn a_fault_list_over_its_limits_is_refused_and_named() {
 fn up_refuses_a_swarm_too_big_or_an_open_view_without_a_token_before_starting_anything() {
     let dir = tempfile::tempdir().expect("tmp");
     let out = dir.path().join("run");
+    // `up` with `args`, which must refuse them: what it said.
+    let refused = |args: &[&str]| -> String {
+        let o = std::process::Command::new(bin("scentswarm"))
+            .arg("up")
+            .args(args)
+            .args(["--port", &free_port().to_string()])
+            .args(["--out", out.to_str().expect("utf-8")])
+            .output()
+            .expect("scentswarm up");
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert!(!o.status.success(), "{err}");
+        err
+    };
     let started = Instant::now();
-    let o = std::process::Command::new(bin("scentswarm"))
-        .args([
-            "up",
-            "--scenario",
-            "random",
-            "--agents",
-            "100000",
-            "--port",
-            &free_port().to_string(),
-        ])
-        .args(["--out", out.to_str().expect("utf-8")])
-        .output()
-        .expect("scentswarm up");
+    let err = refused(&["--scenario", "random", "--agents", "100000"]);
     let took = started.elapsed();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success(), "{err}");
     // How long the refusal took is a figure for the notes, not a bound here.
     println!("`up --agents 100000` refused in {took:?}");
     assert!(
@@ -396,21 +395,7 @@ fn up_refuses_a_swarm_too_big_or_an_open_view_without_a_token_before_starting_an
     assert!(err.contains("GiB of memory available"), "{err}");
     assert!(!out.exists(), "a refused run wrote its directory");
     // A view on every interface asks for a token.
-    let o = std::process::Command::new(bin("scentswarm"))
-        .args([
-            "up",
-            "--view",
-            "0.0.0.0:0",
-            "--view-token",
-            "none",
-            "--port",
-            &free_port().to_string(),
-        ])
-        .args(["--out", out.to_str().expect("utf-8")])
-        .output()
-        .expect("scentswarm up");
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success(), "{err}");
+    let err = refused(&["--view", "0.0.0.0:0", "--view-token", "none"]);
     assert!(err.contains("off loopback, must have a token"), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "{err}");
 }

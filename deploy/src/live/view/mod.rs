@@ -235,6 +235,11 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<ExitCode> {
         .worker_threads(2)
         .enable_all()
         .build()?;
+    // The page's guard: `--token` and `--view-host`, with the right to change
+    // faults or not.
+    let guard = |l: &std::net::TcpListener, may_change| {
+        guard_for(l, "--token", a.token.as_deref(), &a.view_host, may_change)
+    };
     rt.block_on(async {
         match &a.rundir {
             Some(dir) => {
@@ -246,26 +251,14 @@ pub fn run(a: &ViewArgs) -> anyhow::Result<ExitCode> {
                     replay.scene.ids.len(),
                     started.elapsed().as_secs_f64()
                 );
-                let guard = guard_for(
-                    &listener,
-                    "--token",
-                    a.token.as_deref(),
-                    &a.view_host,
-                    false,
-                )?;
+                let guard = guard(&listener, false)?;
                 announce(&listener, &guard, &format!("replay of {}", dir.display()))?;
                 let source = server::Source::Replay(Arc::new(replay));
                 serve(listener, source, guard, scentswarm_net::shutdown_signal()).await?;
             }
             None => {
                 let operator = !a.read_only && is_operator(a.zenoh_config.as_deref())?;
-                let guard = guard_for(
-                    &listener,
-                    "--token",
-                    a.token.as_deref(),
-                    &a.view_host,
-                    operator,
-                )?;
+                let guard = guard(&listener, operator)?;
                 let foxglove = match &a.foxglove {
                     Some(addr) => Some(bridge::Bridge::start(addr, "--foxglove").await?),
                     None => None,
