@@ -118,7 +118,12 @@ pub fn load(name_or_path: &str) -> anyhow::Result<Scenario> {
 
 /// The scenario the flags describe.
 pub fn resolve(a: &ScenarioArgs) -> anyhow::Result<Scenario> {
-    let mut s = load(&a.scenario)?;
+    adjust(load(&a.scenario)?, a)
+}
+
+/// Scenario `s` with the flags' changes (all but `--scenario`), checked
+/// together; an error names the flag as the user typed it.
+pub fn adjust(mut s: Scenario, a: &ScenarioArgs) -> anyhow::Result<Scenario> {
     let overrides = Overrides {
         controller: a.controller,
         agents: a.agents,

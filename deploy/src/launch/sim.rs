@@ -58,7 +58,7 @@ pub fn run(a: &SimArgs) -> anyhow::Result<ExitCode> {
         })
         .with_context(|| format!("writing {}", a.out.display()))?;
     bar.finish_and_clear();
-    let title = format!("{} — seed {}", scenario.name, scenario.seed);
+    let title = RunRecorder::title(&scenario);
     recorder.finish(&metrics, &title, scenario.goal)?;
     print!("{}", summary_text(&metrics));
     println!("run directory: {}", a.out.display());

@@ -8,12 +8,13 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 /// The library and binary sources of the workspace's crates, by crate.
-const CRATES: [&str; 7] = [
+const CRATES: [&str; 8] = [
     "common/model/src",
     "common/protocol/src",
     "common/net/src",
     "world/records/src",
     "world/src",
+    "world/python/src",
     "agent/src",
     "deploy/src",
 ];

@@ -120,6 +120,31 @@ impl Sink for Paths {
     }
 }
 
+/// The variable that dates a run (the reproducible-builds convention): when
+/// set, a run's scenario.toml gets this time (seconds since 1970), and so
+/// run.mcap's log times, which start there. Two runs of one scenario and seed
+/// then write the same bytes, file for file.
+pub const SOURCE_DATE_EPOCH: &str = "SOURCE_DATE_EPOCH";
+
+/// Dates `scenario_path` by [`SOURCE_DATE_EPOCH`] if it is set; an unreadable
+/// value is an error that names it (nothing is dated by a guess).
+fn date_from_epoch(scenario_path: &Path) -> Result<(), RecordError> {
+    let Some(value) = std::env::var_os(SOURCE_DATE_EPOCH) else {
+        return Ok(());
+    };
+    let secs: u64 = value.to_str().and_then(|v| v.parse().ok()).ok_or_else(|| {
+        io_at(scenario_path)(io::Error::other(format!(
+            "{SOURCE_DATE_EPOCH}={value:?} is not a whole number of seconds since 1970"
+        )))
+    })?;
+    let at = std::time::UNIX_EPOCH + std::time::Duration::from_secs(secs);
+    File::options()
+        .write(true)
+        .open(scenario_path)
+        .and_then(|f| f.set_modified(at))
+        .map_err(io_at(scenario_path))
+}
+
 /// Records a whole run into a directory.
 #[derive(Debug)]
 pub struct RunRecorder {
@@ -152,6 +177,7 @@ impl RunRecorder {
         let scenario_path = run.scenario();
         let toml = to_toml(scenario);
         fs::write(&scenario_path, &toml).map_err(io_at(&scenario_path))?;
+        date_from_epoch(&scenario_path)?;
         let csv_path = run.trajectory();
         let csv_file = File::create(&csv_path).map_err(io_at(&csv_path))?;
         let csv = TrajectoryCsv::new(BufWriter::new(csv_file)).map_err(io_at(&csv_path))?;
@@ -212,6 +238,11 @@ impl RunRecorder {
             mcap: None,
             mcap_at_end: true,
         })
+    }
+
+    /// The title of an in-process run's picture: `NAME — seed SEED`.
+    pub fn title(s: &Scenario) -> String {
+        format!("{} — seed {}", s.name, s.seed)
     }
 
     /// Flushes the records and writes metrics.json, the pictures and run.mcap

@@ -83,7 +83,7 @@ fn run_one(s: &Scenario, keep: Option<&Path>) -> anyhow::Result<(RunMetrics, Opt
         let mut records = RunRecorder::create(dir, s)
             .with_context(|| format!("cannot write the run directory {}", dir.display()))?;
         let m = sim.run(&mut Both(&mut paths, &mut records), &mut |_, _| {})?;
-        records.finish(&m, &format!("{} — seed {}", s.name, s.seed), s.goal)?;
+        records.finish(&m, &RunRecorder::title(s), s.goal)?;
         Ok((m, Some(paths)))
     } else {
         let m = sim.run(&mut NullRecorder as &mut dyn Recorder, &mut |_, _| {})?;
