@@ -75,12 +75,29 @@ impl Simulation {
         recorder: &mut dyn Recorder,
         progress: &mut dyn FnMut(u64, u64),
     ) -> io::Result<RunMetrics> {
+        let (metrics, _) = self.run_while(recorder, &mut |k, last| {
+            progress(k, last);
+            true
+        })?;
+        Ok(metrics)
+    }
+
+    /// [`Simulation::run`], asking `go_on(k, K)` after each sample whether to
+    /// go on. A run it stops ends with `run_interrupted`, as an interrupted
+    /// world's does; the flag says whether it was stopped so.
+    pub fn run_while(
+        &mut self,
+        recorder: &mut dyn Recorder,
+        go_on: &mut dyn FnMut(u64, u64) -> bool,
+    ) -> io::Result<(RunMetrics, bool)> {
         self.stepper.start(recorder, false)?;
         while !self.stepper.is_done() {
             let k = self.stepper.next_tick();
             self.step(recorder)?;
-            progress(k, self.stepper.last_tick());
+            if !go_on(k, self.stepper.last_tick()) {
+                return Ok((self.stepper.end(recorder, true)?, true));
+            }
         }
-        self.stepper.end(recorder, false)
+        Ok((self.stepper.end(recorder, false)?, false))
     }
 }

@@ -8,7 +8,6 @@
 //! done right goes through, so the refusal is the guard's.
 
 use crate::support::*;
-use nix::sys::signal::Signal;
 use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
@@ -52,9 +51,12 @@ fn http(
     (status, body)
 }
 
-/// A running `up` with its view, REST and router ports, and the view's two tokens.
+/// A running `up` with its view, REST and router ports, and the view's two
+/// tokens; dropped, it is stopped as Ctrl-C does ([`Proc`]'s drop), so that
+/// it stops its agents.
 struct Up {
-    proc: Proc,
+    /// Held for its drop.
+    _proc: Proc,
     view: u16,
     rest: u16,
     router: u16,
@@ -62,18 +64,6 @@ struct Up {
     operator: String,
     look: String,
     _dir: tempfile::TempDir,
-}
-
-impl Drop for Up {
-    /// Stops `up` as Ctrl-C does, so that it stops its agents (killed, it
-    /// would leave them running: they ride out a world that went away).
-    fn drop(&mut self) {
-        self.proc.signal(Signal::SIGINT);
-        let until = Instant::now() + Duration::from_secs(20);
-        while self.proc.is_running() && Instant::now() < until {
-            std::thread::sleep(Duration::from_millis(50));
-        }
-    }
 }
 
 /// `up` with a view (and its tokens) or without one.
@@ -138,7 +128,7 @@ fn up(with_view: bool) -> Up {
         vec![String::new(), String::new()]
     };
     let up = Up {
-        proc,
+        _proc: proc,
         view,
         rest,
         router,

@@ -136,11 +136,22 @@ impl Proc {
 }
 
 impl Drop for Proc {
+    /// Stops the process as Ctrl-C does, and kills it only if it has not
+    /// stopped 10 s later: a test that fails half way must not leave an
+    /// `up`'s agents running (killed, `up` could not stop them).
     fn drop(&mut self) {
+        if !self.is_running() {
+            return;
+        }
+        self.signal(Signal::SIGINT);
+        let until = Instant::now() + Duration::from_secs(10);
+        while self.is_running() && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(20));
+        }
         if self.is_running() {
             let _ = self.child.kill();
-            let _ = self.child.wait();
         }
+        let _ = self.child.wait();
     }
 }
 

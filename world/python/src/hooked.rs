@@ -21,6 +21,7 @@ use scentswarm_records::{Event, RunMetrics};
 use scentswarm_world::World;
 use scentswarm_world::record::Recorder;
 use scentswarm_world::stepper::{Arrival, Boundary, Exchange, Stepper};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Why a run with Python controllers stopped early.
 pub(crate) enum Stop {
@@ -54,6 +55,7 @@ pub(crate) fn run(
     s: &Scenario,
     hooks: Vec<Option<Py<PyAny>>>,
     rec: &mut dyn Recorder,
+    interrupted: &AtomicBool,
 ) -> Result<RunMetrics, Stop> {
     let law = ControlLaw::new(s.params, s.fuzzy_and, s.kalman, s.sample_period_s);
     let built_in = s
@@ -75,7 +77,7 @@ pub(crate) fn run(
     };
     let mut stepper = Stepper::new(s);
     stepper.start(rec, false)?;
-    while stepper.next_tick() <= stepper.last_tick() {
+    while stepper.next_tick() <= stepper.last_tick() && !interrupted.load(Ordering::Relaxed) {
         stepper.step(&mut b, rec)?;
         if let Some(e) = b.error.take() {
             return Err(Stop::Python(e));
@@ -176,8 +178,7 @@ impl Boundary for Hooked {
                     Err(e) => return Some(e),
                 }
             }
-            // Ctrl-C in a notebook stops the run here.
-            py.check_signals().err()
+            None
         });
         Exchange::Later
     }

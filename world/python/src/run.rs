@@ -16,6 +16,8 @@ use scentswarm_world::Simulation;
 use scentswarm_world::parallel;
 use scentswarm_world::record::{NullRecorder, Recorder};
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Condvar, Mutex, PoisonError};
 
 /// The pool of `threads` threads (None: one per core), as `sim --threads` takes it.
 fn pool(threads: Option<u16>) -> PyResult<rayon::ThreadPool> {
@@ -83,19 +85,52 @@ pub(crate) fn run(
         _ => None,
     };
     let mut columns = record.then(Columns::default);
-    let outcome = py.detach(|| {
-        let mut null = NullRecorder;
-        let rec: &mut (dyn Recorder + Send) = match &mut columns {
-            Some(c) => c,
-            None => &mut null,
+    let interrupted = AtomicBool::new(false);
+    let done = (Mutex::new(false), Condvar::new());
+    let outcome = std::thread::scope(|scope| {
+        let (s, pool, interrupted, done) = (&s, &pool, &interrupted, &done);
+        let columns = &mut columns;
+        let worker = scope.spawn(move || {
+            let mut null = NullRecorder;
+            let rec: &mut (dyn Recorder + Send) = match columns {
+                Some(c) => c,
+                None => &mut null,
+            };
+            // On a thread of the pool, as `scentswarm sim` runs it.
+            let outcome = pool.install(|| match hooks {
+                None => built_in(s, rec, interrupted),
+                Some(h) => hooked::run(s, h, rec, interrupted),
+            });
+            *done.0.lock().unwrap_or_else(PoisonError::into_inner) = true;
+            done.1.notify_all();
+            outcome
+        });
+        // Python handles signals on its main thread only: this thread waits
+        // without the GIL and looks for Ctrl-C every SIGNALS_EVERY.
+        let finished = || {
+            let flag = done.0.lock().unwrap_or_else(PoisonError::into_inner);
+            let (flag, _) = done
+                .1
+                .wait_timeout_while(flag, SIGNALS_EVERY, |f| !*f)
+                .unwrap_or_else(PoisonError::into_inner);
+            *flag
         };
-        // On a thread of the pool, as `scentswarm sim` runs it.
-        pool.install(|| match hooks {
-            None => Simulation::new(&s)
-                .run(rec, &mut |_, _| {})
-                .map_err(Stop::Io),
-            Some(h) => hooked::run(&s, h, rec),
-        })
+        let mut signal = None;
+        while signal.is_none() && !py.detach(finished) {
+            if let Err(e) = py.check_signals() {
+                interrupted.store(true, Ordering::Relaxed);
+                signal = Some(e);
+            }
+        }
+        let outcome = py.detach(|| worker.join()).unwrap_or_else(|_| {
+            Err(Stop::Io(std::io::Error::other(
+                "the simulation's thread failed",
+            )))
+        });
+        match signal {
+            Some(e) => Err(Stop::Python(e)),
+            None => outcome,
+        }
     });
     let metrics = outcome.map_err(|stop| match stop {
         Stop::Python(e) => e,
@@ -106,6 +141,22 @@ pub(crate) fn run(
         metrics,
         columns,
     })
+}
+
+/// How often a run looks for Ctrl-C: often enough for a person, rarely
+/// enough to cost nothing.
+const SIGNALS_EVERY: std::time::Duration = std::time::Duration::from_millis(100);
+
+/// Scenario `s` with its built-in controllers, as `scentswarm sim` runs it,
+/// until it ends or `interrupted` is set.
+fn built_in(
+    s: &Scenario,
+    rec: &mut dyn Recorder,
+    interrupted: &AtomicBool,
+) -> Result<RunMetrics, Stop> {
+    let mut sim = Simulation::new(s);
+    let go_on = &mut |_, _| !interrupted.load(Ordering::Relaxed);
+    Ok(sim.run_while(rec, go_on)?.0)
 }
 
 /// Seconds that `scenario` takes in process with no records, driven from

@@ -1,0 +1,36 @@
+"""Ctrl-C stops a long run from Python (KeyboardInterrupt), with the
+built-in controllers (the GIL released) and with a Python controller."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+LONG = {
+    "built-in": "ss.sim(ss.Scenario.builtin('random', agents=20000, duration=3600.0), threads=1)",
+    "python": "ss.sim(ss.Scenario.builtin('random', agents=2000, duration=3600.0), controllers=lambda r: (lambda m: (0.1, 0.1)))",
+}
+
+
+@pytest.mark.parametrize("case", LONG)
+def test_ctrl_c_stops_a_run(case: str) -> None:
+    code = f"import scentswarm as ss\nprint('started', flush=True)\n{LONG[case]}\nprint('finished')"
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert p.stdout.readline().strip() == "started"
+        time.sleep(1.5)
+        assert p.poll() is None, "the run ended before it was interrupted"
+        sent = time.monotonic()
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=30)
+        took = time.monotonic() - sent
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    assert "KeyboardInterrupt" in err and "finished" not in out, err
+    assert took < 10, f"it took {took:.1f} s to stop"
