@@ -3,15 +3,21 @@
 from __future__ import annotations
 
 from os import PathLike
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, final
 
 import numpy as np
 import numpy.typing as npt
+
+__all__ = [
+    "__version__", "WIRE_VERSION", "TRAJECTORY_HEADER", "Scenario", "Run", "Measurement", "BuiltInController",
+    "run", "time_rust", "export_fis", "export_fll", "export_c",
+]
 
 __version__: str
 WIRE_VERSION: int
 TRAJECTORY_HEADER: str
 
+@final
 class Scenario:
     """A complete, checked scenario (built-in or TOML file), with the command
     line's changes applied and checked as `scentswarm sim` checks them."""
@@ -46,20 +52,23 @@ class Scenario:
     def spawn_record(self, id: int) -> str: ...
     def __len__(self) -> int: ...
 
+@final
 class Measurement:
     """What a vehicle measured: goal_bearing (rad, [0, 2π)) and contact,
     (range m, bearing rad) of the nearest neighbour in range, or None."""
 
     goal_bearing: float
     contact: tuple[float, float] | None
-    def __init__(self, goal_bearing: float, contact: tuple[float, float] | None = None) -> None: ...
+    def __new__(cls, goal_bearing: float, contact: tuple[float, float] | None = None) -> Measurement: ...
 
+@final
 class BuiltInController:
     """A built-in controller of one vehicle (from its spawn record's JSON)."""
 
-    def __init__(self, spawn_record: str, kind: str) -> None: ...
+    def __new__(cls, spawn_record: str, kind: str) -> BuiltInController: ...
     def __call__(self, m: Measurement) -> tuple[float, float]: ...
 
+@final
 class Run:
     """A finished run."""
 
