@@ -85,6 +85,16 @@ struct PyScenario {
     inner: Scenario,
 }
 
+impl PyScenario {
+    /// Scenario `base` (named `name` as the command line's `--scenario`)
+    /// with `changes`, or the ValueError of the first thing wrong.
+    fn changed(base: anyhow::Result<Scenario>, name: &str, changes: &Changes) -> PyResult<Self> {
+        base.and_then(|s| scenario_args::adjust(s, &changes.args(name)?))
+            .map(|inner| Self { inner })
+            .map_err(|e| value_error(&e))
+    }
+}
+
 #[pymethods]
 impl PyScenario {
     /// A built-in scenario (single, multi, ring, random), changed as asked.
@@ -105,18 +115,13 @@ impl PyScenario {
             noise,
             duration,
         };
-        let load = || -> anyhow::Result<Scenario> {
-            let s = builtin::by_name(name).with_context(|| {
-                format!(
-                    "'{name}': no such built-in scenario ({})",
-                    builtin::NAMES.join(", ")
-                )
-            })??;
-            scenario_args::adjust(s, &changes.args(name)?)
-        };
-        load()
-            .map(|inner| Self { inner })
-            .map_err(|e| value_error(&e))
+        let s = builtin::by_name(name).with_context(|| {
+            format!(
+                "'{name}': no such built-in scenario ({})",
+                builtin::NAMES.join(", ")
+            )
+        });
+        Self::changed(s.and_then(|s| Ok(s?)), name, &changes)
     }
 
     /// A scenario TOML file, changed as asked; a bad file raises ValueError
@@ -138,13 +143,8 @@ impl PyScenario {
             noise,
             duration,
         };
-        let load = || -> anyhow::Result<Scenario> {
-            let s = file::load(&path)?;
-            scenario_args::adjust(s, &changes.args(&path.display().to_string())?)
-        };
-        load()
-            .map(|inner| Self { inner })
-            .map_err(|e| value_error(&e))
+        let name = path.display().to_string();
+        Self::changed(file::load(&path).map_err(Into::into), &name, &changes)
     }
 
     /// This scenario with another seed, duration or noise (what `sim`'s

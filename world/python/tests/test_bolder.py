@@ -6,14 +6,12 @@ from __future__ import annotations
 
 import csv
 import importlib.util
-import os
-import signal
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
-from conftest import REPO, binary, free_port
+from conftest import REPO
+from scentswarm_testkit import up_with_agent
 
 import scentswarm as ss
 
@@ -28,24 +26,8 @@ def bolder():
 
 
 def lockstep(tmp_path: Path) -> Path:
-    port, out = free_port(), tmp_path / "up"
-    run = f"bolder{port}"
-    up = subprocess.Popen(
-        [binary("scentswarm"), "up", "--scenario", "multi", "--duration", "150", "--seed", "6",
-         "--clock", "lockstep", "--external", "4", "--run", run, "--port", str(port), "--rest", "none",
-         "--view", "none", "--out", str(out)],
-        stdout=subprocess.DEVNULL, stderr=open(tmp_path / "up.log", "w"))
-    agent = subprocess.Popen(
-        [sys.executable, str(EXAMPLE), "--run", run, "--id", "4", "--connect", f"tcp/127.0.0.1:{port}"],
-        stdout=subprocess.DEVNULL, stderr=open(tmp_path / "agent.log", "w"))
-    try:
-        assert up.wait(300) == 0, (tmp_path / "up.log").read_text()
-    finally:
-        for p in (up, agent):
-            if p.poll() is None:
-                os.kill(p.pid, signal.SIGINT)
-                p.wait(20)
-    return out
+    return up_with_agent(tmp_path / "up", ["--scenario", "multi", "--duration", "150", "--seed", "6"], 4,
+                         [sys.executable, str(EXAMPLE)])
 
 
 def test_bolder_in_process_is_bolder_behind_up_external(tmp_path: Path) -> None:

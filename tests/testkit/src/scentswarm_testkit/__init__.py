@@ -44,3 +44,35 @@ def wait_for(what: str, check: Callable[[], Any], timeout: float = 30.0, every: 
             return last
         time.sleep(every)
     raise AssertionError(f"timed out after {timeout} s waiting for {what} (last: {last!r})")
+
+
+def up_with_agent(out: Path, up_flags: list[str], vehicle: int, agent: list[str], timeout: float = 300.0) -> Path:
+    """Runs ``scentswarm up --clock lockstep UP_FLAGS --external VEHICLE --out OUT`` with ``agent`` (a
+    command; it is given ``--run``, ``--id`` and ``--connect``) driving that vehicle, and waits for the run
+    to end; returns ``out``. The logs go beside it (``up.log``, ``agent.log``); whatever still runs at the
+    end is stopped as Ctrl-C does."""
+    import signal
+    import subprocess
+
+    port = free_port()
+    run = f"ext{port}"
+    logs = out.parent
+    up = subprocess.Popen(
+        [binary("scentswarm"), "up", *up_flags, "--clock", "lockstep", "--external", str(vehicle), "--run", run,
+         "--port", str(port), "--rest", "none", "--view", "none", "--out", str(out)],
+        stdout=subprocess.DEVNULL, stderr=open(logs / "up.log", "w"))
+    driver = subprocess.Popen(
+        [*agent, "--run", run, "--id", str(vehicle), "--connect", f"tcp/127.0.0.1:{port}"],
+        stdout=subprocess.DEVNULL, stderr=open(logs / "agent.log", "w"))
+    try:
+        assert up.wait(timeout) == 0, (logs / "up.log").read_text()
+    finally:
+        for p in (up, driver):
+            if p.poll() is None:
+                os.kill(p.pid, signal.SIGINT)
+                try:
+                    p.wait(20)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait()
+    return out
