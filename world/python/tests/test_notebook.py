@@ -13,7 +13,8 @@ from nbclient import NotebookClient
 
 def test_the_example_notebook_runs(tmp_path: Path, monkeypatch) -> None:
     shots = os.environ.get("SCENTSWARM_SCREENSHOTS")
-    figure = Path(shots) / "python-notebook.png" if shots else tmp_path / "figure.png"
+    # Absolute: the notebook's kernel runs in tmp_path.
+    figure = (Path(shots) / "python-notebook.png" if shots else tmp_path / "figure.png").resolve()
     figure.parent.mkdir(parents=True, exist_ok=True)
     monkeypatch.setenv("SCENTSWARM_NOTEBOOK_FIGURE", str(figure))
     nb = nbformat.read(REPO / "docs" / "python.ipynb", as_version=4)
