@@ -21,7 +21,7 @@ use scentswarm_protocol::{FaultCounters, Received, Responder};
 use scentswarm_records::Event;
 
 /// The control law a scenario's vehicles share.
-pub(crate) fn control_law(s: &Scenario) -> ControlLaw {
+pub fn control_law(s: &Scenario) -> ControlLaw {
     ControlLaw::new(s.params, s.fuzzy_and, s.kalman, s.sample_period_s)
 }
 

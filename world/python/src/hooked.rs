@@ -19,11 +19,12 @@ use scentswarm_protocol::measurement_of;
 use scentswarm_protocol::wire::Sense;
 use scentswarm_records::{Event, RunMetrics};
 use scentswarm_world::World;
+use scentswarm_world::inprocess::control_law;
 use scentswarm_world::record::Recorder;
 use scentswarm_world::stepper::{Arrival, Boundary, Exchange, Stepper};
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// Why a run with Python controllers stopped early.
+/// Why a run from Python stopped before its end.
 pub(crate) enum Stop {
     /// A controller raised, or answered what is not two finite wheel speeds.
     Python(PyErr),
@@ -57,7 +58,7 @@ pub(crate) fn run(
     rec: &mut dyn Recorder,
     interrupted: &AtomicBool,
 ) -> Result<RunMetrics, Stop> {
-    let law = ControlLaw::new(s.params, s.fuzzy_and, s.kalman, s.sample_period_s);
+    let law = control_law(s);
     let built_in = s
         .vehicles
         .iter()

@@ -11,6 +11,7 @@ use pyo3::exceptions::{PyImportError, PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use scentswarm_model::scenario::Scenario;
+use scentswarm_records::trajectory::TRAJECTORY_HEADER;
 use scentswarm_records::{RunMetrics, RunRecorder, TrajectoryRow};
 use scentswarm_world::Simulation;
 use scentswarm_world::parallel;
@@ -33,11 +34,7 @@ fn pool(threads: Option<u16>) -> PyResult<rayon::ThreadPool> {
 }
 
 /// Each vehicle's Python controller (by index), from `controls` {id: callable}.
-fn hooks(
-    py: Python<'_>,
-    s: &Scenario,
-    controls: &Bound<'_, PyDict>,
-) -> PyResult<Vec<Option<Py<PyAny>>>> {
+fn hooks(s: &Scenario, controls: &Bound<'_, PyDict>) -> PyResult<Vec<Option<Py<PyAny>>>> {
     let mut hooks: Vec<Option<Py<PyAny>>> = s.vehicles.iter().map(|_| None).collect();
     for (id, f) in controls.iter() {
         let id: u32 = id
@@ -55,7 +52,6 @@ fn hooks(
         }
         hooks[i] = Some(f.unbind());
     }
-    let _ = py;
     Ok(hooks)
 }
 
@@ -80,7 +76,7 @@ pub(crate) fn run(
                     "controllers in Python run the scenario without its faults only: this scenario has [[faults]] (run it with `scentswarm up --external` and the Python agent)",
                 ));
             }
-            Some(hooks(py, &s, c)?)
+            Some(hooks(&s, c)?)
         }
         _ => None,
     };
@@ -202,6 +198,25 @@ impl PyRun {
     }
 }
 
+/// The numeric columns of trajectory.csv by name (`range` and `alpha` NaN
+/// where the file leaves them empty); `id` and the two flags are not.
+fn numeric(name: &str) -> Option<fn(&TrajectoryRow) -> f64> {
+    Some(match name {
+        "t" => |r| r.t,
+        "x_c" => |r| r.x_c,
+        "y_c" => |r| r.y_c,
+        "theta" => |r| r.theta,
+        "x_p" => |r| r.x_p,
+        "y_p" => |r| r.y_p,
+        "u1" => |r| r.u1,
+        "u2" => |r| r.u2,
+        "phi" => |r| r.phi,
+        "range" => |r| r.range.unwrap_or(f64::NAN),
+        "alpha" => |r| r.alpha.unwrap_or(f64::NAN),
+        _ => return None,
+    })
+}
+
 /// One column of trajectory.csv over rows `rows`.
 fn column<T: numpy::Element>(
     py: Python<'_>,
@@ -222,21 +237,16 @@ impl PyRun {
     fn trajectory<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let rows: Vec<TrajectoryRow> = self.columns()?.rows().collect();
         let d = PyDict::new(py);
-        let nan = f64::NAN;
-        d.set_item("t", column(py, &rows, |r| r.t))?;
-        d.set_item("id", column(py, &rows, |r| r.id))?;
-        d.set_item("x_c", column(py, &rows, |r| r.x_c))?;
-        d.set_item("y_c", column(py, &rows, |r| r.y_c))?;
-        d.set_item("theta", column(py, &rows, |r| r.theta))?;
-        d.set_item("x_p", column(py, &rows, |r| r.x_p))?;
-        d.set_item("y_p", column(py, &rows, |r| r.y_p))?;
-        d.set_item("u1", column(py, &rows, |r| r.u1))?;
-        d.set_item("u2", column(py, &rows, |r| r.u2))?;
-        d.set_item("phi", column(py, &rows, |r| r.phi))?;
-        d.set_item("range", column(py, &rows, |r| r.range.unwrap_or(nan)))?;
-        d.set_item("alpha", column(py, &rows, |r| r.alpha.unwrap_or(nan)))?;
-        d.set_item("sense_lost", column(py, &rows, |r| r.sense_lost))?;
-        d.set_item("cmd_lost", column(py, &rows, |r| r.cmd_lost))?;
+        for name in TRAJECTORY_HEADER.split(',') {
+            let col = match (name, numeric(name)) {
+                (_, Some(f)) => column(py, &rows, f),
+                ("id", _) => column(py, &rows, |r| r.id),
+                ("sense_lost", _) => column(py, &rows, |r| r.sense_lost),
+                ("cmd_lost", _) => column(py, &rows, |r| r.cmd_lost),
+                _ => unreachable!("trajectory.csv has no column {name}"),
+            };
+            d.set_item(name, col)?;
+        }
         Ok(d)
     }
 
@@ -244,24 +254,11 @@ impl PyRun {
     /// row k is sample k, column i the scenario's i-th vehicle (`ids`).
     fn grid<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let c = self.columns()?;
-        let pick: fn(&TrajectoryRow) -> f64 = match name {
-            "t" => |r| r.t,
-            "x_c" => |r| r.x_c,
-            "y_c" => |r| r.y_c,
-            "theta" => |r| r.theta,
-            "x_p" => |r| r.x_p,
-            "y_p" => |r| r.y_p,
-            "u1" => |r| r.u1,
-            "u2" => |r| r.u2,
-            "phi" => |r| r.phi,
-            "range" => |r| r.range.unwrap_or(f64::NAN),
-            "alpha" => |r| r.alpha.unwrap_or(f64::NAN),
-            other => {
-                return Err(PyValueError::new_err(format!(
-                    "grid({other:?}): not a numeric column of trajectory.csv (t, x_c, y_c, theta, x_p, y_p, u1, u2, phi, range, alpha)"
-                )));
-            }
-        };
+        let pick = numeric(name).ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "grid({name:?}): not a numeric column of trajectory.csv (t, x_c, y_c, theta, x_p, y_p, u1, u2, phi, range, alpha)"
+            ))
+        })?;
         let v: Vec<f64> = c.rows().map(|r| pick(&r)).collect();
         let a = Array2::from_shape_vec((c.samples(), c.ids().len()), v)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
