@@ -261,6 +261,7 @@ impl<C: Controller> Agent<C> {
             id: o.id.0,
             controller: spawn.controller,
             implementation: o.implementation.clone(),
+            host: scentswarm_net::host_name(),
             last_sense: None,
             last_cmd: None,
             ekf: ekf_of(&controller),

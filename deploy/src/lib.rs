@@ -30,6 +30,7 @@ pub fn run(cli: cli::Cli) -> anyhow::Result<ExitCode> {
         cli::Command::Bench(a) => bench::run(&a),
         cli::Command::Up(a) => launch::up::run(&a),
         cli::Command::Router(a) => launch::router::run(&a),
+        cli::Command::Host(a) => launch::host::run(&a),
         cli::Command::Status(a) => live::status::run(&a),
         cli::Command::View(a) => live::view::run(&a),
         cli::Command::Validate(a) => scentswarm_world::scenario_args::validate(&a),

@@ -38,6 +38,12 @@ pub struct WorldArgs {
     /// scenario, run name and records come from there).
     #[arg(long, conflicts_with = "out")]
     pub resume: Option<PathBuf>,
+    /// With --out: if that directory holds the checkpoint of a run that has
+    /// not finished, go on with it (as --resume DIR would) instead of starting
+    /// afresh. For a world that something else starts again with the same
+    /// flags after a crash: Docker's restart policy, systemd.
+    #[arg(long, requires = "out")]
+    pub or_resume: bool,
     /// Clock.
     #[arg(long, value_enum, default_value_t = ClockKind::Lockstep)]
     pub clock: ClockKind,
@@ -78,6 +84,7 @@ impl WorldArgs {
             run,
             out: Some(out),
             resume: None,
+            or_resume: false,
             clock: ClockKind::Lockstep,
             speed: 1.0,
             deadline_ms: 2000,
@@ -96,6 +103,7 @@ impl WorldArgs {
         Self {
             out: None,
             resume: self.out.clone().or_else(|| self.resume.clone()),
+            or_resume: false,
             ..self.clone()
         }
     }
@@ -112,6 +120,9 @@ impl WorldArgs {
         v.extend(["--run".into(), self.run.to_string()]);
         if let Some(out) = &self.out {
             v.extend(["--out".into(), path(out)]);
+        }
+        if self.or_resume {
+            v.push("--or-resume".into());
         }
         v.extend([
             "--clock".into(),
@@ -196,6 +207,7 @@ mod tests {
         all.zenoh_config = Some("r.json5".into());
         all.session_config = Some("s.json5".into());
         all.rest = Some("127.0.0.1:8000".parse().expect("addr"));
+        all.or_resume = true;
         for a in [plain, all] {
             assert_eq!(parse(&a.to_args()), a);
             let resumed = a.resumed();

@@ -10,11 +10,32 @@ use scentswarm_world::cli::{WorldArgs, WorldCommand};
 use scentswarm_world::node::checkpoint::Checkpoint;
 use scentswarm_world::node::{self, Outcome, WorldOptions};
 use scentswarm_world::scenario_args;
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
+/// `--or-resume`: the run directory to go on with, if `--out` holds the
+/// checkpoint of a run that has not finished; a finished one is an error (its
+/// records would be written over).
+fn resume_dir(args: &WorldArgs) -> anyhow::Result<Option<PathBuf>> {
+    let (true, Some(out)) = (args.or_resume, &args.out) else {
+        return Ok(args.resume.clone());
+    };
+    let dir = RunDir::new(out);
+    if !dir.checkpoint_slots().iter().any(|p| p.is_file()) {
+        return Ok(None);
+    }
+    anyhow::ensure!(
+        !dir.metrics().is_file(),
+        "--or-resume: {} holds a run that finished (its metrics.json is written); \
+         give another --out, or remove it to start again",
+        out.display()
+    );
+    Ok(Some(out.clone()))
+}
+
 fn run(args: WorldArgs) -> anyhow::Result<ExitCode> {
-    let (scenario, run_name, out, resume) = match &args.resume {
+    let (scenario, run_name, out, resume) = match &resume_dir(&args)? {
         Some(dir) => {
             let c = Checkpoint::read(dir)?;
             let scenario = scentswarm_model::scenario::file::parse(

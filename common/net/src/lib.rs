@@ -14,6 +14,15 @@ pub mod runtime;
 pub mod session;
 pub mod shutdown;
 
+/// The name of the machine this process runs on (its host name), for what a
+/// process reports about itself; empty if the system will not say.
+pub fn host_name() -> String {
+    nix::unistd::gethostname()
+        .ok()
+        .and_then(|h| h.into_string().ok())
+        .unwrap_or_default()
+}
+
 pub use router::{EmbeddedRouter, Network, WorldSession};
 pub use session::{ClientOptions, DEFAULT_ENDPOINT, open_client};
 pub use shutdown::shutdown_signal;

@@ -64,9 +64,11 @@ pub const MAX_SESSIONS: usize = 65_536;
 /// every agent at the same moment.
 pub const ACCEPT_PENDING: usize = 4_096;
 
-/// The router's configuration.
+/// The router's configuration: listening on `listen`, linked to the routers at
+/// `connect` (re-linked after a link is lost, as a client reconnects).
 pub fn router_config(
     listen: &[String],
+    connect: &[String],
     rest: Option<SocketAddr>,
     config_file: Option<&PathBuf>,
 ) -> anyhow::Result<zenoh::Config> {
@@ -99,6 +101,21 @@ pub fn router_config(
             "listen/endpoints",
             &serde_json::to_string(listen).context("endpoints")?,
         )?;
+    }
+    if !connect.is_empty() {
+        insert(
+            &mut config,
+            "connect/endpoints",
+            &serde_json::to_string(connect).context("endpoints")?,
+        )?;
+        if config_file.is_none() {
+            // ZENOH-NOTES: insert as one object.
+            insert(
+                &mut config,
+                "connect/retry",
+                "{period_init_ms: 500, period_max_ms: 1000, period_increase_factor: 2}",
+            )?;
+        }
     }
     if let Some(addr) = rest {
         if config
@@ -136,12 +153,13 @@ impl EmbeddedRouter {
     }
 }
 
-/// Starts a router in this process, listening on `listen`, with the REST plugin
-/// on `rest` if given. No session of ours lives in it: a session inside a router
+/// Starts a router in this process, listening on `listen` and linked to the
+/// routers at `connect`, with the REST plugin on `rest` if given. No session of ours lives in it: a session inside a router
 /// receives every client's link events, and in Zenoh 1.10 its admin callback can
 /// deadlock the router when hundreds of clients connect at once.
 pub async fn start_router(
     listen: &[String],
+    connect: &[String],
     rest: Option<SocketAddr>,
     config_file: Option<&PathBuf>,
 ) -> anyhow::Result<EmbeddedRouter> {
@@ -153,7 +171,7 @@ pub async fn start_router(
     if let Some(addr) = rest {
         check_free(&addr.to_string(), "REST address")?;
     }
-    let config = router_config(listen, rest, config_file)?;
+    let config = router_config(listen, connect, rest, config_file)?;
     crate::runtime::raise_open_file_limit();
     let mut plugins = PluginsManager::static_plugins_only();
     if rest.is_some() {
@@ -212,7 +230,7 @@ pub async fn open(network: &Network) -> anyhow::Result<WorldSession> {
             config_file,
             session_config,
         } => {
-            let router = start_router(listen, *rest, config_file.as_ref()).await?;
+            let router = start_router(listen, &[], *rest, config_file.as_ref()).await?;
             let first = listen
                 .first()
                 .cloned()
@@ -249,7 +267,7 @@ mod tests {
 
     #[test]
     fn the_router_admits_a_thousand_agents_unless_its_file_says_otherwise() {
-        let c = router_config(&[], None, None).expect("config");
+        let c = router_config(&[], &[], None, None).expect("config");
         let get = |c: &zenoh::Config, k: &str| c.get_json(k).expect(k).trim().to_string();
         assert_eq!(
             get(&c, "transport/unicast/max_sessions"),
@@ -262,7 +280,7 @@ mod tests {
         let dir = tempfile::tempdir().expect("tmp");
         let file = dir.path().join("zenoh.json5");
         std::fs::write(&file, "{ transport: { unicast: { max_sessions: 50 } } }").expect("write");
-        let c = router_config(&[], None, Some(&file)).expect("config");
+        let c = router_config(&[], &[], None, Some(&file)).expect("config");
         assert_eq!(get(&c, "transport/unicast/max_sessions"), "50");
         assert_eq!(
             get(&c, "transport/unicast/accept_pending"),

@@ -204,6 +204,95 @@ fn grants(run: &RunName, who: Identity) -> Vec<(&'static str, Vec<&'static str>,
     }
 }
 
+/// The rules of a host of a swarm over several machines (`scentswarm
+/// host`): its router links to the world's as user `name`, carrying its
+/// agents' messages, so it may do what each of its agents may, and hold and
+/// read the hosts' claims and the world's state (its own session's).
+fn host_grants(
+    run: &RunName,
+    name: &RunName,
+    ids: &[VehicleId],
+) -> Vec<(&'static str, Vec<&'static str>, Vec<String>)> {
+    let (claims, state) = (keys::host_claim_all(run), keys::world_state(run));
+    let mut v: Vec<_> = ids
+        .iter()
+        .flat_map(|&id| grants(run, Identity::Agent(id)))
+        .collect();
+    v.extend([
+        (
+            IN,
+            vec!["liveliness_token"],
+            ids.iter()
+                .map(|&id| keys::host_claim(run, id, name))
+                .collect(),
+        ),
+        (
+            IN,
+            vec!["liveliness_query", "declare_liveliness_subscriber"],
+            vec![claims.clone()],
+        ),
+        (IN, vec!["query"], vec![state.clone()]),
+        (EG, vec!["liveliness_token"], vec![claims]),
+        (EG, vec!["reply", "declare_queryable"], vec![state]),
+    ]);
+    v
+}
+
+/// Refuses a host name that is another identity's user name.
+pub fn check_host_name(name: &RunName, ids: &[VehicleId]) -> Result<(), String> {
+    if Identity::all(ids)
+        .iter()
+        .any(|who| who.user() == name.as_str())
+    {
+        return Err(format!(
+            "host name '{name}' is the user name of another identity of the run; choose another"
+        ));
+    }
+    Ok(())
+}
+
+/// Adds one rule set, subject and policy for user `user`.
+fn add_policy(
+    ac: &mut AccessControl,
+    user: &str,
+    grants: Vec<(&'static str, Vec<&'static str>, Vec<String>)>,
+) {
+    let mut rule_ids = Vec::new();
+    for (k, (flow, messages, key_exprs)) in grants.into_iter().enumerate() {
+        let id = format!("{user}-{k}");
+        rule_ids.push(id.clone());
+        ac.rules.push(Rule {
+            id,
+            messages,
+            flows: vec![flow],
+            permission: "allow",
+            key_exprs,
+        });
+    }
+    ac.subjects.push(Subject {
+        id: user.to_string(),
+        usernames: vec![user.to_string()],
+    });
+    ac.policies.push(Policy {
+        rules: rule_ids,
+        subjects: vec![user.to_string()],
+    });
+}
+
+/// The access-control configuration of a run with these vehicles, and these
+/// hosts (name and vehicles) linking their routers to the world's.
+pub fn access_control_with_hosts(
+    run: &RunName,
+    ids: &[VehicleId],
+    hosts: &[(RunName, Vec<VehicleId>)],
+) -> AccessControl {
+    let mut ac = access_control(run, ids);
+    for (name, own) in hosts {
+        add_policy(&mut ac, name.as_str(), host_grants(run, name, own));
+    }
+    ac
+}
+
 /// The access-control configuration of a run with these vehicles.
 pub fn access_control(run: &RunName, ids: &[VehicleId]) -> AccessControl {
     let mut ac = AccessControl {
@@ -214,27 +303,7 @@ pub fn access_control(run: &RunName, ids: &[VehicleId]) -> AccessControl {
         policies: Vec::new(),
     };
     for who in Identity::all(ids) {
-        let user = who.user();
-        let mut rule_ids = Vec::new();
-        for (k, (flow, messages, key_exprs)) in grants(run, who).into_iter().enumerate() {
-            let id = format!("{user}-{k}");
-            rule_ids.push(id.clone());
-            ac.rules.push(Rule {
-                id,
-                messages,
-                flows: vec![flow],
-                permission: "allow",
-                key_exprs,
-            });
-        }
-        ac.subjects.push(Subject {
-            id: user.clone(),
-            usernames: vec![user.clone()],
-        });
-        ac.policies.push(Policy {
-            rules: rule_ids,
-            subjects: vec![user],
-        });
+        add_policy(&mut ac, &who.user(), grants(run, who));
     }
     ac
 }
@@ -298,6 +367,32 @@ mod tests {
         );
         assert!(allowed(&ac, "observer", IN, "put").is_empty());
         assert!(allowed(&ac, "world", IN, "put").contains(&"swarm/demo/sense/*".to_string()));
+    }
+
+    #[test]
+    fn a_host_may_touch_only_its_own_vehicles_keys() {
+        let ids: Vec<VehicleId> = (0..8).map(VehicleId).collect();
+        let a: RunName = "host-a".parse().expect("name");
+        let ac = access_control_with_hosts(&run(), &ids, &[(a, ids[..4].to_vec())]);
+        let puts = allowed(&ac, "host-a", IN, "put");
+        assert_eq!(
+            puts,
+            (0..4)
+                .map(|i| format!("swarm/demo/cmd/{i}"))
+                .collect::<Vec<_>>()
+        );
+        let tokens = allowed(&ac, "host-a", IN, "liveliness_token");
+        assert!(
+            tokens.contains(&"swarm/demo/host/3/host-a".to_string()),
+            "{tokens:?}"
+        );
+        assert!(
+            tokens.iter().all(|k| !k.contains('*') && !k.contains("/4")),
+            "{tokens:?}"
+        );
+        assert!(check_host_name(&"agent-3".parse().expect("name"), &ids).is_err());
+        assert!(check_host_name(&"world".parse().expect("name"), &ids).is_err());
+        assert!(check_host_name(&"host-b".parse().expect("name"), &ids).is_ok());
     }
 
     #[test]

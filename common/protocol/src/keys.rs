@@ -126,6 +126,24 @@ pub fn alive_all(run: &RunName) -> String {
     format!("{ROOT}/{run}/alive/*")
 }
 
+/// `swarm/{run}/host/{id}/{host}`: liveliness token of `scentswarm host`
+/// named `host` (a run name's characters), held while it runs vehicle `id`'s
+/// agent; two hosts that claim one vehicle see each other's token.
+pub fn host_claim(run: &RunName, id: VehicleId, host: &RunName) -> String {
+    format!("{ROOT}/{run}/host/{id}/{host}")
+}
+
+/// `swarm/{run}/host/*/*`: every host's claims.
+pub fn host_claim_all(run: &RunName) -> String {
+    format!("{ROOT}/{run}/host/*/*")
+}
+
+/// The vehicle and the host of a [`host_claim`] key.
+pub fn host_claim_of(key: &str, run: &RunName) -> Option<(VehicleId, String)> {
+    let (head, host) = key.rsplit_once('/')?;
+    Some((id_of(head, run, "host")?, host.to_string()))
+}
+
 /// `swarm/{run}/ctl/faults`: anyone → world; a put of JSON
 /// [`crate::FaultProfile`] sets the fault list, a get reads it as
 /// [`crate::FaultList`].
@@ -152,6 +170,19 @@ mod tests {
 
     fn run() -> RunName {
         "demo".parse().expect("valid")
+    }
+
+    #[test]
+    fn a_host_claim_names_its_vehicle_and_host() {
+        let (r, h): (RunName, RunName) = (run(), "host-a".parse().expect("valid"));
+        let k = host_claim(&r, VehicleId(12), &h);
+        assert_eq!(k, "swarm/demo/host/12/host-a");
+        assert_eq!(
+            host_claim_of(&k, &r),
+            Some((VehicleId(12), "host-a".into()))
+        );
+        assert_eq!(host_claim_of("swarm/demo/host/x/host-a", &r), None);
+        assert_eq!(host_claim_of("swarm/other/host/1/a", &r), None);
     }
 
     #[test]

@@ -8,6 +8,7 @@
 pub mod agent;
 pub mod distributed;
 pub mod floor;
+pub mod hosts;
 pub mod mcap;
 
 use anyhow::Context;
@@ -42,6 +43,8 @@ pub enum BenchTarget {
     Flood,
     /// Writing run.mcap: a 1 000-vehicle (--agents), 600-sample `sim` without it and with each compression.
     Mcap,
+    /// Lockstep ticks/s over 1, 2 and 3 host containers against one machine (--agents, default 30,150; --ticks, at least 1000; needs Docker and --image).
+    Hosts,
     /// The fixed-point C controller on a simulated ATmega328P (needs gcc-avr, avr-libc, libsimavr-dev).
     Avr,
     /// Controllers and simulation (not distributed, not AVR).
@@ -95,6 +98,9 @@ pub struct BenchArgs {
     /// instead of the table; the Python and chip lines are left out.
     #[arg(long)]
     pub json: bool,
+    /// `hosts`: the image of deploy/container/build.sh.
+    #[arg(long, default_value = "scentswarm:latest")]
+    pub image: String,
     /// Directory that keeps `avr`'s artefacts (C files, firmware, inputs, outputs, report.json); a temporary one otherwise.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -368,6 +374,14 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
         };
         let samples = a.samples.unwrap_or(600);
         crate::bench::mcap::run(n, samples, 3, a.controller)?;
+    }
+    if a.target == BenchTarget::Hosts {
+        let sizes = if a.agents == [10, 100, 1000, 10_000, 100_000] {
+            vec![30, 150]
+        } else {
+            a.agents.clone()
+        };
+        crate::bench::hosts::run(&a.image, &sizes, a.ticks.max(1000))?;
     }
     if a.target == BenchTarget::Avr {
         return bench_avr(a);

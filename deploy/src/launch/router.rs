@@ -15,6 +15,9 @@ pub struct RouterArgs {
     /// Endpoints to listen on.
     #[arg(long, default_value = DEFAULT_ENDPOINT)]
     pub listen: Vec<String>,
+    /// Routers to link to (other machines' routers: a mesh), repeatable.
+    #[arg(long)]
+    pub connect: Vec<String>,
     /// Serve Zenoh's REST API here, e.g. 127.0.0.1:8000.
     #[arg(long)]
     pub rest: Option<SocketAddr>,
@@ -31,7 +34,8 @@ pub fn run(a: &RouterArgs) -> anyhow::Result<ExitCode> {
         .enable_all()
         .build()?;
     rt.block_on(async {
-        let r = router::start_router(&a.listen, a.rest, a.zenoh_config.as_ref()).await?;
+        let r =
+            router::start_router(&a.listen, &a.connect, a.rest, a.zenoh_config.as_ref()).await?;
         eprintln!(
             "router listening on {}{}",
             a.listen.join(", "),

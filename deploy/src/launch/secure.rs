@@ -13,7 +13,7 @@ use anyhow::Context;
 use clap::Args;
 use rand::RngExt;
 use scentswarm_model::scenario::VehicleId;
-use scentswarm_protocol::access::{Identity, access_control};
+use scentswarm_protocol::access::{Identity, access_control_with_hosts, check_host_name};
 use scentswarm_protocol::keys::RunName;
 use scentswarm_world::scenario_args::{self, ScenarioArgs};
 use serde_json::json;
@@ -39,6 +39,17 @@ impl SecureFiles {
     /// The router's configuration.
     pub fn router_config(&self) -> PathBuf {
         self.dir.join(ROUTER_CONFIG_FILE)
+    }
+
+    /// The router configuration of host `name` (`NAME.json5`).
+    pub fn host_config(&self, name: &RunName) -> PathBuf {
+        self.dir.join(format!("{name}.json5"))
+    }
+
+    /// The dictionary of host `name`'s router (`NAME-users.txt`: its own
+    /// user only), which `NAME.json5` names.
+    pub fn host_users(&self, name: &RunName) -> PathBuf {
+        self.dir.join(format!("{name}-users.txt"))
     }
 
     /// The client configuration of one identity (`world.json5`, `agent-3.json5`, ...).
@@ -72,12 +83,36 @@ pub fn write_private(path: &Path, text: &str) -> anyhow::Result<()> {
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// A host of the run (`scentswarm host`): its name and vehicles.
+pub type Host = (RunName, Vec<VehicleId>);
+
+/// The router configuration of a host: its credentials on the world's
+/// router, and its own dictionary (`users`, the same one user), which its
+/// agents and `scentswarm host` present on its router: Zenoh's router
+/// authenticates every session it accepts once it has credentials.
+fn host_router(name: &RunName, password: &str, users: &Path) -> anyhow::Result<serde_json::Value> {
+    Ok(json!({
+        "mode": "router",
+        "connect": {
+            "retry": {"period_init_ms": 500, "period_max_ms": 1000, "period_increase_factor": 2},
+        },
+        "scouting": {"multicast": {"enabled": false}},
+        "transport": {"auth": {"usrpwd": {
+            "user": name.as_str(),
+            "password": password,
+            "dictionary_file": users.to_str().context("the directory's path is not UTF-8")?,
+        }}},
+    }))
+}
+
 /// Generates every file of a secure run in `dir`: the router listens on
-/// `listen`, clients connect to `connect`.
+/// `listen`, clients connect to `connect`; each of `hosts` gets its router's
+/// configuration (`NAME.json5`: its own credentials and nobody else's).
 pub fn write(
     dir: &Path,
     run: &RunName,
     ids: &[VehicleId],
+    hosts: &[Host],
     listen: &[String],
     connect: &[String],
 ) -> anyhow::Result<SecureFiles> {
@@ -108,6 +143,15 @@ pub fn write(
             &serde_json::to_string_pretty(&client)?,
         )?;
     }
+    for (name, _) in hosts {
+        let pw = password();
+        let _ = writeln!(dictionary, "{name}:{pw}");
+        write_private(&files.host_users(name), &format!("{name}:{pw}\n"))?;
+        write_private(
+            &files.host_config(name),
+            &serde_json::to_string_pretty(&host_router(name, &pw, &files.host_users(name))?)?,
+        )?;
+    }
     let dictionary_path = dir.join(DICTIONARY_FILE);
     write_private(&dictionary_path, &dictionary)?;
     let router = json!({
@@ -117,7 +161,7 @@ pub fn write(
         "transport": {"auth": {"usrpwd": {
             "dictionary_file": dictionary_path.to_str().context("the directory's path is not UTF-8")?,
         }}},
-        "access_control": access_control(run, ids),
+        "access_control": access_control_with_hosts(run, ids, hosts),
     });
     write_private(
         &files.router_config(),
@@ -144,13 +188,48 @@ pub struct SecureArgs {
     /// Directory to write (created with mode 0700).
     #[arg(long)]
     pub out: PathBuf,
+    /// A host of a swarm over several machines, NAME=IDS (e.g.
+    /// host-a=0-49), repeatable: the world's router lets it carry only
+    /// those vehicles' messages, and NAME.json5 is its router's credentials.
+    #[arg(long, value_name = "NAME=IDS", value_parser = parse_host)]
+    pub host: Vec<Host>,
+}
+
+/// Parses `NAME=IDS`.
+fn parse_host(s: &str) -> Result<Host, String> {
+    let (name, ids) = s
+        .split_once('=')
+        .ok_or_else(|| format!("'{s}': expected NAME=IDS, e.g. host-a=0-49"))?;
+    let name: RunName = name.parse().map_err(|e| format!("'{s}': {e}"))?;
+    let ids = crate::launch::host::parse_ids(ids).map_err(|e| format!("'{s}': {e}"))?;
+    Ok((name, ids.into_iter().map(VehicleId).collect()))
+}
+
+/// Refuses hosts whose vehicles are not the run's or are another host's, or
+/// whose name is another identity's.
+fn check_hosts(hosts: &[Host], ids: &[VehicleId]) -> anyhow::Result<()> {
+    let mut owner: std::collections::BTreeMap<VehicleId, &RunName> = Default::default();
+    for (name, own) in hosts {
+        check_host_name(name, ids).map_err(|e| anyhow::anyhow!("--host {name}: {e}"))?;
+        for id in own {
+            anyhow::ensure!(
+                ids.contains(id),
+                "--host {name}: the scenario has no vehicle {id}"
+            );
+            if let Some(other) = owner.insert(*id, name) {
+                anyhow::bail!("--host {name}: vehicle {id} is host {other}'s already");
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Runs `secure`.
 pub fn run(a: &SecureArgs) -> anyhow::Result<ExitCode> {
     let scenario = scenario_args::resolve(&a.scenario)?;
     let ids: Vec<VehicleId> = scenario.vehicles.iter().map(|v| v.id).collect();
-    let files = write(&a.out, &a.run, &ids, &a.listen, &a.connect)?;
+    check_hosts(&a.host, &ids)?;
+    let files = write(&a.out, &a.run, &ids, &a.host, &a.listen, &a.connect)?;
     println!(
         "router: {} (zenohd -c FILE, or scentswarm router --zenoh-config FILE)",
         files.router_config().display()
@@ -163,6 +242,13 @@ pub fn run(a: &SecureArgs) -> anyhow::Result<ExitCode> {
         "agents: agent --id N --zenoh-config {}",
         files.dir.join("agent-N.json5").display()
     );
+    for (name, _) in &a.host {
+        println!(
+            "host:   scentswarm host --name {name} --zenoh-config {} --ids ... (its own two files only: this and {})",
+            files.host_config(name).display(),
+            files.host_users(name).display()
+        );
+    }
     println!(
         "people: {} (faults) and {} (read only)",
         files.client_config(Identity::Operator).display(),

@@ -390,6 +390,7 @@ fn prepare(a: &UpArgs) -> anyhow::Result<Plan> {
             &run_dir.secure(),
             &a.run,
             &ids,
+            &[],
             std::slice::from_ref(&endpoint),
             std::slice::from_ref(&endpoint),
         )?)

@@ -71,7 +71,7 @@ fn print_table(out: &mut impl Write, w: &WorldState, agents: &[AgentState]) -> i
     )?;
     writeln!(
         out,
-        "{:>5} {:>11} {:>9} {:>9} {:>8} {:>8} {:>6} {:>6} {:>9} {:>9} {:>9}  implementation",
+        "{:>5} {:>11} {:>9} {:>9} {:>8} {:>8} {:>6} {:>6} {:>9} {:>9} {:>9} {:>12}  implementation",
         "id",
         "controller",
         "x_p",
@@ -83,12 +83,13 @@ fn print_table(out: &mut impl Write, w: &WorldState, agents: &[AgentState]) -> i
         "cmd ok",
         "cmd lost",
         "agent rej",
+        "host",
     )?;
     for v in &w.vehicles {
         let agent = agents.iter().find(|x| x.id == v.pose.id);
         writeln!(
             out,
-            "{:>5} {:>11} {:>9.2} {:>9.2} {:>8.3} {:>8.3} {:>6} {:>6} {:>9} {:>9} {:>9}  {}{}",
+            "{:>5} {:>11} {:>9.2} {:>9.2} {:>8.3} {:>8.3} {:>6} {:>6} {:>9} {:>9} {:>9} {:>12}  {}{}",
             v.pose.id,
             agent.map_or("—", |x| x.controller.name()),
             v.pose.x_p,
@@ -100,6 +101,7 @@ fn print_table(out: &mut impl Write, w: &WorldState, agents: &[AgentState]) -> i
             v.link.cmd_accepted,
             v.link.cmd_lost,
             agent.map_or("—".to_string(), |x| x.counters.rejected.to_string()),
+            agent.map_or("—", |x| if x.host.is_empty() { "—" } else { &x.host }),
             agent.map_or("—", |x| match x.implementation.as_str() {
                 "" => "(not reported)",
                 i => i,

@@ -8,6 +8,7 @@
 mod bad_input;
 mod checkpoint;
 mod chip;
+mod containers;
 mod distributed;
 mod faults;
 mod fuzz_decoders;

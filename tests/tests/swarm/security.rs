@@ -25,28 +25,30 @@ fn expected_trajectory() -> Vec<u8> {
 
 /// Counts of what the intruder saw.
 #[derive(Default)]
-struct Seen {
-    own_senses: AtomicU64,
-    stolen_senses: AtomicU64,
-    forged_cmds: AtomicU64,
+pub(crate) struct Seen {
+    pub(crate) own_senses: AtomicU64,
+    pub(crate) stolen_senses: AtomicU64,
+    pub(crate) forged_cmds: AtomicU64,
 }
 
-/// Subscribes to sense/2 (its own) and sense/3 (not its own), and answers every
-/// sense/2 with a forged full-speed spin on cmd/3 for the same tick.
-fn start_intruder(
+/// Subscribes to sense/OWN (its own) and sense/VICTIM (not its own), and
+/// answers every sense/OWN with a forged full-speed spin on cmd/VICTIM for the
+/// same tick.
+pub(crate) fn start_intruder(
     c: &Client,
     run: &str,
+    (own_id, victim): (u32, u32),
     seen: &Arc<Seen>,
 ) -> (impl Sized + use<>, impl Sized + use<>) {
     let forged = c
         .session
-        .declare_publisher(format!("swarm/{run}/cmd/3"))
+        .declare_publisher(format!("swarm/{run}/cmd/{victim}"))
         .wait()
         .expect("a publisher can be declared");
     let s2 = Arc::clone(seen);
     let own = c
         .session
-        .declare_subscriber(format!("swarm/{run}/sense/2"))
+        .declare_subscriber(format!("swarm/{run}/sense/{own_id}"))
         .callback(move |sample| {
             s2.own_senses.fetch_add(1, Ordering::Relaxed);
             let Ok(sense) = wire::decode::<Sense>(&sample.payload().to_bytes()) else {
@@ -54,7 +56,7 @@ fn start_intruder(
             };
             let cmd = Cmd {
                 version: WIRE_VERSION,
-                id: 3,
+                id: victim,
                 tick: sense.tick,
                 u1: 0.45,
                 u2: -0.45,
@@ -64,11 +66,11 @@ fn start_intruder(
             }
         })
         .wait()
-        .expect("subscribe to sense/2");
+        .expect("subscribe to its own vehicle's senses");
     let s3 = Arc::clone(seen);
     let stolen = c
         .session
-        .declare_subscriber(format!("swarm/{run}/sense/3"))
+        .declare_subscriber(format!("swarm/{run}/sense/{victim}"))
         .callback(move |_| {
             s3.stolen_senses.fetch_add(1, Ordering::Relaxed);
         })
@@ -207,7 +209,7 @@ fn strangers_cannot_connect_and_identities_are_confined() {
     )
     .expect("agent 2's identity connects");
     let seen = Arc::new(Seen::default());
-    let subs = start_intruder(&intruder, &r.run, &seen);
+    let subs = start_intruder(&intruder, &r.run, (2, 3), &seen);
     let observer = Client::open(
         r.port,
         Some(&sec.join("observer.json5")),
@@ -274,7 +276,7 @@ fn without_access_control_the_same_intruder_does_reach_vehicle_3() {
     let mut r = start(false, |_, _, _| {});
     let intruder = Client::connect(r.port);
     let seen = Arc::new(Seen::default());
-    let subs = start_intruder(&intruder, &r.run, &seen);
+    let subs = start_intruder(&intruder, &r.run, (2, 3), &seen);
     let late = state_at(&intruder, &r.run, 600);
     drop(subs);
     let st = r.world.wait_exit(Duration::from_secs(180));

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import logging
 import queue
+import socket
 import threading
 import time
 from dataclasses import asdict, dataclass
@@ -97,6 +98,7 @@ def run(controller: ControllerFactory | str, options: Options, stop: threading.E
                     "id": o.id,
                     "controller": record.controller,
                     "implementation": o.implementation,
+                    "host": socket.gethostname(),
                     "last_sense": None if s is None else {
                         "tick": s.tick, "t": s.t, "goal_bearing": s.goal_bearing,
                         "range_m": None if s.contact is None else s.contact[0],

@@ -47,6 +47,11 @@ pub struct AgentState {
     /// `rust scentswarm-agent 0.1.0` (empty from agents older than the field).
     #[serde(default)]
     pub implementation: String,
+    /// The machine (host name) the agent runs on: `scentswarm status` shows
+    /// it, so a swarm spread over hosts says which runs where (empty from
+    /// agents older than the field).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub host: String,
     /// The last Sense applied.
     pub last_sense: Option<SenseReport>,
     /// The last Cmd sent.

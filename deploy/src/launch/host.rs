@@ -1,0 +1,430 @@
+//! `scentswarm host`: one machine's share of a swarm that spans several. It
+//! runs a Zenoh router for this machine, linked to the world's router (and to
+//! any other host's: Zenoh routes between them), starts one agent process per
+//! vehicle of `--ids` on that router, restarts an agent that dies as `up`
+//! does, and claims its vehicles with liveliness tokens, so that two hosts
+//! given the same vehicle find out. It ends on SIGINT or SIGTERM, or when the
+//! world says the run finished. `up` is the one-machine case of the same
+//! picture.
+
+use crate::launch::procs;
+use crate::launch::supervise::{RestartPolicy, Supervisor};
+use anyhow::{Context, bail};
+use clap::Args;
+use scentswarm_agent::cli::{AgentArgs, BuiltInArgs};
+use scentswarm_model::scenario::VehicleId;
+use scentswarm_net::query::get_one;
+use scentswarm_net::router;
+use scentswarm_net::runtime::{self, LEAN_ZENOH_RUNTIME};
+use scentswarm_net::session::{self, ClientOptions};
+use scentswarm_protocol::keys::{self, RunName};
+use scentswarm_protocol::{Phase, WorldState};
+use scentswarm_records::RunDir;
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+/// `scentswarm host`.
+#[derive(Debug, Clone, Args)]
+pub struct HostArgs {
+    /// The vehicles whose agents run on this host: ids and ranges, e.g. 0-49
+    /// or 0,3,8-11.
+    #[arg(long, value_parser = parse_ids)]
+    pub ids: IdSet,
+    /// The run (the `{run}` of every key).
+    #[arg(long, default_value = "demo")]
+    pub run: RunName,
+    /// The world's router, and other hosts' routers to link to (repeatable).
+    #[arg(long, required = true)]
+    pub connect: Vec<String>,
+    /// Where this host's router listens: its agents connect here, and other
+    /// hosts may link to it (repeatable).
+    #[arg(long, default_value = "tcp/127.0.0.1:7448")]
+    pub router_listen: Vec<String>,
+    /// This host's name in `scentswarm status` and in its claims (default:
+    /// the machine's host name).
+    #[arg(long)]
+    pub name: Option<RunName>,
+    /// Directory of the agents' logs (DIR/logs/agent-ID.log; default
+    /// host-NAME).
+    #[arg(long)]
+    pub dir: Option<PathBuf>,
+    /// When to restart an agent that exits.
+    #[arg(long, value_enum, default_value_t = RestartPolicy::OnFailure)]
+    pub restart: RestartPolicy,
+    /// How long to wait for the world to answer, s.
+    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u64).range(1..=86_400))]
+    pub world_timeout_s: u64,
+    /// A Zenoh JSON5 configuration for this host's router (in a secure run:
+    /// `NAME.json5` of `scentswarm secure --host NAME=IDS`, its credentials
+    /// on the world's router, whose access rules let it carry only its own
+    /// vehicles' messages; keep --router-listen on loopback then).
+    #[arg(long)]
+    pub zenoh_config: Option<PathBuf>,
+}
+
+/// Vehicle ids, each once, in order.
+pub type IdSet = BTreeSet<u32>;
+
+/// Parses `0-49` or `0,3,8-11` into ids; the error names the bad part.
+pub fn parse_ids(s: &str) -> Result<IdSet, String> {
+    let mut ids = IdSet::new();
+    for part in s.split(',').map(str::trim) {
+        let num = |x: &str| {
+            x.trim().parse::<u32>().map_err(|_| {
+                format!("'{part}' is not an id or a range of ids (say 0-49 or 0,3,8-11)")
+            })
+        };
+        let (lo, hi) = match part.split_once('-') {
+            Some((a, b)) => (num(a)?, num(b)?),
+            None => (num(part)?, num(part)?),
+        };
+        if lo > hi {
+            return Err(format!("'{part}': the range goes down"));
+        }
+        if hi - lo >= 100_000 {
+            return Err(format!("'{part}': more than 100000 vehicles"));
+        }
+        for id in lo..=hi {
+            if !ids.insert(id) {
+                return Err(format!("vehicle {id} is given twice"));
+            }
+        }
+    }
+    Ok(ids)
+}
+
+/// This host's name: `--name`, else the machine's host name made into a run
+/// name's characters.
+fn host_name(a: &HostArgs) -> anyhow::Result<RunName> {
+    if let Some(n) = &a.name {
+        return Ok(n.clone());
+    }
+    let h: String = scentswarm_net::host_name()
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '_' || c == '-' {
+                c
+            } else {
+                '-'
+            }
+        })
+        .take(64)
+        .collect();
+    h.parse()
+        .map_err(|_| anyhow::anyhow!("this machine has no host name: give --name"))
+}
+
+/// Waits for the world's state through this host's router: the world must
+/// answer within the timeout, or the host stops with one sentence.
+async fn wait_world(
+    s: &zenoh::Session,
+    a: &HostArgs,
+    stop: &mut std::pin::Pin<&mut impl Future<Output = ()>>,
+) -> anyhow::Result<Option<WorldState>> {
+    let until = Instant::now() + Duration::from_secs(a.world_timeout_s);
+    let key = keys::world_state(&a.run);
+    loop {
+        let asked = get_one::<WorldState>(s, &key, Duration::from_secs(1));
+        tokio::select! {
+            r = asked => if let Some(w) = r? { return Ok(Some(w)) },
+            () = stop.as_mut() => return Ok(None),
+        }
+        if Instant::now() >= until {
+            bail!(
+                "no world answers on {key} through {} within {} s: is the world of run '{}' up, and can this machine reach it?",
+                a.connect.join(", "),
+                a.world_timeout_s,
+                a.run
+            );
+        }
+        tokio::time::sleep(Duration::from_millis(250)).await;
+    }
+}
+
+/// Refuses ids that are no vehicle of the run.
+fn check_ids(a: &HostArgs, w: &WorldState) -> anyhow::Result<()> {
+    let run: BTreeSet<u32> = w.vehicles.iter().map(|v| v.pose.id).collect();
+    if let Some(bad) = a.ids.iter().find(|id| !run.contains(id)) {
+        bail!(
+            "--ids: run '{}' has no vehicle {bad} (its vehicles: {})",
+            a.run,
+            span(&run)
+        );
+    }
+    Ok(())
+}
+
+/// Ids as short ranges, `0-11, 14`.
+fn span(ids: &BTreeSet<u32>) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    let mut it = ids.iter().copied().peekable();
+    while let Some(lo) = it.next() {
+        let mut hi = lo;
+        while it.peek() == Some(&(hi + 1)) {
+            hi += 1;
+            it.next();
+        }
+        parts.push(if lo == hi {
+            lo.to_string()
+        } else {
+            format!("{lo}-{hi}")
+        });
+    }
+    parts.join(", ")
+}
+
+/// The vehicles of ours that another host claims, and which host.
+async fn claimed_elsewhere(
+    s: &zenoh::Session,
+    a: &HostArgs,
+    me: &RunName,
+) -> anyhow::Result<Vec<(u32, String)>> {
+    let key = keys::host_claim_all(&a.run);
+    let replies = s
+        .liveliness()
+        .get(&key)
+        .timeout(Duration::from_secs(2))
+        .await
+        .map_err(|e| anyhow::anyhow!("query {key}: {e}"))?;
+    let mut clash = Vec::new();
+    while let Ok(r) = replies.recv_async().await {
+        if let Ok(sample) = r.result()
+            && let Some((id, host)) = keys::host_claim_of(sample.key_expr().as_str(), &a.run)
+            && host != me.as_str()
+            && a.ids.contains(&id.0)
+        {
+            clash.push((id.0, host));
+        }
+    }
+    clash.sort();
+    Ok(clash)
+}
+
+/// Fails with one sentence if another host runs one of these vehicles.
+async fn check_claims(s: &zenoh::Session, a: &HostArgs, me: &RunName) -> anyhow::Result<()> {
+    let clash = claimed_elsewhere(s, a, me).await?;
+    if let Some((id, host)) = clash.first() {
+        bail!(
+            "--ids: vehicle {id} is claimed by host '{host}' already ({} of this host's vehicles are); give each host its own vehicles",
+            clash.len()
+        );
+    }
+    Ok(())
+}
+
+/// How to start (and restart) the agent of a vehicle, on this host's router.
+fn agent_spawner(
+    a: &HostArgs,
+    endpoint: String,
+    credentials: Option<PathBuf>,
+    dir: &Path,
+) -> anyhow::Result<crate::launch::supervise::Spawner> {
+    let zr = std::env::var("ZENOH_RUNTIME").unwrap_or_else(|_| LEAN_ZENOH_RUNTIME.to_string());
+    runtime::check_zenoh_runtime(&zr)?;
+    let bin = procs::beside("agent")?;
+    let (run, dir) = (a.run.clone(), RunDir::new(dir));
+    Ok(Box::new(move |id: VehicleId| {
+        let mut agent = AgentArgs::new(run.clone(), id.0, endpoint.clone());
+        agent.zenoh_config.clone_from(&credentials);
+        let args = BuiltInArgs {
+            agent,
+            avr: None,
+            simavr: None,
+        };
+        procs::spawn(
+            &bin,
+            &args.to_args(),
+            &[("ZENOH_RUNTIME", &zr)],
+            Some(&dir.agent_log(id.0)),
+        )
+    }))
+}
+
+/// Where this host writes its local sessions' credentials (in `--dir`).
+const LOCAL_CREDENTIALS: &str = "local-client.json5";
+
+/// The client configuration of this host's own sessions (its agents' and its
+/// own) on its router: none, unless the router's configuration has
+/// credentials (a secure run), in which case they present the same ones,
+/// written to `DIR/local-client.json5` (mode 0600).
+fn local_credentials(a: &HostArgs, dir: &Path) -> anyhow::Result<Option<PathBuf>> {
+    let Some(file) = &a.zenoh_config else {
+        return Ok(None);
+    };
+    let config = session::load_config(file)?;
+    let get = |key: &str| -> Option<String> {
+        let v = config.get_json(key).ok()?;
+        serde_json::from_str::<Option<String>>(&v).ok().flatten()
+    };
+    let (Some(user), Some(password)) = (
+        get("transport/auth/usrpwd/user"),
+        get("transport/auth/usrpwd/password"),
+    ) else {
+        return Ok(None);
+    };
+    let client = serde_json::json!({
+        "mode": "client",
+        "scouting": {"multicast": {"enabled": false}},
+        "connect": {
+            "retry": {"period_init_ms": 500, "period_max_ms": 1000, "period_increase_factor": 2},
+        },
+        "transport": {"auth": {"usrpwd": {"user": user, "password": password}}},
+    });
+    let path = dir.join(LOCAL_CREDENTIALS);
+    crate::launch::secure::write_private(&path, &serde_json::to_string_pretty(&client)?)?;
+    Ok(Some(path))
+}
+
+/// The endpoint this host's agents connect to: the router's first, on
+/// loopback when it listens on every address.
+fn local_endpoint(a: &HostArgs) -> String {
+    a.router_listen
+        .first()
+        .map_or(session::DEFAULT_ENDPOINT, String::as_str)
+        .replace("0.0.0.0", "127.0.0.1")
+        .replace("[::]", "[::1]")
+}
+
+/// Runs the agents until the run finishes or `stop` fires.
+async fn keep(
+    a: &HostArgs,
+    s: &zenoh::Session,
+    agents: &mut Supervisor,
+    stop: &mut std::pin::Pin<&mut impl Future<Output = ()>>,
+) -> ExitCode {
+    let key = keys::world_state(&a.run);
+    let mut asked = Instant::now();
+    loop {
+        for line in agents.poll() {
+            eprintln!("host: {line}");
+        }
+        if asked.elapsed() >= Duration::from_millis(500) {
+            asked = Instant::now();
+            if let Ok(Some(w)) = get_one::<WorldState>(s, &key, Duration::from_millis(400)).await
+                && w.phase == Phase::Finished
+            {
+                eprintln!("host: run '{}' finished; stopping its agents", a.run);
+                return ExitCode::SUCCESS;
+            }
+        }
+        tokio::select! {
+            () = stop.as_mut() => return ExitCode::from(130),
+            () = tokio::time::sleep(Duration::from_millis(250)) => {}
+        }
+    }
+}
+
+/// Runs `host`.
+pub fn run(a: &HostArgs) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(!a.ids.is_empty(), "--ids: no vehicles given");
+    let me = host_name(a)?;
+    let dir = a
+        .dir
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("host-{me}")));
+    std::fs::create_dir_all(RunDir::new(&dir).logs())
+        .with_context(|| format!("cannot create {}", dir.display()))?;
+    runtime::raise_open_file_limit();
+    scentswarm_net::runtime::check_zenoh_runtime_env()?;
+    let credentials = local_credentials(a, &dir)?;
+    let spawn = agent_spawner(a, local_endpoint(a), credentials.clone(), &dir)?;
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    rt.block_on(async {
+        let r = router::start_router(&a.router_listen, &a.connect, None, a.zenoh_config.as_ref())
+            .await?;
+        let session = session::open_client(&ClientOptions {
+            connect: vec![local_endpoint(a)],
+            config_file: credentials,
+            open_timeout: Some(Duration::from_secs(5)),
+        })
+        .await;
+        let out = match session {
+            Ok(s) => {
+                let out = serve(a, &me, &s, spawn, &dir).await;
+                let _ = s.close().await;
+                out
+            }
+            Err(e) => Err(e),
+        };
+        r.close().await;
+        out
+    })
+}
+
+/// The host's life once its router runs: the world found, the ids checked and
+/// claimed, the agents started and kept.
+async fn serve(
+    a: &HostArgs,
+    me: &RunName,
+    s: &zenoh::Session,
+    spawn: crate::launch::supervise::Spawner,
+    dir: &Path,
+) -> anyhow::Result<ExitCode> {
+    let stop = scentswarm_net::shutdown_signal();
+    tokio::pin!(stop);
+    let Some(world) = wait_world(s, a, &mut stop).await? else {
+        return Ok(ExitCode::from(130));
+    };
+    check_ids(a, &world)?;
+    check_claims(s, a, me).await?;
+    let mut tokens = Vec::with_capacity(a.ids.len());
+    for &id in &a.ids {
+        let key = keys::host_claim(&a.run, VehicleId(id), me);
+        tokens.push(
+            s.liveliness()
+                .declare_token(&key)
+                .await
+                .map_err(|e| anyhow::anyhow!("cannot declare {key}: {e}"))?,
+        );
+    }
+    // Two hosts that started together each saw no claim: look again.
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    check_claims(s, a, me).await?;
+    let ids: Vec<VehicleId> = a.ids.iter().map(|&i| VehicleId(i)).collect();
+    let mut agents = Supervisor::start(a.restart, &ids, spawn)?;
+    eprintln!(
+        "host '{me}': agents of vehicles {} of run '{}' on the router at {} (linked to {}); logs in {}",
+        span(&a.ids),
+        a.run,
+        a.router_listen.join(", "),
+        a.connect.join(", "),
+        RunDir::new(dir).logs().display()
+    );
+    let code = keep(a, s, &mut agents, &mut stop).await;
+    agents.stop_all(Duration::from_secs(5));
+    for t in tokens {
+        let _ = t.undeclare().await;
+    }
+    Ok(code)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ids_parse_as_ids_and_ranges_and_bad_ones_are_named() {
+        assert_eq!(
+            parse_ids("0-3,7").expect("ids"),
+            IdSet::from([0, 1, 2, 3, 7])
+        );
+        assert_eq!(parse_ids(" 5 ").expect("ids"), IdSet::from([5]));
+        for (bad, says) in [
+            ("x", "'x' is not an id"),
+            ("3-1", "'3-1': the range goes down"),
+            ("1,1", "vehicle 1 is given twice"),
+            ("0-4,2", "vehicle 2 is given twice"),
+            ("-1", "'-1' is not an id"),
+            ("0-200000", "more than 100000"),
+        ] {
+            let e = parse_ids(bad).expect_err(bad);
+            assert!(e.contains(says), "{bad}: {e}");
+        }
+        assert_eq!(span(&IdSet::from([0, 1, 2, 5, 7, 8])), "0-2, 5, 7-8");
+    }
+}
