@@ -57,6 +57,24 @@ pub fn check_private(path: &std::path::Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Writes `text` to `path` readable and writable by the owner only, whatever
+/// the file's mode was before.
+pub fn write_private(path: &std::path::Path, text: &str) -> anyhow::Result<()> {
+    use std::io::Write;
+    use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(true)
+        .mode(0o600)
+        .open(path)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    f.set_permissions(std::fs::Permissions::from_mode(0o600))
+        .with_context(|| format!("cannot make {} private", path.display()))?;
+    f.write_all(text.as_bytes())
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
 /// Loads a Zenoh configuration file, with a sentence that names it on failure.
 pub fn load_config(path: &std::path::Path) -> anyhow::Result<zenoh::Config> {
     check_private(path)?;

@@ -12,6 +12,7 @@ use anyhow::{Context, bail};
 use scentswarm_net::query::get_one;
 use scentswarm_protocol::WorldState;
 use scentswarm_protocol::keys::{self, RunName};
+use scentswarm_records::rundir;
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -179,11 +180,11 @@ fn spread(image: &str, dir: &Path, n: u32, hosts: u32, ticks: u32) -> anyhow::Re
     );
     output(Command::new("docker").args([
         "cp",
-        &format!("{world}:/runs/{run}/timing.json"),
+        &format!("{world}:/runs/{run}/{}", rundir::TIMING),
         &dir.to_string_lossy(),
     ]))?;
     let timing: scentswarm_protocol::Timing = serde_json::from_str(
-        &std::fs::read_to_string(dir.join("timing.json")).context("timing.json")?,
+        &std::fs::read_to_string(dir.join(rundir::TIMING)).context(rundir::TIMING)?,
     )?;
     let (Some((t0, c0)), Some((t1, c1))) = (first, last) else {
         bail!("the world of {n} agents over {hosts} hosts was never seen running");

@@ -273,7 +273,7 @@ fn local_credentials(a: &HostArgs, dir: &Path) -> anyhow::Result<Option<PathBuf>
         "transport": {"auth": {"usrpwd": {"user": user, "password": password}}},
     });
     let path = dir.join(LOCAL_CREDENTIALS);
-    crate::launch::secure::write_private(&path, &serde_json::to_string_pretty(&client)?)?;
+    session::write_private(&path, &serde_json::to_string_pretty(&client)?)?;
     Ok(Some(path))
 }
 

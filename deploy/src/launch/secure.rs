@@ -13,13 +13,13 @@ use anyhow::Context;
 use clap::Args;
 use rand::RngExt;
 use scentswarm_model::scenario::VehicleId;
+use scentswarm_net::session::write_private;
 use scentswarm_protocol::access::{Identity, access_control_with_hosts, check_host_name};
 use scentswarm_protocol::keys::RunName;
 use scentswarm_world::scenario_args::{self, ScenarioArgs};
 use serde_json::json;
 use std::fmt::Write as _;
-use std::io::Write as _;
-use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
+use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -65,22 +65,6 @@ fn password() -> String {
         let _ = write!(s, "{b:02x}");
         s
     })
-}
-
-/// Writes `text` to `path` readable and writable by the owner only, whatever
-/// the file's mode was before.
-pub fn write_private(path: &Path, text: &str) -> anyhow::Result<()> {
-    let mut f = std::fs::OpenOptions::new()
-        .write(true)
-        .create(true)
-        .truncate(true)
-        .mode(0o600)
-        .open(path)
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    f.set_permissions(std::fs::Permissions::from_mode(0o600))
-        .with_context(|| format!("cannot make {} private", path.display()))?;
-    f.write_all(text.as_bytes())
-        .with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// A host of the run (`scentswarm host`): its name and vehicles.

@@ -160,3 +160,96 @@ fn bad_flags_are_refused_by_name() {
         "--speed",
     );
 }
+
+/// `scentswarm host`: bad ids, a world nobody can reach, an id the run does
+/// not have and an id another host already runs: each one sentence and a
+/// non-zero exit, before any agent of it starts.
+#[test]
+fn a_host_refuses_bad_ids_an_unreachable_world_and_another_hosts_vehicles() {
+    use std::time::Duration;
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let dir = |name: &str| tmp.path().join(name).to_string_lossy().into_owned();
+    let (port, run) = (free_port(), run_name("hostbad"));
+    let world_at = format!("tcp/127.0.0.1:{port}");
+    let host = |ids: &'static str, name: &'static str| -> Vec<String> {
+        [
+            "host",
+            "--ids",
+            ids,
+            "--name",
+            name,
+            "--run",
+            &run,
+            "--connect",
+            &world_at,
+            "--world-timeout-s",
+            "3",
+            "--dir",
+            &dir(name),
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([
+            "--router-listen".to_string(),
+            format!("tcp/127.0.0.1:{}", free_port()),
+        ])
+        .collect()
+    };
+    let check = |args: &[String], needle: &str| {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        assert_one_sentence("scentswarm", &args, needle);
+    };
+    let bad: Vec<String> = host("3-1", "h");
+    let (code, err) = fails(
+        "scentswarm",
+        &bad.iter().map(String::as_str).collect::<Vec<_>>(),
+    );
+    assert_eq!(code, 2);
+    assert!(err.contains("'3-1': the range goes down"), "{err}");
+    check(&host("0-3", "h"), "no world answers");
+    let world = Proc::start(
+        &bin("world"),
+        &[
+            "--scenario",
+            "ring",
+            "--agents",
+            "12",
+            "--clock",
+            "lockstep",
+            "--duration",
+            "100",
+            "--run",
+            &run,
+            "--out",
+            &dir("run"),
+            "--listen",
+            &world_at,
+            "--join-timeout-s",
+            "120",
+        ],
+        Some(&tmp.path().join("world.log")),
+    );
+    wait_for("the world's router", Duration::from_secs(20), || {
+        std::net::TcpStream::connect(("127.0.0.1", port)).ok()
+    });
+    check(&host("10-12", "h"), "has no vehicle 12");
+    let log = tmp.path().join("host-a.log");
+    let host_a: Vec<String> = host("0-3", "host-a");
+    let mut a = Proc::start(
+        &bin("scentswarm"),
+        &host_a.iter().map(String::as_str).collect::<Vec<_>>(),
+        Some(&log),
+    );
+    wait_for("host-a's agents", Duration::from_secs(30), || {
+        std::fs::read_to_string(&log)
+            .ok()
+            .filter(|t| t.contains("host 'host-a': agents of vehicles 0-3"))
+    });
+    check(
+        &host("3-5", "host-b"),
+        "vehicle 3 is claimed by host 'host-a'",
+    );
+    a.signal(nix::sys::signal::Signal::SIGINT);
+    a.wait_exit(Duration::from_secs(15));
+    drop(world);
+}

@@ -450,7 +450,7 @@ fn as_host(sec: &Path, name: &str) -> PathBuf {
     let mut v: serde_json::Value = serde_json::from_str(&text).expect("JSON");
     v["mode"] = "client".into();
     let path = sec.join(format!("{name}-as-client.json5"));
-    scentswarm_cli::launch::secure::write_private(&path, &v.to_string()).expect("write");
+    scentswarm_net::session::write_private(&path, &v.to_string()).expect("write");
     path
 }
 

@@ -263,7 +263,14 @@ fn only_the_run_directory_module_names_its_files() {
     ];
     let mut problems = Vec::new();
     for name in names {
-        for f in holders(&sources, name, &["world/records/src/rundir.rs"]) {
+        // The bench's `docker-compose logs` is Compose's subcommand, not the
+        // run directory's logs/.
+        let owners: &[&str] = if name == rundir::LOGS {
+            &["world/records/src/rundir.rs", "deploy/src/bench/hosts.rs"]
+        } else {
+            &["world/records/src/rundir.rs"]
+        };
+        for f in holders(&sources, name, owners) {
             problems.push(format!("{f} spells the run directory's {name}"));
         }
     }

@@ -191,7 +191,7 @@ fn strangers_cannot_connect_and_identities_are_confined() {
         let forged = sec.join("forged.json5");
         let text = std::fs::read_to_string(sec.join("agent-2.json5")).expect("agent-2");
         let text = text.replace("\"password\": \"", "\"password\": \"0");
-        scentswarm_cli::launch::secure::write_private(&forged, &text).expect("write");
+        scentswarm_net::session::write_private(&forged, &text).expect("write");
         assert!(Client::open(port, Some(&forged), Duration::from_secs(3)).is_err());
         // A credentials file others can read is refused before anything is sent.
         let loose = sec.join("loose.json5");
