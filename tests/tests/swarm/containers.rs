@@ -198,17 +198,8 @@ impl Drop for Project {
 /// trajectory.csv of the compose file's scenario (ring, 12 vehicles) over
 /// `duration_s`, in process.
 fn ring_trajectory(duration_s: f64) -> Vec<u8> {
-    let mut s = scentswarm_model::scenario::builtin::ring(12).expect("ring");
-    s.apply(&scentswarm_model::scenario::Overrides {
-        duration_s: Some(duration_s),
-        ..Default::default()
-    })
-    .expect("overrides");
-    let mut csv = scentswarm_records::TrajectoryCsv::new(Vec::new()).expect("header");
-    scentswarm_world::Simulation::new(&s)
-        .run(&mut csv, &mut |_, _| {})
-        .expect("in memory");
-    csv.into_inner().expect("bytes")
+    let s = scentswarm_model::scenario::builtin::ring(12).expect("ring");
+    crate::support::sim_trajectory(s, duration_s)
 }
 
 fn assert_same_trajectory(dir: &Path, duration_s: f64) {

@@ -60,7 +60,11 @@ pub fn assert_checked(dir: &Path) {
 /// trajectory.csv of `multi` over `duration_s` seconds, in process: what a
 /// lockstep run without faults must give byte for byte.
 pub fn multi_trajectory(duration_s: f64) -> Vec<u8> {
-    let mut s = scentswarm_model::scenario::builtin::multi();
+    sim_trajectory(scentswarm_model::scenario::builtin::multi(), duration_s)
+}
+
+/// trajectory.csv of scenario `s` over `duration_s` seconds, in process.
+pub fn sim_trajectory(mut s: scentswarm_model::scenario::Scenario, duration_s: f64) -> Vec<u8> {
     s.apply(&scentswarm_model::scenario::Overrides {
         duration_s: Some(duration_s),
         ..Default::default()
