@@ -171,3 +171,41 @@ def test_bad_commands_are_counted_and_change_nothing(tmp_path: Path) -> None:
     assert len(got) == len(want)
     worst = max(max(abs(a[0] - b[0]), abs(a[1] - b[1])) for a, b in zip(got, want))
     assert worst <= 1e-6, f"the bad commands changed the run ({worst} m)"
+
+
+def test_a_python_agent_started_before_its_router_waits_for_it(tmp_path: Path) -> None:
+    """As a host's agents may: the agent comes first, the router seconds later, and the run completes."""
+    port = free_port()
+    run = f"late{os.getpid()}x{port}"
+    agent = subprocess.Popen(
+        [sys.executable, "-m", "scentswarm_agent", "--run", run, "--id", "5", "--controller", "exact",
+         "--connect", f"tcp/127.0.0.1:{port}"],
+        stdout=open(tmp_path / "agent.log", "w"), stderr=subprocess.STDOUT)
+    try:
+        time.sleep(3)
+        assert agent.poll() is None, (tmp_path / "agent.log").read_text()
+        up = subprocess.run(
+            [binary("scentswarm"), "up", "--scenario", "multi", "--controller", "exact", "--duration", "30",
+             "--clock", "lockstep", "--external", "5", "--run", run, "--port", str(port), "--rest", "none",
+             "--view", "none", "--out", str(tmp_path / "run")],
+            capture_output=True, text=True, timeout=120)
+        assert up.returncode == 0, up.stderr
+        assert len(positions(tmp_path / "run" / "trajectory.csv")) == 31 * 10
+    finally:
+        if agent.poll() is None:
+            os.kill(agent.pid, signal.SIGTERM)
+            agent.wait(10)
+
+
+def test_a_python_agent_whose_router_never_comes_says_so() -> None:
+    where = f"tcp/127.0.0.1:{free_port()}"
+    p = subprocess.run(
+        [sys.executable, "-m", "scentswarm_agent", "--id", "0", "--controller", "fuzzy", "--connect", where,
+         "--connect-timeout-s", "2"],
+        capture_output=True, text=True, timeout=60)
+    assert p.returncode == 1, p.stderr
+    assert f"scentswarm-agent: cannot reach a Zenoh router at {where} within 2 s" in p.stderr, p.stderr
+    assert "Traceback" not in p.stderr, p.stderr
+    bad = subprocess.run([sys.executable, "-m", "scentswarm_agent", "--id", "0", "--controller", "fuzzy",
+                          "--connect-timeout-s", "nan"], capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "--connect-timeout-s nan" in bad.stderr, bad.stderr

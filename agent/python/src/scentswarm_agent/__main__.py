@@ -19,15 +19,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--controller", choices=sorted(BUILT_IN), required=True)
     p.add_argument("--connect", default=DEFAULT_ENDPOINT, help=f"the router (default {DEFAULT_ENDPOINT})")
     p.add_argument("--zenoh-config", help="a Zenoh client configuration (a secure run's agent-N.json5)")
+    p.add_argument("--connect-timeout-s", type=float, default=60.0,
+                   help="how long to wait for the router, s (default 60)")
     a = p.parse_args(argv)
     if not 0 <= a.id < 2**32:
         p.error(f"--id {a.id}: a vehicle id is 0 to 4294967295")
+    if not 0 < a.connect_timeout_s <= 86_400:
+        p.error(f"--connect-timeout-s {a.connect_timeout_s:g}: give more than 0 and at most 86400 seconds")
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
     try:
-        run(a.controller, Options(a.run, a.id, a.connect, a.zenoh_config), stop)
+        run(a.controller, Options(a.run, a.id, a.connect, a.zenoh_config, connect_timeout_s=a.connect_timeout_s), stop)
     except Exception as e:  # noqa: BLE001 - one sentence, not a traceback
         print(f"scentswarm-agent: {e}", file=sys.stderr)
         return 1

@@ -36,6 +36,8 @@ class Options:
     connect: str = DEFAULT_ENDPOINT
     zenoh_config: str | None = None
     implementation: str = f"python scentswarm-agent {__version__}"
+    #: How long to wait for the router at ``connect``, s (as ``agent --connect-timeout-s``).
+    connect_timeout_s: float = 60.0
 
 
 def built_in(name: str) -> ControllerFactory:
@@ -52,7 +54,26 @@ def _config(o: Options) -> zenoh.Config:
     if not o.zenoh_config:
         conf.insert_json5("connect/endpoints", json.dumps([o.connect]))
     conf.insert_json5("scouting/multicast/enabled", "false")
+    # One short try per round, so that stop is seen between them (see _open).
+    conf.insert_json5("connect/timeout_ms", "1000")
     return conf
+
+
+def _open(o: Options, stop: threading.Event) -> zenoh.Session | None:
+    """Opens the session, trying again until the router answers (a host's agents may start before it), ``stop``
+    is set (None) or ``o.connect_timeout_s`` has passed (an error that says which router)."""
+    deadline = time.monotonic() + o.connect_timeout_s
+    while True:
+        try:
+            return zenoh.open(_config(o))
+        except Exception as e:  # noqa: BLE001 - Zenoh's error type is not part of its API
+            if stop.is_set():
+                return None
+            if time.monotonic() >= deadline:
+                where = o.zenoh_config or o.connect
+                raise RuntimeError(f"cannot reach a Zenoh router at {where} within {o.connect_timeout_s:g} s ({e})") from e
+        if stop.wait(0.5):
+            return None
 
 
 def fetch_spawn(session: zenoh.Session, o: Options, stop: threading.Event) -> spawn.SpawnRecord | None:
@@ -80,7 +101,10 @@ def run(controller: ControllerFactory | str, options: Options, stop: threading.E
     stop = stop or threading.Event()
     factory = built_in(controller) if isinstance(controller, str) else controller
     o = options
-    with zenoh.open(_config(o)) as session:
+    session = _open(o, stop)
+    if session is None:
+        return
+    with session:
         record = fetch_spawn(session, o, stop)
         if record is None:
             return

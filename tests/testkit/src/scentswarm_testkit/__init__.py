@@ -61,18 +61,6 @@ def up_with_agent(out: Path, up_flags: list[str], vehicle: int, agent: list[str]
         [binary("scentswarm"), "up", *up_flags, "--clock", "lockstep", "--external", str(vehicle), "--run", run,
          "--port", str(port), "--rest", "none", "--view", "none", "--out", str(out)],
         stdout=subprocess.DEVNULL, stderr=open(logs / "up.log", "w"))
-    # The Python agent opens its session once and gives up if nobody listens:
-    # start it when up's router does (or up has already failed).
-    def listening() -> bool:
-        if up.poll() is not None:
-            return True
-        try:
-            socket.create_connection(("127.0.0.1", port), timeout=1).close()
-            return True
-        except OSError:
-            return False
-
-    wait_for(f"up's router on port {port}", listening, timeout=60)
     driver = subprocess.Popen(
         [*agent, "--run", run, "--id", str(vehicle), "--connect", f"tcp/127.0.0.1:{port}"],
         stdout=subprocess.DEVNULL, stderr=open(logs / "agent.log", "w"))
