@@ -140,7 +140,12 @@ fn grants(run: &RunName, who: Identity) -> Vec<(&'static str, Vec<&'static str>,
             (
                 IN,
                 vec!["put"],
-                vec![keys::sense_all(r), poses.clone(), frame.clone()],
+                vec![
+                    keys::sense_all(r),
+                    poses.clone(),
+                    frame.clone(),
+                    state.clone(),
+                ],
             ),
             (
                 IN,
@@ -231,9 +236,9 @@ fn host_grants(
             vec!["liveliness_query", "declare_liveliness_subscriber"],
             vec![claims.clone()],
         ),
-        (IN, vec!["query"], vec![state.clone()]),
+        (IN, vec!["query", "declare_subscriber"], vec![state.clone()]),
         (EG, vec!["liveliness_token"], vec![claims]),
-        (EG, vec!["reply", "declare_queryable"], vec![state]),
+        (EG, vec!["reply", "declare_queryable", "put"], vec![state]),
     ]);
     v
 }

@@ -287,30 +287,49 @@ fn local_endpoint(a: &HostArgs) -> String {
         .replace("[::]", "[::1]")
 }
 
-/// Runs the agents until the run finishes or `stop` fires.
+/// Runs the agents until the run finishes or `stop` fires. The world's
+/// last word (its final state, put once as it ends) says so; asking twice a
+/// second covers a host that missed it while the world still answers.
 async fn keep(
     a: &HostArgs,
     s: &zenoh::Session,
     agents: &mut Supervisor,
     stop: &mut std::pin::Pin<&mut impl Future<Output = ()>>,
-) -> ExitCode {
+) -> anyhow::Result<ExitCode> {
+    use std::sync::atomic::{AtomicBool, Ordering};
     let key = keys::world_state(&a.run);
+    let said = std::sync::Arc::new(AtomicBool::new(false));
+    let heard = std::sync::Arc::clone(&said);
+    let _last_word = s
+        .declare_subscriber(&key)
+        .callback(move |sample| {
+            // Anything else on the key (not a state, another phase) is ignored.
+            if serde_json::from_slice::<WorldState>(&sample.payload().to_bytes())
+                .is_ok_and(|w| w.phase == Phase::Finished)
+            {
+                heard.store(true, Ordering::Relaxed);
+            }
+        })
+        .await
+        .map_err(|e| anyhow::anyhow!("cannot subscribe to {key}: {e}"))?;
     let mut asked = Instant::now();
     loop {
         for line in agents.poll() {
             eprintln!("host: {line}");
         }
-        if asked.elapsed() >= Duration::from_millis(500) {
+        let mut finished = said.load(Ordering::Relaxed);
+        if !finished && asked.elapsed() >= Duration::from_millis(500) {
             asked = Instant::now();
-            if let Ok(Some(w)) = get_one::<WorldState>(s, &key, Duration::from_millis(400)).await
-                && w.phase == Phase::Finished
-            {
-                eprintln!("host: run '{}' finished; stopping its agents", a.run);
-                return ExitCode::SUCCESS;
-            }
+            finished = get_one::<WorldState>(s, &key, Duration::from_millis(400))
+                .await
+                .is_ok_and(|w| w.is_some_and(|w| w.phase == Phase::Finished));
+        }
+        if finished {
+            eprintln!("host: run '{}' finished; stopping its agents", a.run);
+            return Ok(ExitCode::SUCCESS);
         }
         tokio::select! {
-            () = stop.as_mut() => return ExitCode::from(130),
+            () = stop.as_mut() => return Ok(ExitCode::from(130)),
             () = tokio::time::sleep(Duration::from_millis(250)) => {}
         }
     }
@@ -400,7 +419,7 @@ async fn serve(
     for t in tokens {
         let _ = t.undeclare().await;
     }
-    Ok(code)
+    code
 }
 
 #[cfg(test)]

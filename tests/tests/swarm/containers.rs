@@ -123,10 +123,15 @@ impl Project {
 
     /// Waits for the world to end by itself; its exit code.
     fn world_exit(&self, timeout: Duration) -> i64 {
+        self.exit_of("world", timeout)
+    }
+
+    /// Waits for `service` to end by itself (and not be restarted); its exit code.
+    fn exit_of(&self, service: &str, timeout: Duration) -> i64 {
         let until = Instant::now() + timeout;
         loop {
             let st = self.inspect(
-                "world",
+                service,
                 "{{.State.Status}} {{.State.Restarting}} {{.State.ExitCode}}",
             );
             let f: Vec<&str> = st.split_whitespace().collect();
@@ -135,7 +140,7 @@ impl Project {
             }
             assert!(
                 Instant::now() < until,
-                "the world did not finish within {timeout:?} ({st}):\n{}",
+                "{service} did not finish within {timeout:?} ({st}):\n{}",
                 self.logs()
             );
             std::thread::sleep(Duration::from_millis(250));
@@ -218,6 +223,10 @@ fn assert_same_trajectory(dir: &Path, duration_s: f64) {
 fn lockstep_across_three_host_containers_is_sim_byte_for_byte() {
     let p = Project::up("ctls", &[("SS_CLOCK", "lockstep"), ("SS_DURATION", "300")]);
     assert_eq!(p.world_exit(Duration::from_secs(240)), 0, "{}", p.logs());
+    // The world's last word ends each host, with its agents, and success.
+    for host in ["host-a", "host-b", "host-c"] {
+        assert_eq!(p.exit_of(host, Duration::from_secs(20)), 0, "{}", p.logs());
+    }
     let tmp = tempfile::tempdir().expect("tempdir");
     let dir = p.copy_run(tmp.path());
     assert_same_trajectory(&dir, 300.0);
@@ -514,6 +523,10 @@ fn secure_across_hosts_a_host_forging_another_hosts_commands_is_refused() {
     assert_eq!(late.unknown_commands, 0);
     drop(observer);
     assert_eq!(p.world_exit(Duration::from_secs(240)), 0, "{}", p.logs());
+    // The world's last word passes the access rules to every host.
+    for host in ["host-a", "host-b", "host-c"] {
+        assert_eq!(p.exit_of(host, Duration::from_secs(20)), 0, "{}", p.logs());
+    }
     let load = |c: &std::sync::atomic::AtomicU64| c.load(std::sync::atomic::Ordering::Relaxed);
     let (own, stolen, n) = (
         load(&seen.own_senses),

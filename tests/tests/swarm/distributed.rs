@@ -59,6 +59,20 @@ fn lockstep_equals_sim(controller: &str) {
         ),
         Some(&dir.path().join("world.log")),
     );
+    // The world's last word: its final state, put once as it ends.
+    wait_for("the world's router", Duration::from_secs(20), || {
+        std::net::TcpStream::connect(("127.0.0.1", port)).ok()
+    });
+    let c = Client::connect(port);
+    let (tx, last_word) = std::sync::mpsc::channel();
+    let _sub = zenoh::Wait::wait(
+        c.session
+            .declare_subscriber(format!("swarm/{run}/world/state"))
+            .callback(move |sample| {
+                let _ = tx.send(sample.payload().to_bytes().to_vec());
+            }),
+    )
+    .expect("subscribe");
     let _agents = start_agents(&run, &listen, 0..10, dir.path());
     let st = world.wait_exit(Duration::from_secs(120));
     assert!(
@@ -66,6 +80,13 @@ fn lockstep_equals_sim(controller: &str) {
         "world: {st}\n{}",
         std::fs::read_to_string(dir.path().join("world.log")).unwrap_or_default()
     );
+    let said: Vec<scentswarm_protocol::WorldState> =
+        std::iter::from_fn(|| last_word.recv_timeout(Duration::from_secs(2)).ok())
+            .map(|b| serde_json::from_slice(&b).expect("a WorldState"))
+            .collect();
+    assert_eq!(said.len(), 1, "one last word, not {}", said.len());
+    assert_eq!(said[0].phase, scentswarm_protocol::Phase::Finished);
+    assert_eq!(said[0].tick, said[0].last_tick, "{:?}", said[0].tick);
 
     let mut s = builtin::multi();
     s.apply(&Overrides {

@@ -173,7 +173,20 @@ pub async fn run(
         node.sample_loop(&mut stepper, &mut recorder, shutdown.as_mut())
             .await?
     };
-    node.finish(stepper, recorder, interrupted)
+    let (shared, key) = (
+        Arc::clone(&node.shared),
+        scentswarm_protocol::keys::world_state(&node.options.run),
+    );
+    let outcome = node.finish(stepper, recorder, interrupted)?;
+    // The last word, for those who cannot ask once the world is gone (a
+    // host's agents): the final state, put once on its key.
+    let last = lock(&shared.state).clone();
+    if let Some(json) = last
+        && let Err(e) = session.put(&key, json).await
+    {
+        tracing::warn!("put the final {key}: {e}");
+    }
+    Ok(outcome)
 }
 
 impl Node {
