@@ -4,6 +4,7 @@
 
 use crate::session::{
     ClientOptions, DEFAULT_ENDPOINT, client_config, insert, load_config, open_client,
+    reconnect_retry,
 };
 use anyhow::{Context, bail};
 use std::net::{SocketAddr, TcpListener};
@@ -109,12 +110,7 @@ pub fn router_config(
             &serde_json::to_string(connect).context("endpoints")?,
         )?;
         if config_file.is_none() {
-            // ZENOH-NOTES: insert as one object.
-            insert(
-                &mut config,
-                "connect/retry",
-                "{period_init_ms: 500, period_max_ms: 1000, period_increase_factor: 2}",
-            )?;
+            insert(&mut config, "connect/retry", &reconnect_retry().to_string())?;
         }
     }
     if let Some(addr) = rest {

@@ -75,6 +75,23 @@ pub fn write_private(path: &std::path::Path, text: &str) -> anyhow::Result<()> {
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// How a session or router relinks after losing a link: after 0.5 s, then
+/// every second. ZENOH-NOTES: give `connect/retry` as one object.
+pub fn reconnect_retry() -> serde_json::Value {
+    serde_json::json!({"period_init_ms": 500, "period_max_ms": 1000, "period_increase_factor": 2})
+}
+
+/// A client configuration that presents `user`'s credentials to the routers
+/// at `connect` (a secure run's `agent-N.json5` and the like).
+pub fn credentials_config(user: &str, password: &str, connect: &[String]) -> serde_json::Value {
+    serde_json::json!({
+        "mode": "client",
+        "connect": {"endpoints": connect, "retry": reconnect_retry()},
+        "scouting": {"multicast": {"enabled": false}},
+        "transport": {"auth": {"usrpwd": {"user": user, "password": password}}},
+    })
+}
+
 /// Loads a Zenoh configuration file, with a sentence that names it on failure.
 pub fn load_config(path: &std::path::Path) -> anyhow::Result<zenoh::Config> {
     check_private(path)?;
@@ -91,12 +108,8 @@ pub fn client_config(o: &ClientOptions) -> anyhow::Result<zenoh::Config> {
     if o.config_file.is_none() {
         insert(&mut config, "mode", "\"client\"")?;
         insert(&mut config, "scouting/multicast/enabled", "false")?;
-        // Reconnect quickly after losing the router (ZENOH-NOTES: insert as one object).
-        insert(
-            &mut config,
-            "connect/retry",
-            "{period_init_ms: 500, period_max_ms: 1000, period_increase_factor: 2}",
-        )?;
+        // Reconnect quickly after losing the router.
+        insert(&mut config, "connect/retry", &reconnect_retry().to_string())?;
     }
     if !o.connect.is_empty() {
         let list = serde_json::to_string(&o.connect).context("endpoint list")?;

@@ -264,14 +264,8 @@ fn local_credentials(a: &HostArgs, dir: &Path) -> anyhow::Result<Option<PathBuf>
     ) else {
         return Ok(None);
     };
-    let client = serde_json::json!({
-        "mode": "client",
-        "scouting": {"multicast": {"enabled": false}},
-        "connect": {
-            "retry": {"period_init_ms": 500, "period_max_ms": 1000, "period_increase_factor": 2},
-        },
-        "transport": {"auth": {"usrpwd": {"user": user, "password": password}}},
-    });
+    // The endpoint is the agents' --connect (local_endpoint).
+    let client = session::credentials_config(&user, &password, &[]);
     let path = dir.join(LOCAL_CREDENTIALS);
     session::write_private(&path, &serde_json::to_string_pretty(&client)?)?;
     Ok(Some(path))

@@ -13,7 +13,7 @@ use anyhow::Context;
 use clap::Args;
 use rand::RngExt;
 use scentswarm_model::scenario::VehicleId;
-use scentswarm_net::session::write_private;
+use scentswarm_net::session::{credentials_config, reconnect_retry, write_private};
 use scentswarm_protocol::access::{Identity, access_control_with_hosts, check_host_name};
 use scentswarm_protocol::keys::RunName;
 use scentswarm_world::scenario_args::{self, ScenarioArgs};
@@ -77,9 +77,7 @@ pub type Host = (RunName, Vec<VehicleId>);
 fn host_router(name: &RunName, password: &str, users: &Path) -> anyhow::Result<serde_json::Value> {
     Ok(json!({
         "mode": "router",
-        "connect": {
-            "retry": {"period_init_ms": 500, "period_max_ms": 1000, "period_increase_factor": 2},
-        },
+        "connect": {"retry": reconnect_retry()},
         "scouting": {"multicast": {"enabled": false}},
         "transport": {"auth": {"usrpwd": {
             "user": name.as_str(),
@@ -113,15 +111,7 @@ pub fn write(
     for who in Identity::all(ids) {
         let (user, password) = (who.user(), password());
         let _ = writeln!(dictionary, "{user}:{password}");
-        let client = json!({
-            "mode": "client",
-            "connect": {
-                "endpoints": connect,
-                "retry": {"period_init_ms": 500, "period_max_ms": 1000, "period_increase_factor": 2},
-            },
-            "scouting": {"multicast": {"enabled": false}},
-            "transport": {"auth": {"usrpwd": {"user": user, "password": password}}},
-        });
+        let client = credentials_config(&user, &password, connect);
         write_private(
             &files.client_config(who),
             &serde_json::to_string_pretty(&client)?,
