@@ -18,15 +18,18 @@
 //! ```
 
 use crate::node::{self, AgentOptions};
+use crate::ros2::{DriveInbox, Ros2Drive, Ros2Options};
 use clap::{Args, Parser};
 use scentswarm_model::controller::{Controller, ControllerKind};
 use scentswarm_model::scenario::VehicleId;
 use scentswarm_net::session::{self, ClientOptions};
 use scentswarm_net::{runtime, shutdown_signal};
 use scentswarm_protocol::keys::RunName;
+use scentswarm_protocol::ros2::Ros2Args;
 use scentswarm_protocol::spawn::SpawnRecord;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
 
 /// The flags every agent takes, ours or anyone's that follows PROTOCOL.md
 /// (the Python agent takes the same): parsed and rendered here, the one
@@ -49,6 +52,9 @@ pub struct AgentArgs {
     /// the agent rides out router restarts whatever this is.
     #[arg(long, default_value_t = DEFAULT_CONNECT_TIMEOUT_S, value_parser = clap::value_parser!(u64).range(0..=86_400))]
     pub connect_timeout_s: u64,
+    /// ROS 2 over rmw_zenoh (our Rust agents only; the Python agent is no ROS 2 node).
+    #[command(flatten)]
+    pub ros2: Ros2Args,
 }
 
 impl AgentArgs {
@@ -60,11 +66,13 @@ impl AgentArgs {
             connect: vec![connect.into()],
             zenoh_config: None,
             connect_timeout_s: DEFAULT_CONNECT_TIMEOUT_S,
+            ros2: Ros2Args::default(),
         }
     }
 
     /// The flags that parse back into these arguments; a wait for the router
-    /// at its default is left out (so the same line starts the Python agent).
+    /// and ROS 2 at their defaults are left out (so the same line starts the
+    /// Python agent).
     pub fn to_args(&self) -> Vec<String> {
         let mut v = vec![
             "--run".to_string(),
@@ -84,6 +92,9 @@ impl AgentArgs {
                 self.connect_timeout_s.to_string(),
             ]);
         }
+        if self.ros2 != Ros2Args::default() {
+            v.extend(self.ros2.to_args());
+        }
         v
     }
 }
@@ -97,6 +108,7 @@ impl AgentArgs {
         v.extend(
             Self {
                 connect_timeout_s: DEFAULT_CONNECT_TIMEOUT_S,
+                ros2: Ros2Args::default(),
                 ..self.clone()
             }
             .to_args(),
@@ -124,9 +136,42 @@ pub struct BuiltInArgs {
     /// The chip simulator (default: scentswarm-simavr beside the firmware).
     #[arg(long, value_name = "PATH", requires = "firmware")]
     pub simavr: Option<PathBuf>,
+    /// Leave the vehicle to whatever ROS 2 node publishes
+    /// /vehicle_{id}/cmd_vel (geometry_msgs/msg/Twist): each Sense is
+    /// published on /vehicle_{id}/sense and answered with the Twist that
+    /// comes back.
+    #[arg(long, conflicts_with = "firmware")]
+    pub ros2_drive: bool,
+    /// With --ros2-drive: how long to wait for each Sense's Twist, ms, before
+    /// holding the last one.
+    #[arg(long, default_value_t = DEFAULT_ROS2_WAIT_MS, requires = "ros2_drive",
+          value_parser = clap::value_parser!(u64).range(1..=60_000))]
+    pub ros2_wait_ms: u64,
+    /// With --ros2-drive: samples the last Twist is held when none comes,
+    /// before the vehicle stops (the scenario's failsafe default).
+    #[arg(long, default_value_t = DEFAULT_ROS2_HOLD_SAMPLES, requires = "ros2_drive",
+          value_parser = clap::value_parser!(u32).range(0..=1000))]
+    pub ros2_hold_samples: u32,
 }
 
+/// `--ros2-wait-ms`'s default.
+pub const DEFAULT_ROS2_WAIT_MS: u64 = 250;
+/// `--ros2-hold-samples`' default.
+pub const DEFAULT_ROS2_HOLD_SAMPLES: u32 = 3;
+
 impl BuiltInArgs {
+    /// `agent` with the built-in controller: no chip, not driven by ROS 2.
+    pub fn new(agent: AgentArgs) -> Self {
+        Self {
+            agent,
+            avr: None,
+            simavr: None,
+            ros2_drive: false,
+            ros2_wait_ms: DEFAULT_ROS2_WAIT_MS,
+            ros2_hold_samples: DEFAULT_ROS2_HOLD_SAMPLES,
+        }
+    }
+
     /// The flags that parse back into these arguments.
     pub fn to_args(&self) -> Vec<String> {
         let mut v = self.agent.to_args();
@@ -135,6 +180,15 @@ impl BuiltInArgs {
         }
         if let Some(f) = &self.simavr {
             v.extend(["--simavr".into(), f.to_string_lossy().into_owned()]);
+        }
+        if self.ros2_drive {
+            v.extend([
+                "--ros2-drive".into(),
+                "--ros2-wait-ms".into(),
+                self.ros2_wait_ms.to_string(),
+                "--ros2-hold-samples".into(),
+                self.ros2_hold_samples.to_string(),
+            ]);
         }
         v
     }
@@ -170,6 +224,20 @@ pub fn run<C: Controller>(
     implementation: &str,
     mode: Mode<impl FnOnce(&SpawnRecord) -> anyhow::Result<C>>,
 ) -> anyhow::Result<()> {
+    run_with(args, implementation, mode, None)
+}
+
+/// [`run`], driven by a ROS 2 node through `drive` if given.
+fn run_with<C: Controller>(
+    args: &AgentArgs,
+    implementation: &str,
+    mode: Mode<impl FnOnce(&SpawnRecord) -> anyhow::Result<C>>,
+    inbox: Option<Arc<DriveInbox>>,
+) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        inbox.is_none() || args.ros2.ros2,
+        "--ros2-drive needs the agent to be a ROS 2 node: drop --ros2 off"
+    );
     runtime::check_zenoh_runtime_env()?;
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(1)
@@ -188,6 +256,10 @@ pub fn run<C: Controller>(
             run: args.run.clone(),
             id: VehicleId(args.id),
             implementation: implementation.to_string(),
+            ros2: args.ros2.domain().map(|domain| Ros2Options {
+                domain,
+                drive: inbox,
+            }),
         };
         let r = match mode {
             Mode::Drive(make) => drive(o, &mut session, &opts, make).await,
@@ -204,6 +276,25 @@ pub fn run<C: Controller>(
 /// the N-th Sense on (for tests of the serial link; `None` in the binary).
 pub fn run_built_in(args: &BuiltInArgs, corrupt: Option<(u64, u8, u8)>) -> anyhow::Result<()> {
     use crate::chip::{ChipController, ChipOptions};
+    if args.ros2_drive {
+        let inbox = Arc::new(DriveInbox::default());
+        let (wait, hold) = (
+            std::time::Duration::from_millis(args.ros2_wait_ms),
+            args.ros2_hold_samples,
+        );
+        let controller = Ros2Drive::new(Arc::clone(&inbox), wait, hold);
+        let implementation = format!(
+            "ros2 /vehicle_{}/cmd_vel via {}",
+            args.agent.id,
+            node::built_in_implementation()
+        );
+        return run_with(
+            &args.agent,
+            &implementation,
+            Mode::Drive(move |_: &SpawnRecord| Ok(controller)),
+            Some(inbox),
+        );
+    }
     let Some(firmware) = &args.avr else {
         return run(
             &args.agent,
@@ -282,18 +373,23 @@ mod tests {
                 .unwrap_or_else(|e| panic!("{e}"))
                 .args
         };
-        let plain = BuiltInArgs {
-            agent: AgentArgs::new("r".parse().expect("name"), 3, "tcp/127.0.0.1:7447"),
-            avr: None,
-            simavr: None,
-        };
+        let plain = BuiltInArgs::new(AgentArgs::new(
+            "r".parse().expect("name"),
+            3,
+            "tcp/127.0.0.1:7447",
+        ));
+        let mut driven = plain.clone();
+        driven.ros2_drive = true;
+        driven.ros2_wait_ms = 40;
+        driven.agent.ros2.ros2_domain = 9;
         let mut all = plain.clone();
         all.agent.connect.push("udp/127.0.0.1:9".into());
         all.agent.zenoh_config = Some("agent-3.json5".into());
         all.agent.connect_timeout_s = 0;
         all.avr = Some("fw dir/firmware.elf".into());
         all.simavr = Some("sim".into());
-        for a in [plain, all] {
+        all.agent.ros2.ros2 = false;
+        for a in [plain, all, driven] {
             assert_eq!(parse(a.to_args()), a);
         }
     }

@@ -16,6 +16,7 @@
 pub mod chip;
 pub mod cli;
 pub mod node;
+pub mod ros2;
 pub mod state;
 
 pub use cli::{AgentArgs, main, run};

@@ -3,6 +3,7 @@
 //! to do with each Sense is the protocol's [`Responder`]; this module is only
 //! the adapter to Zenoh.
 
+use crate::ros2::{AgentRos, Ros2Options};
 use crate::state::ekf_of;
 use scentswarm_model::controller::{BuiltIn, Controller};
 use scentswarm_model::scenario::VehicleId;
@@ -27,6 +28,8 @@ pub struct AgentOptions {
     /// What it reports as its implementation in its state (language, program,
     /// version), such as `rust scentswarm-agent 0.1.0`.
     pub implementation: String,
+    /// Also the ROS 2 node `vehicle_{id}` (and how).
+    pub ros2: Option<Ros2Options>,
 }
 
 /// The built-in agent's implementation string.
@@ -159,6 +162,10 @@ pub struct Agent<C> {
     controller: C,
     state: Arc<Mutex<AgentState>>,
     responder: Responder,
+    params: scentswarm_model::VehicleParams,
+    ros: Option<AgentRos>,
+    /// Driven by a ROS 2 node that has shown up (it is waited for once).
+    driven: bool,
 }
 
 /// Whether the agent's session still delivers: after [`DEAF_AFTER`] without a
@@ -267,6 +274,7 @@ impl<C: Controller> Agent<C> {
             ekf: ekf_of(&controller),
             counters: Default::default(),
             chip: controller.chip(),
+            ros2: None,
         }));
         let responder = Responder::new(o.id);
         Ok(Some(Self {
@@ -274,6 +282,9 @@ impl<C: Controller> Agent<C> {
             controller,
             state,
             responder,
+            params: spawn.params,
+            ros: None,
+            driven: false,
         }))
     }
 
@@ -285,6 +296,20 @@ impl<C: Controller> Agent<C> {
         shutdown: &mut std::pin::Pin<&mut impl Future<Output = ()>>,
     ) -> anyhow::Result<Ended> {
         let _queryable = serve_state(session, &self.o, &self.state).await?;
+        // The ROS 2 node before the link: its Sense topic is there before
+        // the world counts the agent in.
+        self.ros = match &self.o.ros2 {
+            Some(r) => Some(AgentRos::declare(session, self.o.id.0, r, &self.params).await?),
+            None => None,
+        };
+        if let Some(r) = self.o.ros2.as_ref().filter(|r| r.drive.is_some())
+            && !self.driven
+        {
+            if !crate::ros2::wait_for_driver(session, r.domain, self.o.id.0, shutdown).await? {
+                return Ok(Ended::Stopped);
+            }
+            self.driven = true;
+        }
         let link = declare_link(session, &self.o).await?;
         let mut watch = tokio::time::interval(Duration::from_secs(1));
         let mut deaf = DeafWatch::default();
@@ -331,8 +356,16 @@ impl<C: Controller> Agent<C> {
     fn take(&mut self, bytes: &[u8]) -> Option<(Option<Vec<u8>>, u64)> {
         let (out, fresh) = match self.responder.receive(bytes) {
             Received::Fresh { sense, measurement } => {
+                if let Some(r) = &mut self.ros {
+                    r.sense(&sense);
+                }
                 let reply = match self.controller.try_command(&measurement) {
-                    Some(u) => Some(self.responder.answer(&sense, u).to_vec()),
+                    Some(u) => {
+                        if let Some(r) = &mut self.ros {
+                            r.command(u);
+                        }
+                        Some(self.responder.answer(&sense, u).to_vec())
+                    }
                     // No answer to vouch for: nothing is sent, the world's
                     // failsafe acts.
                     None => {
@@ -357,6 +390,8 @@ impl<C: Controller> Agent<C> {
             st.last_cmd = self.responder.last_cmd().map(CmdReport::from);
             st.ekf = ekf_of(&self.controller);
             st.chip = self.controller.chip();
+            let drive = self.o.ros2.as_ref().and_then(|r| r.drive.as_deref());
+            st.ros2 = self.ros.as_ref().map(|r| r.report(drive));
         }
         out
     }

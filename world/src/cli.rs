@@ -9,6 +9,7 @@ use clap::{Args, Parser};
 use scentswarm_net::session::DEFAULT_ENDPOINT;
 use scentswarm_protocol::ClockKind;
 use scentswarm_protocol::keys::RunName;
+use scentswarm_protocol::ros2::Ros2Args;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -73,6 +74,9 @@ pub struct WorldArgs {
     /// Serve Zenoh's REST API on this address (embedded router only), e.g. 127.0.0.1:8000.
     #[arg(long)]
     pub rest: Option<SocketAddr>,
+    /// ROS 2 over rmw_zenoh.
+    #[command(flatten)]
+    pub ros2: Ros2Args,
 }
 
 impl WorldArgs {
@@ -94,6 +98,7 @@ impl WorldArgs {
             zenoh_config: None,
             session_config: None,
             rest: None,
+            ros2: Ros2Args::default(),
         }
     }
 
@@ -149,6 +154,7 @@ impl WorldArgs {
         if let Some(r) = self.rest {
             v.extend(["--rest".into(), r.to_string()]);
         }
+        v.extend(self.ros2.to_args());
         v
     }
 
@@ -208,6 +214,10 @@ mod tests {
         all.session_config = Some("s.json5".into());
         all.rest = Some("127.0.0.1:8000".parse().expect("addr"));
         all.or_resume = true;
+        all.ros2 = Ros2Args {
+            ros2: false,
+            ros2_domain: 7,
+        };
         for a in [plain, all] {
             assert_eq!(parse(&a.to_args()), a);
             let resumed = a.resumed();

@@ -104,6 +104,7 @@ fn run(args: WorldArgs) -> anyhow::Result<ExitCode> {
             clock,
             join_timeout: Duration::from_secs(args.join_timeout_s),
             resume,
+            ros2: args.ros2.domain(),
         };
         let outcome = node::run(opts, session, scentswarm_net::shutdown_signal()).await;
         ws.close().await;

@@ -9,6 +9,7 @@
 
 pub mod logging;
 pub mod query;
+pub mod ros2;
 pub mod router;
 pub mod runtime;
 pub mod session;

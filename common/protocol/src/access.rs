@@ -243,6 +243,134 @@ fn host_grants(
     v
 }
 
+/// The ROS 2 rules (rmw_zenoh's keys on `domain`) of one identity:
+///
+/// - the world publishes `/clock`, `/tf`, `/goal` (latched: its cache answers
+///   late joiners) and every `/vehicle_{id}/odom`, and holds its node's tokens;
+/// - agent `id` publishes its own `sense` and `cmd_vel`, subscribes to its
+///   own `cmd_vel` (a vehicle driven by a ROS 2 node: that node uses the
+///   agent's credentials), and holds its node's tokens; it may watch the
+///   graph's tokens (it waits for its driver's);
+/// - the operator and the observer read every topic and the graph, as
+///   `ros2 topic echo`, rviz2 and `ros2 bag record` do.
+///
+/// A liveliness token only describes the graph; those of a driver (any node
+/// name) cannot be confined to its vehicle, so agents may declare any under
+/// `@ros2_lv/{domain}`. Samples are confined.
+fn ros2_grants(
+    domain: u32,
+    ids: &[VehicleId],
+    who: Identity,
+) -> Vec<(&'static str, Vec<&'static str>, Vec<String>)> {
+    let d = domain;
+    let graph = format!("@ros2_lv/{d}/**");
+    let topics = vec![format!("{d}/**")];
+    let goal_cache = format!("{d}/goal/*/*/@adv/**");
+    let node_tokens = |node: &str| {
+        vec![
+            format!("@ros2_lv/{d}/*/*/*/NN/%/%/{node}"),
+            format!("@ros2_lv/{d}/*/*/*/*/%/%/{node}/**"),
+        ]
+    };
+    match who {
+        Identity::World => vec![
+            (
+                IN,
+                vec!["put"],
+                [
+                    format!("{d}/clock/**"),
+                    format!("{d}/tf/**"),
+                    format!("{d}/goal/**"),
+                ]
+                .into_iter()
+                .chain(ids.iter().map(|id| format!("{d}/vehicle_{id}/odom/**")))
+                .collect(),
+            ),
+            (IN, vec!["liveliness_token"], {
+                let mut v = node_tokens(crate::ros2::WORLD_NODE);
+                v.push(goal_cache.clone());
+                v
+            }),
+            (
+                IN,
+                vec!["declare_queryable", "reply"],
+                vec![goal_cache.clone()],
+            ),
+            (EG, vec!["query"], vec![goal_cache]),
+            (EG, vec!["declare_subscriber"], topics),
+        ],
+        Identity::Agent(id) => {
+            let own = |leaf: &str| format!("{d}/vehicle_{id}/{leaf}/**");
+            vec![
+                (IN, vec!["put"], vec![own("sense"), own("cmd_vel")]),
+                (
+                    IN,
+                    vec!["declare_subscriber"],
+                    vec![own("sense"), own("cmd_vel")],
+                ),
+                (
+                    IN,
+                    vec![
+                        "liveliness_token",
+                        "declare_liveliness_subscriber",
+                        "liveliness_query",
+                    ],
+                    vec![graph.clone()],
+                ),
+                (EG, vec!["put"], vec![own("sense"), own("cmd_vel")]),
+                (
+                    EG,
+                    vec!["declare_subscriber"],
+                    vec![own("sense"), own("cmd_vel")],
+                ),
+                (EG, vec!["liveliness_token"], vec![graph]),
+            ]
+        }
+        Identity::Operator | Identity::Observer => vec![
+            (IN, vec!["declare_subscriber"], topics.clone()),
+            (
+                IN,
+                vec!["declare_liveliness_subscriber", "liveliness_query"],
+                vec![graph.clone()],
+            ),
+            (EG, vec!["put"], topics),
+            (EG, vec!["liveliness_token"], vec![graph]),
+            (IN, vec!["query"], vec![format!("{d}/goal/*/*/@adv/**")]),
+            (
+                EG,
+                vec!["reply", "declare_queryable"],
+                vec![format!("{d}/goal/*/*/@adv/**")],
+            ),
+        ],
+    }
+}
+
+/// Adds the ROS 2 rules of every identity on `domain` (see [`ros2_grants`])
+/// to `ac`: each as a policy of its own, for the identity's user.
+pub fn add_ros2(ac: &mut AccessControl, domain: u32, ids: &[VehicleId]) {
+    for who in Identity::all(ids) {
+        let user = who.user();
+        let mut rule_ids = Vec::new();
+        for (k, (flow, messages, key_exprs)) in
+            ros2_grants(domain, ids, who).into_iter().enumerate()
+        {
+            let id = format!("{user}-ros2-{k}");
+            rule_ids.push(id.clone());
+            ac.rules.push(Rule {
+                id,
+                messages,
+                flows: vec![flow],
+                permission: "allow",
+                key_exprs,
+            });
+        }
+        ac.policies.push(Policy {
+            rules: rule_ids,
+            subjects: vec![user],
+        });
+    }
+}
+
 /// Refuses a host name that is another identity's user name.
 pub fn check_host_name(name: &RunName, ids: &[VehicleId]) -> Result<(), String> {
     if Identity::all(ids)
@@ -322,14 +450,16 @@ mod tests {
     }
 
     fn allowed(ac: &AccessControl, user: &str, flow: &str, message: &str) -> Vec<String> {
-        let policy = ac
+        let rules: Vec<&String> = ac
             .policies
             .iter()
-            .find(|p| p.subjects == [user])
-            .expect("a policy per user");
+            .filter(|p| p.subjects == [user])
+            .flat_map(|p| &p.rules)
+            .collect();
+        assert!(!rules.is_empty(), "a policy for {user}");
         ac.rules
             .iter()
-            .filter(|r| policy.rules.contains(&r.id))
+            .filter(|r| rules.contains(&&r.id))
             .filter(|r| r.flows.contains(&flow) && r.messages.contains(&message))
             .flat_map(|r| r.key_exprs.clone())
             .collect()
@@ -398,6 +528,34 @@ mod tests {
         assert!(check_host_name(&"agent-3".parse().expect("name"), &ids).is_err());
         assert!(check_host_name(&"world".parse().expect("name"), &ids).is_err());
         assert!(check_host_name(&"host-b".parse().expect("name"), &ids).is_ok());
+    }
+
+    #[test]
+    fn in_ros_2_an_agent_publishes_only_its_own_vehicles_topics() {
+        let ids = [VehicleId(2), VehicleId(3)];
+        let mut ac = access_control(&run(), &ids);
+        add_ros2(&mut ac, 7, &ids);
+        let ros = |user: &str, flow, message| -> Vec<String> {
+            allowed(&ac, user, flow, message)
+                .into_iter()
+                .filter(|k| k.starts_with('7'))
+                .collect()
+        };
+        assert_eq!(
+            ros("agent-2", IN, "put"),
+            ["7/vehicle_2/sense/**", "7/vehicle_2/cmd_vel/**"]
+        );
+        assert_eq!(
+            ros("agent-2", EG, "put"),
+            ["7/vehicle_2/sense/**", "7/vehicle_2/cmd_vel/**"]
+        );
+        assert!(ros("observer", IN, "put").is_empty());
+        assert!(
+            ros("world", IN, "put").contains(&"7/vehicle_3/odom/**".to_string())
+                && !ros("world", IN, "put")
+                    .iter()
+                    .any(|k| k.contains("cmd_vel"))
+        );
     }
 
     #[test]

@@ -16,6 +16,7 @@ mod gate;
 pub mod keys;
 mod messages;
 mod responder;
+pub mod ros2;
 pub mod spawn;
 pub mod wire;
 

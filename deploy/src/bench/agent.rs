@@ -119,11 +119,11 @@ mod tests {
                 .unwrap_or_else(|e| panic!("{e}"))
                 .args
         };
-        let agent = BuiltInArgs {
-            agent: AgentArgs::new("bench".parse().expect("name"), 4, "tcp/127.0.0.1:7"),
-            avr: None,
-            simavr: None,
-        };
+        let agent = BuiltInArgs::new(AgentArgs::new(
+            "bench".parse().expect("name"),
+            4,
+            "tcp/127.0.0.1:7",
+        ));
         let mut chip = BenchAgentArgs::echo(agent.clone());
         chip.echo = false;
         chip.agent.avr = Some("firmware.elf".into());

@@ -101,7 +101,13 @@ impl Agents {
     }
 }
 
-fn spawn_agents(run: &RunName, n: u32, port: u16, who: &Agents) -> anyhow::Result<Vec<Child>> {
+fn spawn_agents(
+    run: &RunName,
+    n: u32,
+    port: u16,
+    who: &Agents,
+    ros2: Ros2Bench,
+) -> anyhow::Result<Vec<Child>> {
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let program = match who {
         Agents::Python(python) => python.clone(),
@@ -110,14 +116,14 @@ fn spawn_agents(run: &RunName, n: u32, port: u16, who: &Agents) -> anyhow::Resul
     };
     (0..n)
         .map(|id| {
-            let agent = BuiltInArgs {
-                agent: AgentArgs::new(run.clone(), id, endpoint.clone()),
+            let mut agent = BuiltInArgs {
                 avr: match who {
                     Agents::Chip(elf) => Some(elf.clone()),
                     _ => None,
                 },
-                simavr: None,
+                ..BuiltInArgs::new(AgentArgs::new(run.clone(), id, endpoint.clone()))
             };
+            agent.agent.ros2.ros2 = ros2 != Ros2Bench::Off;
             let args = match who {
                 Agents::Python(_) => agent.agent.python_args(ControllerKind::Fuzzy),
                 Agents::Echo => BenchAgentArgs::echo(agent).to_args(),
@@ -201,7 +207,7 @@ pub async fn bare_echo(n: u32, ticks: u32) -> anyhow::Result<Figures> {
         })
         .await
         .map_err(|e| anyhow::anyhow!("liveliness: {e}"))?;
-    let mut agents = spawn_agents(&run, n, port, &Agents::Echo)?;
+    let mut agents = spawn_agents(&run, n, port, &Agents::Echo, Ros2Bench::Off)?;
     let result = async {
         let until = Instant::now() + Duration::from_secs(120);
         loop {
@@ -328,7 +334,7 @@ pub fn protocol(n: u32, ticks: u32) -> anyhow::Result<Figures> {
 
 /// [`protocol`] with these agents answering.
 pub fn protocol_by(n: u32, ticks: u32, who: &Agents) -> anyhow::Result<Figures> {
-    protocol_run(n, ticks, None, false, who).map(|(f, _, _)| f)
+    protocol_run(n, ticks, None, false, who, Ros2Bench::On).map(|(f, _)| f)
 }
 
 /// A `scentswarm view` of run `run` on the router at `port`, serving on
@@ -393,17 +399,83 @@ pub fn protocol_with(
     flood_per_s: Option<u32>,
     viewer: bool,
 ) -> anyhow::Result<(Figures, Option<FloodReport>)> {
-    protocol_run(n, ticks, flood_per_s, viewer, &Agents::Rust).map(|(f, flood, _)| (f, flood))
+    protocol_run(n, ticks, flood_per_s, viewer, &Agents::Rust, Ros2Bench::On)
+        .map(|(f, seen)| (f, seen.flood))
 }
 
-/// [`protocol_with`], also returning the frames a viewer's page stream carried.
+/// The swarm as a ROS 2 graph in a benchmark run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ros2Bench {
+    /// `--ros2 off` for the world and every agent.
+    Off,
+    /// On (the default), with no ROS 2 subscriber.
+    On,
+    /// On, with a subscriber to every topic of domain 0 (`ros2 bag record -a`).
+    Recorded,
+}
+
+/// What watched a protocol run: the flood's report, the frames a viewer's
+/// page stream carried, the samples and bytes (messages and attachments) a
+/// ROS 2 recorder received.
+#[derive(Debug, Default)]
+struct Seen {
+    flood: Option<FloodReport>,
+    frames: u64,
+    ros2: (u64, u64),
+}
+
+/// A ROS 2 recorder's stand-in until `stop`: a subscriber to every key of
+/// domain 0, counting samples and their bytes.
+fn attach_ros2_recorder(
+    port: u16,
+    stop: &Arc<AtomicBool>,
+) -> std::thread::JoinHandle<anyhow::Result<(u64, u64)>> {
+    let stop = Arc::clone(stop);
+    std::thread::spawn(move || {
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .enable_all()
+            .build()?;
+        rt.block_on(async {
+            let session =
+                scentswarm_net::session::open_client(&scentswarm_net::session::ClientOptions {
+                    connect: vec![format!("tcp/127.0.0.1:{port}")],
+                    config_file: None,
+                    open_timeout: Some(Duration::from_secs(20)),
+                })
+                .await?;
+            let counts = Arc::new((AtomicU64::new(0), AtomicU64::new(0)));
+            let c = Arc::clone(&counts);
+            let _sub = session
+                .declare_subscriber("0/**")
+                .callback(move |s| {
+                    let att = s.attachment().map_or(0, zenoh::bytes::ZBytes::len);
+                    c.0.fetch_add(1, Ordering::Relaxed);
+                    c.1.fetch_add((s.payload().len() + att) as u64, Ordering::Relaxed);
+                })
+                .await
+                .map_err(|e| anyhow::anyhow!("the ROS 2 recorder's subscriber: {e}"))?;
+            while !stop.load(Ordering::Relaxed) {
+                tokio::time::sleep(Duration::from_millis(50)).await;
+            }
+            let _ = session.close().await;
+            Ok((
+                counts.0.load(Ordering::Relaxed),
+                counts.1.load(Ordering::Relaxed),
+            ))
+        })
+    })
+}
+
+/// [`protocol_with`], also returning what watched it.
 fn protocol_run(
     n: u32,
     ticks: u32,
     flood_per_s: Option<u32>,
     viewer: bool,
     who: &Agents,
-) -> anyhow::Result<(Figures, Option<FloodReport>, u64)> {
+    ros2: Ros2Bench,
+) -> anyhow::Result<(Figures, Seen)> {
     let port = procs::free_port()?;
     let run: RunName = format!("bench{n}").parse().context("run name")?;
     let dir = tempfile::tempdir().context("temporary run directory")?;
@@ -418,6 +490,7 @@ fn protocol_run(
     let mut world_args = WorldArgs::fresh(scenario, run.clone(), out.clone());
     world_args.listen = vec![format!("tcp/127.0.0.1:{port}")];
     world_args.join_timeout_s = 120;
+    world_args.ros2.ros2 = ros2 != Ros2Bench::Off;
     let args = world_args.to_args();
     let log = dir.path().join(rundir::WORLD_LOG);
     let mut w = procs::spawn(&world, &args, &[], Some(&log))?;
@@ -428,8 +501,9 @@ fn protocol_run(
     } else {
         None
     };
+    let recorder = (ros2 == Ros2Bench::Recorded).then(|| attach_ros2_recorder(port, &stop));
     let agents_started = std::time::SystemTime::now();
-    let mut agents = spawn_agents(&run, n, port, who)?;
+    let mut agents = spawn_agents(&run, n, port, who, ros2)?;
     let flooder = flood_per_s.map(|per_s| {
         let (stop, run) = (Arc::clone(&stop), run.clone());
         std::thread::spawn(move || -> anyhow::Result<FloodReport> {
@@ -459,6 +533,12 @@ fn protocol_run(
         None => None,
     };
     procs::stop_all(&mut agents, Duration::from_secs(5));
+    let recorded = match recorder {
+        Some(h) => h
+            .join()
+            .map_err(|_| anyhow::anyhow!("the ROS 2 recorder panicked"))??,
+        None => (0, 0),
+    };
     let mut frames = 0;
     if let Some((mut v, reader)) = watching.take() {
         procs::stop(&mut v, Duration::from_secs(5));
@@ -485,7 +565,14 @@ fn protocol_run(
         cpu_us_per_tick: (f64::NAN, f64::NAN),
         first_tick_ms: first_tick_ms(agents_started, timing.first_tick_unix_ms),
     };
-    Ok((figures, flooded, frames))
+    Ok((
+        figures,
+        Seen {
+            flood: flooded,
+            frames,
+            ros2: recorded,
+        },
+    ))
 }
 
 /// Milliseconds from `started` to the world's first answered tick (NaN if it
@@ -549,7 +636,7 @@ pub fn run_view(n: u32, ticks: u32, rounds: u32) -> anyhow::Result<()> {
     );
     let (mut without, mut with) = (Vec::new(), Vec::new());
     // One warm-up run (page cache, binaries), then alternate which goes first.
-    protocol_run(n, ticks.min(100), None, false, &Agents::Rust)?;
+    protocol_run(n, ticks.min(100), None, false, &Agents::Rust, Ros2Bench::On)?;
     for round in 1..=rounds {
         let mut pair = [0.0; 2];
         let mut seen = 0;
@@ -559,7 +646,8 @@ pub fn run_view(n: u32, ticks: u32, rounds: u32) -> anyhow::Result<()> {
             [true, false]
         };
         for viewer in order {
-            let (f, _, frames) = protocol_run(n, ticks, None, viewer, &Agents::Rust)?;
+            let (f, watched) = protocol_run(n, ticks, None, viewer, &Agents::Rust, Ros2Bench::On)?;
+            let frames = watched.frames;
             pair[usize::from(viewer)] = f.ticks_per_s;
             seen = seen.max(frames);
         }
@@ -587,6 +675,59 @@ pub fn run_view(n: u32, ticks: u32, rounds: u32) -> anyhow::Result<()> {
                     .copied()
                     .fold(f64::MAX, f64::min))
             / a
+    );
+    Ok(())
+}
+
+/// `bench distributed --ros2`: the world's lockstep ticks/s with N agents
+/// with ROS 2 off, on (nobody subscribing) and on with a recorder of every
+/// topic (`ros2 bag record -a`), in turn, `rounds` times in one run; and the
+/// bytes the recorder received per vehicle-sample.
+pub fn run_ros2(n: u32, ticks: u32, rounds: u32) -> anyhow::Result<()> {
+    println!(
+        "the ROS 2 graph's cost to the world: {n} agents, lockstep, {ticks} ticks per run, {rounds} rounds"
+    );
+    let modes = [Ros2Bench::Off, Ros2Bench::On, Ros2Bench::Recorded];
+    let mut rates = [Vec::new(), Vec::new(), Vec::new()];
+    let mut per_sample = Vec::new();
+    protocol_run(n, ticks.min(100), None, false, &Agents::Rust, Ros2Bench::On)?;
+    for round in 1..=rounds {
+        let mut order: Vec<usize> = (0..modes.len()).collect();
+        order.rotate_left(round as usize % modes.len());
+        let mut line = [0.0; 3];
+        for k in order {
+            let (f, seen) = protocol_run(n, ticks, None, false, &Agents::Rust, modes[k])?;
+            line[k] = f.ticks_per_s;
+            rates[k].push(f.ticks_per_s);
+            if modes[k] == Ros2Bench::Recorded {
+                let (samples, bytes) = seen.ros2;
+                if samples == 0 {
+                    bail!("the ROS 2 recorder received nothing: it was not attached");
+                }
+                let vehicle_samples = f64::from(n) * f64::from(ticks);
+                per_sample.push((
+                    bytes as f64 / vehicle_samples,
+                    samples as f64 / vehicle_samples,
+                ));
+            }
+        }
+        println!(
+            "  round {round}: {:>7.1} ticks/s off, {:>7.1} on, {:>7.1} on and recorded",
+            line[0], line[1], line[2]
+        );
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let (off, on, recorded) = (mean(&rates[0]), mean(&rates[1]), mean(&rates[2]));
+    let bytes = mean(&per_sample.iter().map(|p| p.0).collect::<Vec<_>>());
+    let samples = mean(&per_sample.iter().map(|p| p.1).collect::<Vec<_>>());
+    println!(
+        "  mean: {off:.1} off, {on:.1} on ({:+.1}%; target ≥ −10%), {recorded:.1} on and recorded ({:+.1}%)",
+        100.0 * (on / off - 1.0),
+        100.0 * (recorded / off - 1.0)
+    );
+    println!(
+        "  a recorder of every topic receives {bytes:.0} bytes per vehicle-sample ({samples:.2} messages: odometry, \
+         cmd_vel, sense and a share of /tf and /clock; CDR and rmw_zenoh's 33-byte attachments)"
     );
     Ok(())
 }

@@ -131,11 +131,7 @@ pub fn raw_floor(n: u32, ticks: u32) -> anyhow::Result<Figures> {
     let run: RunName = "raw".parse().context("run name")?;
     let mut children = (0..n)
         .map(|id| {
-            let child = BuiltInArgs {
-                agent: AgentArgs::new(run.clone(), id, DEFAULT_ENDPOINT),
-                avr: None,
-                simavr: None,
-            };
+            let child = BuiltInArgs::new(AgentArgs::new(run.clone(), id, DEFAULT_ENDPOINT));
             procs::spawn(
                 &agent,
                 &BenchAgentArgs::raw(child, hub).to_args(),

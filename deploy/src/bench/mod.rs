@@ -78,6 +78,10 @@ pub struct BenchArgs {
     /// Messages per second of the `flood` benchmark.
     #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub flood_rate: u32,
+    /// With `distributed`: the swarm with ROS 2 off, on, and on with a
+    /// recorder of every topic, in turn, at one N (default 100), instead of the table.
+    #[arg(long)]
+    pub ros2: bool,
     /// Random inputs for `avr`, beside the 75 grid points and the 256 range bytes.
     #[arg(long, default_value_t = 4000, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
     pub avr_inputs: u64,
@@ -321,6 +325,14 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
     }
     if matches!(a.target, BenchTarget::Sim | BenchTarget::All) {
         bench_sim(a)?;
+    }
+    if a.target == BenchTarget::Distributed && a.ros2 {
+        let n = match a.agents.as_slice() {
+            [n] => *n,
+            _ => 100,
+        };
+        crate::bench::distributed::run_ros2(n, a.ticks.max(1000), 3)?;
+        return Ok(ExitCode::SUCCESS);
     }
     if a.target == BenchTarget::Distributed {
         let sizes = if a.agents.is_empty() {

@@ -228,11 +228,7 @@ fn agent_spawner(
     Ok(Box::new(move |id: VehicleId| {
         let mut agent = AgentArgs::new(run.clone(), id.0, endpoint.clone());
         agent.zenoh_config.clone_from(&credentials);
-        let args = BuiltInArgs {
-            agent,
-            avr: None,
-            simavr: None,
-        };
+        let args = BuiltInArgs::new(agent);
         procs::spawn(
             &bin,
             &args.to_args(),

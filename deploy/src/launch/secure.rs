@@ -16,6 +16,7 @@ use scentswarm_model::scenario::VehicleId;
 use scentswarm_net::session::{credentials_config, reconnect_retry, write_private};
 use scentswarm_protocol::access::{Identity, access_control_with_hosts, check_host_name};
 use scentswarm_protocol::keys::RunName;
+use scentswarm_protocol::ros2::Ros2Args;
 use scentswarm_world::scenario_args::{self, ScenarioArgs};
 use serde_json::json;
 use std::fmt::Write as _;
@@ -97,6 +98,7 @@ pub fn write(
     hosts: &[Host],
     listen: &[String],
     connect: &[String],
+    ros2: Option<u32>,
 ) -> anyhow::Result<SecureFiles> {
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create the directory {}", dir.display()))?;
@@ -128,6 +130,10 @@ pub fn write(
     }
     let dictionary_path = dir.join(DICTIONARY_FILE);
     write_private(&dictionary_path, &dictionary)?;
+    let mut access = access_control_with_hosts(run, ids, hosts);
+    if let Some(domain) = ros2 {
+        scentswarm_protocol::access::add_ros2(&mut access, domain, ids);
+    }
     let router = json!({
         "mode": "router",
         "listen": {"endpoints": listen},
@@ -135,7 +141,7 @@ pub fn write(
         "transport": {"auth": {"usrpwd": {
             "dictionary_file": dictionary_path.to_str().context("the directory's path is not UTF-8")?,
         }}},
-        "access_control": access_control_with_hosts(run, ids, hosts),
+        "access_control": access,
     });
     write_private(
         &files.router_config(),
@@ -167,6 +173,9 @@ pub struct SecureArgs {
     /// those vehicles' messages, and NAME.json5 is its router's credentials.
     #[arg(long, value_name = "NAME=IDS", value_parser = parse_host)]
     pub host: Vec<Host>,
+    /// ROS 2 over rmw_zenoh: the rules also cover the run's ROS 2 topics on this domain.
+    #[command(flatten)]
+    pub ros2: Ros2Args,
 }
 
 /// Parses `NAME=IDS`.
@@ -203,7 +212,15 @@ pub fn run(a: &SecureArgs) -> anyhow::Result<ExitCode> {
     let scenario = scenario_args::resolve(&a.scenario)?;
     let ids: Vec<VehicleId> = scenario.vehicles.iter().map(|v| v.id).collect();
     check_hosts(&a.host, &ids)?;
-    let files = write(&a.out, &a.run, &ids, &a.host, &a.listen, &a.connect)?;
+    let files = write(
+        &a.out,
+        &a.run,
+        &ids,
+        &a.host,
+        &a.listen,
+        &a.connect,
+        a.ros2.domain(),
+    )?;
     println!(
         "router: {} (zenohd -c FILE, or scentswarm router --zenoh-config FILE)",
         files.router_config().display()

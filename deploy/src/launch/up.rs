@@ -22,6 +22,7 @@ use scentswarm_net::runtime::{self, LEAN_ZENOH_RUNTIME};
 use scentswarm_net::session::{self, ClientOptions};
 use scentswarm_protocol::access::Identity;
 use scentswarm_protocol::keys::{self, RunName};
+use scentswarm_protocol::ros2::Ros2Args;
 use scentswarm_protocol::{ClockKind, Timing, WorldState};
 use scentswarm_records::RunDir;
 use scentswarm_world::cli::WorldArgs;
@@ -81,6 +82,13 @@ pub struct UpArgs {
     /// libsimavr-dev) and starts their agents with `--avr`.
     #[arg(long, value_delimiter = ',', value_name = "IDS|all")]
     pub avr: Vec<String>,
+    /// Vehicles left to whatever ROS 2 node publishes /vehicle_{id}/cmd_vel
+    /// (comma-separated ids): `up` starts their agents with --ros2-drive.
+    #[arg(long, value_delimiter = ',', value_name = "IDS")]
+    pub ros2_drive: Vec<u32>,
+    /// ROS 2 over rmw_zenoh: the world and the agents are ROS 2 nodes.
+    #[command(flatten)]
+    pub ros2: Ros2Args,
     /// Longest wait for one lockstep tick's answers, ms.
     #[arg(long, default_value_t = 2000)]
     pub deadline_ms: u64,
@@ -132,6 +140,7 @@ fn world_args(a: &UpArgs, plan: &Plan, resume: bool) -> anyhow::Result<Vec<Strin
     }
     w.clock = a.clock;
     w.speed = a.speed;
+    w.ros2 = a.ros2;
     if let Some(f) = &plan.secure {
         w.zenoh_config = Some(f.router_config());
         w.session_config = Some(f.client_config(Identity::World));
@@ -194,6 +203,8 @@ async fn wait_port(port: u16, world: &mut Child, log: &Path) -> anyhow::Result<(
 /// What `up` settles before anything starts.
 struct Plan {
     scenario: Scenario,
+    /// The vehicles driven by a ROS 2 node.
+    ros2_drive: Vec<VehicleId>,
     /// The vehicles whose agents `up` does not start.
     external: Vec<VehicleId>,
     out: PathBuf,
@@ -311,6 +322,28 @@ fn avr_ids(a: &UpArgs, s: &Scenario) -> anyhow::Result<Vec<VehicleId>> {
     Ok(ids)
 }
 
+/// The vehicles `--ros2-drive` names; an id of no vehicle, one also
+/// `--external` or `--avr`, or ROS 2 turned off is an error.
+fn ros2_drive_ids(a: &UpArgs, s: &Scenario, chips: &[VehicleId]) -> anyhow::Result<Vec<VehicleId>> {
+    if !a.ros2_drive.is_empty() && !a.ros2.ros2 {
+        bail!("--ros2-drive needs the swarm to be a ROS 2 graph: drop --ros2 off");
+    }
+    let mut ids = Vec::new();
+    for &id in &a.ros2_drive {
+        if !s.vehicles.iter().any(|v| v.id.0 == id) {
+            bail!("--ros2-drive {id}: the scenario has no vehicle {id}");
+        }
+        if a.external.contains(&id) {
+            bail!("--ros2-drive {id}: vehicle {id} is also --external; its agent is started by up");
+        }
+        if chips.contains(&VehicleId(id)) {
+            bail!("--ros2-drive {id}: vehicle {id} is also --avr; a vehicle has one driver");
+        }
+        ids.push(VehicleId(id));
+    }
+    Ok(ids)
+}
+
 /// How to start the agent of external vehicle `id` by hand, in Python and in Rust.
 fn external_commands(a: &UpArgs, plan: &Plan, id: VehicleId) -> [String; 2] {
     let controller = plan.scenario.vehicles.iter().find(|v| v.id == id).map_or(
@@ -321,6 +354,7 @@ fn external_commands(a: &UpArgs, plan: &Plan, id: VehicleId) -> [String; 2] {
         },
     );
     let mut agent = AgentArgs::new(a.run.clone(), id.0, plan.endpoint.clone());
+    agent.ros2 = a.ros2;
     agent.zenoh_config = plan
         .secure
         .as_ref()
@@ -349,6 +383,7 @@ fn prepare(a: &UpArgs) -> anyhow::Result<Plan> {
         .check(agents, a.force)
         .map_err(|e| anyhow::anyhow!("{}: {e}", a.scenario.vehicles_source()))?;
     let chips = avr_ids(a, &scenario)?;
+    let ros2_drive = ros2_drive_ids(a, &scenario, &chips)?;
     for v in &mut scenario.vehicles {
         if chips.contains(&v.id) {
             v.controller = ControllerKind::FuzzyFixed;
@@ -393,6 +428,7 @@ fn prepare(a: &UpArgs) -> anyhow::Result<Plan> {
             &[],
             std::slice::from_ref(&endpoint),
             std::slice::from_ref(&endpoint),
+            a.ros2.domain(),
         )?)
     } else {
         None
@@ -418,6 +454,7 @@ fn prepare(a: &UpArgs) -> anyhow::Result<Plan> {
     };
     Ok(Plan {
         avr,
+        ros2_drive,
         external,
         rest_on: secure.is_none() && !a.rest.eq_ignore_ascii_case("none"),
         world_bin: procs::beside("world")?,
@@ -458,8 +495,10 @@ fn agent_spawner(a: &UpArgs, plan: &Plan) -> anyhow::Result<supervise::Spawner> 
         (a.run.clone(), RunDir::new(&plan.out), plan.endpoint.clone());
     let agent_bin = plan.agent_bin.clone();
     let chips = plan.avr.clone();
+    let (ros2, driven) = (a.ros2, plan.ros2_drive.clone());
     Ok(Box::new(move |id| {
         let mut agent = AgentArgs::new(run_name.clone(), id.0, endpoint.clone());
+        agent.ros2 = ros2;
         agent.zenoh_config = agent_files
             .iter()
             .find(|(v, _)| *v == id)
@@ -469,9 +508,9 @@ fn agent_spawner(a: &UpArgs, plan: &Plan) -> anyhow::Result<supervise::Spawner> 
             .filter(|(ids, _)| ids.contains(&id))
             .map(|(_, fw)| fw.elf.clone());
         let args = BuiltInArgs {
-            agent,
             avr,
-            simavr: None,
+            ros2_drive: driven.contains(&id),
+            ..BuiltInArgs::new(agent)
         };
         let log = run_dir.agent_log(id.0);
         procs::spawn(
@@ -505,6 +544,22 @@ fn header(a: &UpArgs, plan: &Plan, agents: usize) {
             f.dir.display(),
             f.client_config(Identity::Observer).display(),
             f.client_config(Identity::Operator).display()
+        );
+    }
+    if let Some(domain) = a.ros2.domain() {
+        let driven: Vec<String> = plan
+            .ros2_drive
+            .iter()
+            .map(|id| format!("/vehicle_{id}/cmd_vel"))
+            .collect();
+        eprintln!(
+            "ROS 2 (rmw_zenoh, domain {domain}, on the same router): nodes scentswarm_world and vehicle_{{id}}; \
+             RMW_IMPLEMENTATION=rmw_zenoh_cpp ros2 topic list{}",
+            if driven.is_empty() {
+                String::new()
+            } else {
+                format!("; waiting for ROS 2 nodes to publish {}", driven.join(", "))
+            }
         );
     }
     if let Some((ids, fw)) = &plan.avr {

@@ -161,6 +161,78 @@ fn bad_flags_are_refused_by_name() {
     );
 }
 
+/// The ROS 2 flags: a bad switch or domain is clap's (exit 2, naming the
+/// flag); a vehicle `--ros2-drive` cannot drive is one sentence from `up`,
+/// before any process starts.
+#[test]
+fn bad_ros2_flags_are_refused_by_name() {
+    for (program, args, flag) in [
+        (
+            "world",
+            vec!["--scenario", "single", "--out", "x", "--ros2", "maybe"],
+            "--ros2",
+        ),
+        (
+            "world",
+            vec!["--scenario", "single", "--out", "x", "--ros2-domain", "233"],
+            "--ros2-domain",
+        ),
+        (
+            "agent",
+            vec!["--run", "x", "--id", "1", "--ros2-domain", "300"],
+            "--ros2-domain",
+        ),
+        (
+            "agent",
+            vec!["--run", "x", "--id", "1", "--ros2-wait-ms", "5"],
+            "--ros2-drive",
+        ),
+        (
+            "agent",
+            vec!["--run", "x", "--id", "1", "--ros2-drive", "--avr", "f.elf"],
+            "--ros2-drive",
+        ),
+    ] {
+        let (code, err) = fails(program, &args);
+        assert_eq!(code, 2, "{program} {args:?}: {err}");
+        assert!(
+            err.contains(flag) && !err.contains("panicked"),
+            "{program} {args:?}: {err}"
+        );
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("run");
+    let out = out.to_str().expect("utf-8");
+    let port = free_port().to_string();
+    for (args, needle) in [
+        (
+            vec!["--ros2-drive", "12"],
+            "--ros2-drive 12: the scenario has no vehicle 12",
+        ),
+        (
+            vec!["--ros2-drive", "3", "--ros2", "off"],
+            "--ros2-drive needs the swarm to be a ROS 2 graph",
+        ),
+        (
+            vec!["--ros2-drive", "3", "--external", "3"],
+            "vehicle 3 is also --external",
+        ),
+    ] {
+        let mut all = vec!["up", "--scenario", "multi", "--port", &port, "--out", out];
+        all.extend(args);
+        assert_one_sentence("scentswarm", &all, needle);
+    }
+    let (code, err) = fails(
+        "agent",
+        &["--run", "x", "--id", "1", "--ros2-drive", "--ros2", "off"],
+    );
+    assert_ne!(code, 0);
+    assert!(
+        err.contains("--ros2-drive needs the agent to be a ROS 2 node"),
+        "{err}"
+    );
+}
+
 /// `scentswarm host`: bad ids, a world nobody can reach, an id the run does
 /// not have and an id another host already runs: each one sentence and a
 /// non-zero exit, before any agent of it starts.

@@ -307,9 +307,14 @@ fn the_world_s_and_the_agent_s_flags_are_spelled_in_one_place_each() {
     ];
     // A flag both programs take may be spelled by each program's owner, and
     // the other typed command lines (the bench agent's, the viewer's) spell
-    // their own flags of the same names.
+    // their own flags of the same names; `--ros2` and `--ros2-domain` are
+    // one typed struct that every program taking them flattens.
     let mut owners: Vec<&str> = programs.iter().flat_map(|p| p.2.clone()).collect();
-    owners.extend(["deploy/src/bench/agent.rs", "deploy/src/live/view/mod.rs"]);
+    owners.extend([
+        "deploy/src/bench/agent.rs",
+        "deploy/src/live/view/mod.rs",
+        "common/protocol/src/ros2/mod.rs",
+    ]);
     let mut problems = Vec::new();
     for (program, flags, _) in &programs {
         assert!(flags.len() > 4, "{program} has flags: {flags:?}");

@@ -13,11 +13,13 @@ pub mod checkpoint;
 mod clock;
 mod declare;
 mod live;
+mod ros2;
 mod shared;
 pub mod state;
 
 use crate::intake::CommandIntake;
 use crate::record::Both;
+use crate::record::{NullRecorder, Recorder};
 use crate::stepper::Stepper;
 use anyhow::Context;
 use boundary::ZenohBoundary;
@@ -25,6 +27,7 @@ use checkpoint::{Checkpoint, NodeRecord, Slots};
 pub use clock::Clock;
 use clock::Waited;
 use live::LivePublisher;
+use ros2::Ros2World;
 use scentswarm_model::scenario::Scenario;
 use scentswarm_protocol::Phase;
 use scentswarm_protocol::keys::RunName;
@@ -58,6 +61,8 @@ pub struct WorldOptions {
     pub join_timeout: Duration,
     /// Go on from this checkpoint of a killed run instead of starting afresh.
     pub resume: Option<Checkpoint>,
+    /// Also be the ROS 2 node `scentswarm_world` on this domain.
+    pub ros2: Option<u32>,
 }
 
 /// How a run ended.
@@ -76,6 +81,7 @@ struct Node {
     shared: Arc<Shared>,
     boundary: ZenohBoundary,
     live: LivePublisher,
+    ros2: Option<Ros2World>,
     board: StateBoard,
     trips: RoundTrips,
     slots: Slots,
@@ -142,6 +148,10 @@ pub async fn run(
         scenario_toml: scentswarm_model::scenario::file::to_toml(s),
         boundary: ZenohBoundary::new(&session, run, s, Arc::clone(&shared)).await?,
         live: LivePublisher::new(&session, run, s, Arc::clone(&shared)).await?,
+        ros2: match options.ros2 {
+            Some(domain) => Some(Ros2World::new(&session, domain, s).await?),
+            None => None,
+        },
         board: StateBoard::new(
             run.to_string(),
             s,
@@ -222,7 +232,15 @@ impl Node {
                 self.trips.record(tick_start.elapsed());
             }
             self.trips.count_tick();
-            stepper.finish(&mut self.boundary, &mut Both(recorder, &mut self.live))?;
+            let mut off = NullRecorder;
+            let ros2: &mut dyn Recorder = match self.ros2.as_mut() {
+                Some(r) => r,
+                None => &mut off,
+            };
+            stepper.finish(
+                &mut self.boundary,
+                &mut Both(recorder, &mut Both(&mut self.live, ros2)),
+            )?;
             if !stepper.is_done() {
                 self.checkpoint(stepper, recorder)?;
             }

@@ -63,6 +63,47 @@ pub struct AgentState {
     /// The chip that computes the commands (`agent --avr` only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub chip: Option<ChipReport>,
+    /// The agent's ROS 2 node, if it is one (absent from agents older than
+    /// the field, and from those started with `--ros2 off`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ros2: Option<Ros2Report>,
+}
+
+/// An agent's part in the ROS 2 graph.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Ros2Report {
+    /// Its domain.
+    pub domain: u32,
+    /// Its node name (`vehicle_{id}`).
+    pub node: String,
+    /// Who controls the vehicle: `controller` (the spawn record's; the
+    /// agent publishes what it sent on `cmd_vel`) or `ros2-drive` (whatever
+    /// ROS 2 node publishes `/vehicle_{id}/cmd_vel`).
+    pub mode: String,
+    /// In `ros2-drive` mode: what came in on `cmd_vel` and what was done with it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drive: Option<DriveReport>,
+}
+
+/// What a vehicle driven by a ROS 2 node did with the Twists it got.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DriveReport {
+    /// `waiting` (no Twist yet: the vehicle stands), `driven` (the last
+    /// answer was a Twist received for it), `holding` (no new Twist: the last
+    /// one held) or `stopped` (none for longer than the hold).
+    pub state: String,
+    /// Twists received and applied.
+    pub twists: u64,
+    /// Messages on `cmd_vel` refused (truncated or foreign CDR, NaN or huge
+    /// speeds): counted, never applied.
+    pub refused: u64,
+    /// Why the last refused one was.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub last_refusal: Option<String>,
+    /// Answers that held the last Twist, and that stopped the vehicle.
+    pub held: u64,
+    /// Answers that stopped the vehicle.
+    pub stopped: u64,
 }
 
 /// A Sense, as JSON.

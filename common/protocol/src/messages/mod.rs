@@ -9,7 +9,9 @@ mod faults;
 mod frame;
 mod world;
 
-pub use agent::{AgentCounters, AgentState, CmdReport, EkfState, SenseReport};
+pub use agent::{
+    AgentCounters, AgentState, CmdReport, DriveReport, EkfState, Ros2Report, SenseReport,
+};
 pub use faults::{
     FaultEntry, FaultList, FaultProfile, MAX_FAULT_PUT_BYTES, MAX_FAULTS, MAX_IDS_PER_FAULT,
     ProfileError, check_sizes,
