@@ -243,20 +243,7 @@ fn host_grants(
     v
 }
 
-/// The ROS 2 rules (rmw_zenoh's keys on `domain`) of one identity:
-///
-/// - the world publishes `/clock`, `/tf`, `/goal` (latched: its cache answers
-///   late joiners) and every `/vehicle_{id}/odom`, and holds its node's tokens;
-/// - agent `id` publishes its own `sense` and `cmd_vel`, subscribes to its
-///   own `cmd_vel` (a vehicle driven by a ROS 2 node: that node uses the
-///   agent's credentials), and holds its node's tokens; it may watch the
-///   graph's tokens (it waits for its driver's);
-/// - the operator and the observer read every topic and the graph, as
-///   `ros2 topic echo`, rviz2 and `ros2 bag record` do.
-///
-/// A liveliness token only describes the graph; those of a driver (any node
-/// name) cannot be confined to its vehicle, so agents may declare any under
-/// `@ros2_lv/{domain}`. Samples are confined.
+/// The ROS 2 rules of one identity: see [`add_ros2`].
 fn ros2_grants(
     domain: u32,
     ids: &[VehicleId],
@@ -345,8 +332,21 @@ fn ros2_grants(
     }
 }
 
-/// Adds the ROS 2 rules of every identity on `domain` (see [`ros2_grants`])
-/// to `ac`: each as a policy of its own, for the identity's user.
+/// Adds the ROS 2 rules (rmw_zenoh's keys on `domain`) of every identity to
+/// `ac`, each identity's as a policy of its own:
+///
+/// - the world publishes `/clock`, `/tf`, `/goal` (latched: its cache answers
+///   late joiners) and every `/vehicle_{id}/odom`, and holds its node's tokens;
+/// - agent `id` publishes its own `sense` and `cmd_vel`, subscribes to its
+///   own `cmd_vel` (a vehicle driven by a ROS 2 node: that node uses the
+///   agent's credentials), and holds its node's tokens; it may watch the
+///   graph's tokens (it waits for its driver's);
+/// - the operator and the observer read every topic and the graph, as
+///   `ros2 topic echo`, rviz2 and `ros2 bag record` do.
+///
+/// A liveliness token only describes the graph; those of a driver (any node
+/// name) cannot be confined to its vehicle, so agents may declare any under
+/// `@ros2_lv/{domain}`. Samples are confined.
 pub fn add_ros2(ac: &mut AccessControl, domain: u32, ids: &[VehicleId]) {
     for who in Identity::all(ids) {
         let user = who.user();
