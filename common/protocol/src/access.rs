@@ -350,24 +350,12 @@ fn ros2_grants(
 pub fn add_ros2(ac: &mut AccessControl, domain: u32, ids: &[VehicleId]) {
     for who in Identity::all(ids) {
         let user = who.user();
-        let mut rule_ids = Vec::new();
-        for (k, (flow, messages, key_exprs)) in
-            ros2_grants(domain, ids, who).into_iter().enumerate()
-        {
-            let id = format!("{user}-ros2-{k}");
-            rule_ids.push(id.clone());
-            ac.rules.push(Rule {
-                id,
-                messages,
-                flows: vec![flow],
-                permission: "allow",
-                key_exprs,
-            });
-        }
-        ac.policies.push(Policy {
-            rules: rule_ids,
-            subjects: vec![user],
-        });
+        add_rules(
+            ac,
+            &user,
+            &format!("{user}-ros2"),
+            ros2_grants(domain, ids, who),
+        );
     }
 }
 
@@ -384,15 +372,17 @@ pub fn check_host_name(name: &RunName, ids: &[VehicleId]) -> Result<(), String> 
     Ok(())
 }
 
-/// Adds one rule set, subject and policy for user `user`.
-fn add_policy(
+/// Adds `grants` as rules `{prefix}-{k}` and a policy applying them to
+/// subject `user`.
+fn add_rules(
     ac: &mut AccessControl,
     user: &str,
+    prefix: &str,
     grants: Vec<(&'static str, Vec<&'static str>, Vec<String>)>,
 ) {
     let mut rule_ids = Vec::new();
     for (k, (flow, messages, key_exprs)) in grants.into_iter().enumerate() {
-        let id = format!("{user}-{k}");
+        let id = format!("{prefix}-{k}");
         rule_ids.push(id.clone());
         ac.rules.push(Rule {
             id,
@@ -402,14 +392,23 @@ fn add_policy(
             key_exprs,
         });
     }
-    ac.subjects.push(Subject {
-        id: user.to_string(),
-        usernames: vec![user.to_string()],
-    });
     ac.policies.push(Policy {
         rules: rule_ids,
         subjects: vec![user.to_string()],
     });
+}
+
+/// Adds one rule set, subject and policy for user `user`.
+fn add_policy(
+    ac: &mut AccessControl,
+    user: &str,
+    grants: Vec<(&'static str, Vec<&'static str>, Vec<String>)>,
+) {
+    ac.subjects.push(Subject {
+        id: user.to_string(),
+        usernames: vec![user.to_string()],
+    });
+    add_rules(ac, user, user, grants);
 }
 
 /// The access-control configuration of a run with these vehicles, and these
