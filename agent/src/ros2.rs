@@ -4,8 +4,8 @@
 //!
 //! With `--ros2-drive` the vehicle is driven by whatever ROS 2 node publishes
 //! `/vehicle_{id}/cmd_vel`: [`Ros2Drive`] answers each Sense with the Twist
-//! that came in for it (waiting up to `--ros2-wait-ms` after publishing the
-//! Sense), holds the last one for `--ros2-hold-samples` samples when none
+//! that came in after it was published (waiting up to `--ros2-wait-ms`; ten
+//! times that for the first), holds the last one for `--ros2-hold-samples` samples when none
 //! comes, then stops the vehicle, as the world's failsafe does. Anything on
 //! `cmd_vel` that is not a whole Twist of finite, sane speeds is counted and
 //! never applied.
@@ -39,7 +39,11 @@ pub struct DriveInbox {
 #[derive(Debug, Default)]
 struct Inbox {
     latest: Option<WheelSpeeds>,
+    /// Twists applied so far.
     generation: u64,
+    /// `generation` when the last Sense was published: a Twist that came
+    /// before it answers an earlier one.
+    asked: u64,
     report: DriveReport,
 }
 
@@ -71,6 +75,14 @@ impl DriveInbox {
         }
     }
 
+    /// A Sense is about to be published: only a Twist that comes after it
+    /// answers it (a late answer to an earlier one misleads for one sample
+    /// at most, never for the rest of the run).
+    pub fn expect(&self) {
+        let mut st = lock(&self.state);
+        st.asked = st.generation;
+    }
+
     /// What the vehicle did with its Twists so far.
     pub fn report(&self) -> DriveReport {
         lock(&self.state).report.clone()
@@ -83,9 +95,12 @@ pub struct Ros2Drive {
     inbox: Arc<DriveInbox>,
     wait: Duration,
     hold_samples: u32,
-    used: u64,
     unanswered: u32,
 }
+
+/// How many times the wait the first answer may take (a driver that has
+/// just appeared may still be warming up).
+const FIRST_WAIT: u32 = 10;
 
 impl Ros2Drive {
     /// Answers from `inbox`, waiting up to `wait` for each Sense's Twist and
@@ -95,7 +110,6 @@ impl Ros2Drive {
             inbox,
             wait,
             hold_samples,
-            used: 0,
             unanswered: 0,
         }
     }
@@ -103,9 +117,14 @@ impl Ros2Drive {
 
 impl Controller for Ros2Drive {
     fn command(&mut self, _m: &Measurement) -> WheelSpeeds {
-        let deadline = Instant::now() + self.wait;
         let mut st = lock(&self.inbox.state);
-        while st.generation == self.used {
+        let patience = if st.latest.is_none() {
+            self.wait * FIRST_WAIT
+        } else {
+            self.wait
+        };
+        let deadline = Instant::now() + patience;
+        while st.generation == st.asked {
             let left = deadline.saturating_duration_since(Instant::now());
             if left.is_zero() {
                 break;
@@ -117,8 +136,7 @@ impl Controller for Ros2Drive {
                 .unwrap_or_else(PoisonError::into_inner)
                 .0;
         }
-        let fresh = st.generation != self.used;
-        self.used = st.generation;
+        let fresh = st.generation != st.asked;
         let (wheels, state) = match (fresh, st.latest) {
             (true, Some(w)) => {
                 self.unanswered = 0;
@@ -144,6 +162,7 @@ impl Controller for Ros2Drive {
 /// The node and its publishers on one session.
 pub(crate) struct AgentRos {
     _node: RosNode,
+    inbox: Option<Arc<DriveInbox>>,
     sense: RosPublisher,
     cmd_vel: Option<RosPublisher>,
     _drive: Option<(
@@ -197,6 +216,7 @@ impl AgentRos {
         };
         Ok(Self {
             _node: node,
+            inbox: o.drive.clone(),
             sense,
             cmd_vel,
             _drive: drive,
@@ -208,6 +228,9 @@ impl AgentRos {
 
     /// Publishes a fresh Sense (always when driven: the driver answers it).
     pub(crate) fn sense(&mut self, s: &wire::Sense) {
+        if let Some(inbox) = &self.inbox {
+            inbox.expect();
+        }
         if self.sense.is_watched() || self.cmd_vel.is_none() {
             let contact = s.contact;
             self.sense.put(encode(&RosSense {

@@ -86,6 +86,11 @@ pub struct UpArgs {
     /// (comma-separated ids): `up` starts their agents with --ros2-drive.
     #[arg(long, value_delimiter = ',', value_name = "IDS")]
     pub ros2_drive: Vec<u32>,
+    /// With --ros2-drive: how long each driven agent waits for a Twist, ms
+    /// (the agent's --ros2-wait-ms).
+    #[arg(long, default_value_t = scentswarm_agent::cli::DEFAULT_ROS2_WAIT_MS,
+          value_parser = clap::value_parser!(u64).range(1..=60_000))]
+    pub ros2_wait_ms: u64,
     /// ROS 2 over rmw_zenoh: the world and the agents are ROS 2 nodes.
     #[command(flatten)]
     pub ros2: Ros2Args,
@@ -495,7 +500,7 @@ fn agent_spawner(a: &UpArgs, plan: &Plan) -> anyhow::Result<supervise::Spawner> 
         (a.run.clone(), RunDir::new(&plan.out), plan.endpoint.clone());
     let agent_bin = plan.agent_bin.clone();
     let chips = plan.avr.clone();
-    let (ros2, driven) = (a.ros2, plan.ros2_drive.clone());
+    let (ros2, driven, wait) = (a.ros2, plan.ros2_drive.clone(), a.ros2_wait_ms);
     Ok(Box::new(move |id| {
         let mut agent = AgentArgs::new(run_name.clone(), id.0, endpoint.clone());
         agent.ros2 = ros2;
@@ -510,6 +515,7 @@ fn agent_spawner(a: &UpArgs, plan: &Plan) -> anyhow::Result<supervise::Spawner> 
         let args = BuiltInArgs {
             avr,
             ros2_drive: driven.contains(&id),
+            ros2_wait_ms: wait,
             ..BuiltInArgs::new(agent)
         };
         let log = run_dir.agent_log(id.0);

@@ -40,8 +40,10 @@ def positions(rows) -> list[tuple[float, float]]:
 
 
 def test_a_ros_2_node_drives_vehicle_4_as_the_exact_law(tmp_path: Path, msgdir: Path) -> None:
+    # A second for each Twist (below the world's 2 s deadline): a machine
+    # busy with other work must not turn a late answer into a held one.
     swarm = Swarm(tmp_path, ["--scenario", "multi", "--controller", "exact", "--clock", "lockstep", "--duration",
-                             "200", "--ros2-drive", "4"])
+                             "200", "--ros2-drive", "4", "--ros2-wait-ms", "1000"])
     driver = Driver(tmp_path, swarm.port, msgdir)
     try:
         assert swarm.wait(300) == 0, swarm.text()

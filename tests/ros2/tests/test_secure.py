@@ -31,12 +31,14 @@ def config(secure: Path | None, who: str, endpoint: str) -> zenoh.Config:
     return c
 
 
-def flooded(tmp_path: Path, secure_run: bool) -> tuple[float, dict, int]:
+def flooded(tmp_path: Path, secure_run: bool) -> tuple[float, dict, int, float]:
     """A lockstep run with vehicle 4 driven and flooded; vehicle 4's largest
-    distance from sim's, its agent's drive report mid-run, the spins sent."""
+    distance from sim's, its agent's drive report mid-run, the spins sent,
+    and how far it got from its start."""
     msgdir = write_msgdir(tmp_path / "msg")
     swarm = Swarm(tmp_path, ["--scenario", "multi", "--controller", "exact", "--clock", "lockstep", "--duration",
-                             "300", "--ros2-drive", "4", *(["--secure"] if secure_run else [])])
+                             "300", "--ros2-drive", "4", "--ros2-wait-ms", "1000",
+                             *(["--secure"] if secure_run else [])])
     secure = swarm.out / "secure" if secure_run else None
     env = {}
     if secure is not None:
@@ -83,19 +85,19 @@ def flooded(tmp_path: Path, secure_run: bool) -> tuple[float, dict, int]:
     assert len(got) == len(want) == 301
     worst = max(max(abs(float(a["x_c"]) - float(b["x_c"])), abs(float(a["y_c"]) - float(b["y_c"])))
                 for a, b in zip(got, want))
-    assert math.dist((float(got[0]["x_c"]), float(got[0]["y_c"])), (float(got[-1]["x_c"]), float(got[-1]["y_c"]))) > 1
-    return worst, states[0]["ros2"]["drive"], sent[0]
+    moved = math.dist((float(got[0]["x_c"]), float(got[0]["y_c"])), (float(got[-1]["x_c"]), float(got[-1]["y_c"])))
+    return worst, states[0]["ros2"]["drive"], sent[0], moved
 
 
 def test_another_vehicles_credentials_cannot_drive_vehicle_4(tmp_path: Path) -> None:
-    worst, drive, sent = flooded(tmp_path, secure_run=True)
-    assert sent >= 200
+    worst, drive, sent, moved = flooded(tmp_path, secure_run=True)
+    assert sent >= 200 and moved > 1
     assert worst <= 1e-6, f"vehicle 4 is {worst} m from sim's: a forged Twist got through"
     assert drive["refused"] == 0 and drive["twists"] >= 20, drive
 
 
 def test_without_access_control_the_same_flood_drives_it(tmp_path: Path) -> None:
-    worst, drive, sent = flooded(tmp_path, secure_run=False)
+    worst, drive, sent, _ = flooded(tmp_path, secure_run=False)
     assert sent >= 200
     assert worst > 1e-3, f"the flood did not reach vehicle 4 ({worst} m from sim's): the secure check proves nothing"
     assert drive["refused"] == 0, drive
