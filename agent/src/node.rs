@@ -390,8 +390,7 @@ impl<C: Controller> Agent<C> {
             st.last_cmd = self.responder.last_cmd().map(CmdReport::from);
             st.ekf = ekf_of(&self.controller);
             st.chip = self.controller.chip();
-            let drive = self.o.ros2.as_ref().and_then(|r| r.drive.as_deref());
-            st.ros2 = self.ros.as_ref().map(|r| r.report(drive));
+            st.ros2 = self.ros.as_ref().map(AgentRos::report);
         }
         out
     }

@@ -231,7 +231,7 @@ impl AgentRos {
         if let Some(inbox) = &self.inbox {
             inbox.expect();
         }
-        if self.sense.is_watched() || self.cmd_vel.is_none() {
+        if self.sense.is_watched() || self.inbox.is_some() {
             let contact = s.contact;
             self.sense.put(encode(&RosSense {
                 tick: s.tick,
@@ -253,7 +253,8 @@ impl AgentRos {
     }
 
     /// The node's part of the agent's state.
-    pub(crate) fn report(&self, drive: Option<&DriveInbox>) -> Ros2Report {
+    pub(crate) fn report(&self) -> Ros2Report {
+        let drive = self.inbox.as_deref();
         Ros2Report {
             domain: self.domain,
             node: self.name.clone(),

@@ -143,7 +143,6 @@ impl RosNode {
             watched,
             gid: names::gid_of(&token_key),
             seq: 0,
-            bytes: 0,
             key,
             _token: self.token(&token_key).await?,
         })
@@ -174,7 +173,6 @@ pub struct RosPublisher {
     watched: Arc<AtomicBool>,
     gid: [u8; 16],
     seq: i64,
-    bytes: u64,
     key: String,
     _token: LivelinessToken,
 }
@@ -202,7 +200,6 @@ impl RosPublisher {
             gid: self.gid,
         }
         .encode();
-        self.bytes += (cdr.len() + attachment.len()) as u64;
         let r = match &self.inner {
             Inner::Plain(p) => p.put(cdr).attachment(attachment.to_vec()).wait(),
             Inner::Latched(p) => p.put(cdr).attachment(attachment.to_vec()).wait(),
@@ -210,15 +207,5 @@ impl RosPublisher {
         if let Err(e) = r {
             tracing::warn!("publish {}: {e}", self.key);
         }
-    }
-
-    /// Bytes put so far (messages and attachments).
-    pub fn bytes(&self) -> u64 {
-        self.bytes
-    }
-
-    /// Samples put so far.
-    pub fn count(&self) -> i64 {
-        self.seq
     }
 }
