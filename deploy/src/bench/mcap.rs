@@ -1,11 +1,13 @@
-//! `scentswarm bench mcap`: what writing run.mcap costs a `sim` run.
+//! `scentswarm bench mcap`: what writing the records, and run.mcap among
+//! them, costs a `sim` run.
 //!
-//! The same run (`random`, N vehicles, 600 samples by default) is recorded into
-//! a fresh directory without run.mcap and with it under each compression, in
-//! rotation for several rounds; the median wall time of each (the run, its
-//! records, pictures and run.mcap all finished) and the file's size per
-//! vehicle-sample are printed, then what `export --format mcap` takes to write
-//! the same file from the records.
+//! The same run (`random`, N vehicles, 600 samples by default) is run with no
+//! records at all, then recorded into a fresh directory without run.mcap and
+//! with it under each compression, in rotation for several rounds; the median
+//! wall time of each (the run, its records, pictures and run.mcap all
+//! finished), run.mcap's size per vehicle-sample, and every record against
+//! none are printed, then what `export --format mcap` takes to write the same
+//! file from the records.
 
 use crate::ui::progress_bar;
 use anyhow::Context;
@@ -15,21 +17,40 @@ use scentswarm_records::RunDir;
 use scentswarm_records::RunRecorder;
 use scentswarm_records::mcap::{Compression, DEFAULT_COMPRESSION, export};
 use scentswarm_world::Simulation;
+use scentswarm_world::record::NullRecorder;
 use std::path::Path;
 use std::time::Instant;
 
-/// The variants timed: without run.mcap, then each compression.
-const VARIANTS: [(&str, Option<Compression>); 4] = [
-    ("without run.mcap", None),
-    ("zstd -1 (default)", Some(Compression::Zstd)),
-    ("lz4", Some(Compression::Lz4)),
-    ("uncompressed", Some(Compression::None)),
+/// What a timed run writes.
+#[derive(Debug, Clone, Copy)]
+enum Writes {
+    /// Nothing at all: the simulation alone.
+    Nothing,
+    /// Every record, run.mcap under this compression or not at all.
+    Records(Option<Compression>),
+}
+
+/// The variants timed: no records, every record but run.mcap, then run.mcap
+/// under each compression.
+const VARIANTS: [(&str, Writes); 5] = [
+    ("no records", Writes::Nothing),
+    ("without run.mcap", Writes::Records(None)),
+    (
+        "zstd -1 (default)",
+        Writes::Records(Some(Compression::Zstd)),
+    ),
+    ("lz4", Writes::Records(Some(Compression::Lz4))),
+    ("uncompressed", Writes::Records(Some(Compression::None))),
 ];
 
-/// One recorded run into `dir`; its wall time, s.
-fn record(s: &Scenario, dir: &Path, mcap: Option<Compression>) -> anyhow::Result<f64> {
+/// One run, recorded into `dir` as `writes` says; its wall time, s.
+fn record(s: &Scenario, dir: &Path, writes: Writes) -> anyhow::Result<f64> {
     let _ = std::fs::remove_dir_all(dir);
     let start = Instant::now();
+    let Writes::Records(mcap) = writes else {
+        Simulation::new(s).run(&mut NullRecorder, &mut |_, _| {})?;
+        return Ok(start.elapsed().as_secs_f64());
+    };
     let mut rec = RunRecorder::create_with(dir, s, mcap)?;
     let mut sim = Simulation::new(s);
     let metrics = sim.run(&mut rec, &mut |_, _| {})?;
@@ -64,7 +85,8 @@ pub fn run(n: u32, samples: u64, rounds: usize, controller: ControllerKind) -> a
     }
     bar.finish_and_clear();
     let vs = f64::from(n) * (s.sample_count() + 1) as f64;
-    let base = median(times[0].clone());
+    let nothing = median(times[0].clone());
+    let base = median(times[1].clone());
     println!(
         "\nrun.mcap of a sim run: random, {n} vehicles, {} samples, {controller} controller; median of {rounds} rounds",
         s.sample_count() + 1
@@ -76,8 +98,10 @@ pub fn run(n: u32, samples: u64, rounds: usize, controller: ControllerKind) -> a
     for (k, (name, c)) in VARIANTS.iter().enumerate() {
         let t = median(times[k].clone());
         let (added, mb, per) = match c {
-            None => ("—".to_string(), "—".to_string(), "—".to_string()),
-            Some(_) => (
+            Writes::Nothing | Writes::Records(None) => {
+                ("—".to_string(), "—".to_string(), "—".to_string())
+            }
+            Writes::Records(Some(_)) => (
                 format!("{:+.0}%", (t / base - 1.0) * 100.0),
                 format!("{:.1}", sizes[k] as f64 / 1e6),
                 format!("{:.1}", sizes[k] as f64 / vs),
@@ -85,6 +109,10 @@ pub fn run(n: u32, samples: u64, rounds: usize, controller: ControllerKind) -> a
         };
         println!("  {name:<18} {t:>8.2} {added:>9} {mb:>9} {per:>14}");
     }
+    println!(
+        "  every record (run.mcap zstd) against none: {:.2}×",
+        median(times[2].clone()) / nothing
+    );
     // The same file from the records afterwards (the run directory of the last variant).
     let out = tmp.path().join("export.mcap");
     let start = Instant::now();

@@ -41,7 +41,7 @@ pub enum BenchTarget {
     View,
     /// The world's lockstep tick under a flood of commands on one vehicle's key (--flood-rate).
     Flood,
-    /// Writing run.mcap: a 1 000-vehicle (--agents), 600-sample `sim` without it and with each compression.
+    /// Writing the records: a 1 000-vehicle (--agents), 600-sample `sim` with none, with all but run.mcap, and with run.mcap under each compression.
     Mcap,
     /// Lockstep ticks/s over 1, 2 and 3 host containers against one machine (--agents, default 30,150; --ticks, at least 1000; needs Docker and --image).
     Hosts,

@@ -698,8 +698,11 @@ async fn watch(
 }
 
 /// The run's pace for the summary: ticks per second of wall time and, in
-/// lockstep, the tick's round trip.
+/// lockstep, the tick's round trip; a run that took no tick says so.
 fn pace_line(clock: ClockKind, speed: f64, p: &Timing) -> String {
+    if p.ticks == 0 {
+        return "pace                 no tick was taken".to_string();
+    }
     match clock {
         ClockKind::Lockstep => format!(
             "pace                 {:.1} ticks/s (lockstep); a tick's round trip p50 {:.2} ms, p99 {:.2} ms",
@@ -857,4 +860,26 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
         }
         conclude(a, &plan, &ended, world.restarts())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_pace_of_a_run_without_a_tick_says_so_instead_of_zero_ticks_per_second() {
+        let timing = |ticks| Timing {
+            ticks,
+            p50_ms: 0.8,
+            p99_ms: 2.0,
+            ticks_per_s: if ticks == 0 { 0.0 } else { 950.0 },
+            first_tick_unix_ms: None,
+        };
+        let none = pace_line(ClockKind::Lockstep, 1.0, &timing(0));
+        assert!(none.ends_with("no tick was taken"), "{none}");
+        let some = pace_line(ClockKind::Lockstep, 1.0, &timing(40));
+        assert!(some.contains("950.0 ticks/s (lockstep)"), "{some}");
+        let real = pace_line(ClockKind::Realtime, 10.0, &timing(40));
+        assert!(real.contains("(realtime ×10)"), "{real}");
+    }
 }

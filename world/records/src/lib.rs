@@ -16,6 +16,7 @@
 //! - [`check`]: a run judged from its records alone, with a reader of its own.
 
 pub mod check;
+mod decimal;
 pub mod error;
 pub mod events;
 pub mod mcap;

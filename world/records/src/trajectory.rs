@@ -3,7 +3,9 @@
 //! column name). Numbers are written in Rust's shortest round-trip form, so a
 //! row read back holds the very bits the world held.
 
+use crate::decimal::{push_f64, push_u32};
 use crate::sample::SampleRef;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fs::File;
 use std::io::{self, Read, Write};
@@ -94,42 +96,91 @@ impl TrajectoryRow {
 
     /// Writes the row as one line of trajectory.csv.
     pub fn write_to(&self, out: &mut impl Write) -> io::Result<()> {
+        let mut line = Vec::with_capacity(256);
+        self.push_to(&mut line);
+        out.write_all(&line)
+    }
+
+    /// Appends the row as one line of trajectory.csv: every number as
+    /// `Display` writes it (`decimal.rs` makes the same text faster).
+    pub fn push_to(&self, out: &mut Vec<u8>) {
         let r = self;
-        write!(
-            out,
-            "{},{},{},{},{},{},{},{},{},{},",
-            r.t, r.id, r.x_c, r.y_c, r.theta, r.x_p, r.y_p, r.u1, r.u2, r.phi
-        )?;
-        match (r.range, r.alpha) {
-            (Some(range), Some(alpha)) => write!(out, "{range},{alpha},")?,
-            _ => write!(out, ",,")?,
+        push_f64(out, r.t);
+        out.push(b',');
+        push_u32(out, r.id);
+        for v in [r.x_c, r.y_c, r.theta, r.x_p, r.y_p, r.u1, r.u2, r.phi] {
+            out.push(b',');
+            push_f64(out, v);
         }
-        writeln!(out, "{},{}", u8::from(r.sense_lost), u8::from(r.cmd_lost))
+        out.push(b',');
+        if let (Some(range), Some(alpha)) = (r.range, r.alpha) {
+            push_f64(out, range);
+            out.push(b',');
+            push_f64(out, alpha);
+        } else {
+            out.push(b',');
+        }
+        out.extend_from_slice(match (r.sense_lost, r.cmd_lost) {
+            (false, false) => b",0,0\n",
+            (true, false) => b",1,0\n",
+            (false, true) => b",0,1\n",
+            (true, true) => b",1,1\n",
+        });
     }
 }
+
+/// From this many vehicles on, a sample's rows are formatted on the current
+/// rayon pool's threads (`sim --threads`), a piece of rows each, and written
+/// in order: the same bytes for any number of threads.
+const SPREAD_FROM_ROWS: usize = 4096;
+/// Rows per piece.
+const ROWS_PER_PIECE: usize = 1024;
 
 /// Writes trajectory.csv rows: one per vehicle per sample.
 #[derive(Debug)]
 pub struct TrajectoryCsv<W: Write> {
     out: W,
+    /// The sample's rows as text, a piece of rows each (reused).
+    pieces: Vec<Vec<u8>>,
 }
 
 impl<W: Write> TrajectoryCsv<W> {
     /// Writes the header and returns the writer.
     pub fn new(mut out: W) -> io::Result<Self> {
         writeln!(out, "{TRAJECTORY_HEADER}")?;
-        Ok(Self { out })
+        Ok(Self::continuing(out))
     }
 
     /// Appends to a trajectory that already has its header.
     pub fn continuing(out: W) -> Self {
-        Self { out }
+        Self {
+            out,
+            pieces: Vec::new(),
+        }
     }
 
     /// Writes every vehicle's row of one sample.
     pub fn sample(&mut self, s: &SampleRef<'_>) -> io::Result<()> {
-        for i in 0..s.len() {
-            TrajectoryRow::of(s, i).write_to(&mut self.out)?;
+        let n = s.len();
+        let spread = n >= SPREAD_FROM_ROWS && rayon::current_num_threads() > 1;
+        let per_piece = if spread { ROWS_PER_PIECE } else { n.max(1) };
+        let count = n.div_ceil(per_piece);
+        self.pieces
+            .resize_with(count.max(self.pieces.len()), Vec::new);
+        let format = |(k, buf): (usize, &mut Vec<u8>)| {
+            buf.clear();
+            for i in k * per_piece..((k + 1) * per_piece).min(n) {
+                TrajectoryRow::of(s, i).push_to(buf);
+            }
+        };
+        let pieces = &mut self.pieces[..count];
+        if spread {
+            pieces.par_iter_mut().enumerate().for_each(format);
+        } else {
+            pieces.iter_mut().enumerate().for_each(format);
+        }
+        for piece in pieces.iter() {
+            self.out.write_all(piece)?;
         }
         Ok(())
     }
@@ -339,5 +390,165 @@ mod tests {
         assert_eq!(e.row, Some(2));
         assert!(e.to_string().contains("row 2: column x_c"), "{e}");
         assert_eq!(r.next_line(), Some(Ok(Line::Short { fields: 3 })));
+    }
+
+    /// The row as `write!` with `Display` writes it: the text trajectory.csv
+    /// has always held, which [`TrajectoryRow::push_to`] must keep.
+    fn displayed(r: &TrajectoryRow) -> String {
+        let contact = match (r.range, r.alpha) {
+            (Some(range), Some(alpha)) => format!("{range},{alpha},"),
+            _ => ",,".to_string(),
+        };
+        format!(
+            "{},{},{},{},{},{},{},{},{},{},{contact}{},{}\n",
+            r.t,
+            r.id,
+            r.x_c,
+            r.y_c,
+            r.theta,
+            r.x_p,
+            r.y_p,
+            r.u1,
+            r.u2,
+            r.phi,
+            u8::from(r.sense_lost),
+            u8::from(r.cmd_lost)
+        )
+    }
+
+    fn any_row() -> impl proptest::strategy::Strategy<Value = TrajectoryRow> {
+        use proptest::prelude::*;
+        let f = || prop_oneof![any::<f64>(), -1e3f64..1e3, Just(0.0), Just(-0.0)];
+        (
+            (f(), any::<u32>(), f(), f(), f(), f(), f()),
+            (
+                f(),
+                f(),
+                f(),
+                proptest::option::of((f(), f())),
+                any::<(bool, bool)>(),
+            ),
+        )
+            .prop_map(
+                |((t, id, x_c, y_c, theta, x_p, y_p), (u1, u2, phi, c, l))| TrajectoryRow {
+                    t,
+                    id,
+                    x_c,
+                    y_c,
+                    theta,
+                    x_p,
+                    y_p,
+                    u1,
+                    u2,
+                    phi,
+                    range: c.map(|c| c.0),
+                    alpha: c.map(|c| c.1),
+                    sense_lost: l.0,
+                    cmd_lost: l.1,
+                },
+            )
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(5_000))]
+
+        #[test]
+        fn a_row_is_the_text_display_writes(r in any_row()) {
+            let mut out = Vec::new();
+            r.push_to(&mut out);
+            proptest::prop_assert_eq!(String::from_utf8(out).expect("ASCII"), displayed(&r));
+        }
+    }
+
+    /// A sample of `n` vehicles with varied numbers, every other one without contact.
+    fn sample_rows(n: usize) -> Vec<u8> {
+        use crate::sample::{LinkLoss, NO_NEIGHBOUR};
+        use scentswarm_model::scenario::VehicleId;
+        use scentswarm_model::sensing::{Measurement, NeighbourContact};
+        use scentswarm_model::{Point, Pose, WheelSpeeds};
+        let x = |i: usize| (i as f64 * 0.37).sin() * 10f64.powi((i % 9) as i32 - 4);
+        let ids: Vec<_> = (0..n).map(|i| VehicleId(i as u32)).collect();
+        let poses: Vec<_> = (0..n)
+            .map(|i| Pose {
+                x_c: x(i),
+                y_c: x(i + 1),
+                theta: x(i + 2),
+            })
+            .collect();
+        let points: Vec<_> = (0..n).map(|i| Point::new(x(i + 3), x(i + 4))).collect();
+        let held: Vec<_> = (0..n)
+            .map(|i| WheelSpeeds {
+                left: x(i + 5),
+                right: x(i + 6),
+            })
+            .collect();
+        let measurements: Vec<_> = (0..n)
+            .map(|i| Measurement {
+                goal_bearing: x(i + 7),
+                contact: (i % 2 == 0).then(|| NeighbourContact {
+                    range_m: x(i + 8).abs(),
+                    bearing: x(i + 9),
+                }),
+            })
+            .collect();
+        let losses: Vec<_> = (0..n)
+            .map(|i| LinkLoss {
+                sample: i % 3 == 0,
+                command: i % 5 == 0,
+            })
+            .collect();
+        let s = SampleRef {
+            tick: 7,
+            t: 7.0,
+            ids: &ids,
+            poses: &poses,
+            points: &points,
+            held: &held,
+            measurements: &measurements,
+            neighbours: &vec![NO_NEIGHBOUR; n],
+            losses: &losses,
+        };
+        let mut csv = TrajectoryCsv::continuing(Vec::new());
+        csv.sample(&s).expect("rows");
+        csv.sample(&s).expect("rows again, into the pieces kept");
+        csv.into_inner().expect("bytes")
+    }
+
+    #[test]
+    fn a_sample_s_rows_are_the_same_bytes_on_any_number_of_threads() {
+        let n = 3 * ROWS_PER_PIECE + SPREAD_FROM_ROWS + 17;
+        let on = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("a pool")
+                .install(|| sample_rows(n))
+        };
+        let one = on(1);
+        assert_eq!(one.iter().filter(|&&c| c == b'\n').count(), 2 * n);
+        let mut serial = String::new();
+        for line in String::from_utf8(one.clone())
+            .expect("ASCII")
+            .lines()
+            .take(n)
+        {
+            serial.push_str(line);
+            serial.push('\n');
+        }
+        for threads in [2, 3, 4] {
+            assert!(on(threads) == one, "{threads} threads wrote other bytes");
+        }
+        // Below the spreading size, one piece: the same rows as the first n.
+        let small = on(2);
+        assert!(small.starts_with(serial.as_bytes()));
+        assert_eq!(
+            sample_rows(5).len(),
+            2 * String::from_utf8(sample_rows(5))
+                .expect("ASCII")
+                .lines()
+                .take(5)
+                .map(|l| l.len() + 1)
+                .sum::<usize>()
+        );
     }
 }

@@ -14,14 +14,14 @@ use anyhow::anyhow;
 use foxglove::{Context, WebSocketServer, WebSocketServerHandle};
 use scentswarm_protocol::{Scene, SwarmFrame, VehicleStatus};
 use scentswarm_records::events::Severity;
-use scentswarm_records::mcap::topics::Channels;
+use scentswarm_records::mcap::topics::{Channels, Sdk};
 use std::net::SocketAddr;
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{SystemTime, UNIX_EPOCH};
 
 /// The run's channels on the server, once its scene is known.
 struct Current {
-    channels: Channels,
+    channels: Channels<Sdk>,
     scene: Arc<Scene>,
     statuses: Vec<VehicleStatus>,
 }
@@ -99,7 +99,7 @@ impl Bridge {
                 old.channels.close();
             }
             let start = now_ns().saturating_sub((frame.t * 1e9).max(0.0) as u64);
-            match Channels::new(&self.ctx, scene, start) {
+            match Channels::new(Sdk(self.ctx.clone()), scene, start) {
                 Ok(mut channels) => {
                     channels.note(
                         frame.t,

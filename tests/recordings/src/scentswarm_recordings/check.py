@@ -32,7 +32,8 @@ def check_run(run_dir: Path) -> dict[str, int]:
     ids = [int(r["id"]) for r in next(iter(rows.values()))]
     events = [json.loads(line) for line in (run_dir / "events.jsonl").read_text().splitlines() if line.strip()]
     with open(run_dir / "run.mcap", "rb") as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        # Every chunk's CRC checked as it is read.
+        reader = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
         assert summary is not None, "run.mcap has no summary section"
         channels = {c.topic: c for c in summary.channels.values()}

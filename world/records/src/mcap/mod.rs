@@ -3,7 +3,8 @@
 //! metadata record `scenario`.
 //!
 //! A run writes it as it goes ([`McapRecorder`], on a thread of its own so the
-//! sample loop does not wait for encoding and compression) into `run.mcap.part`,
+//! sample loop does not wait for encoding, and its chunks compressed on
+//! another: see `mcap/file.rs`) into `run.mcap.part`,
 //! renamed to `run.mcap` when the run ends or is interrupted. A world resumed
 //! from its checkpoint writes it afresh: first the records on disk (cut back to
 //! the checkpoint), then the samples it goes on with, so the file holds every
@@ -13,6 +14,8 @@
 //! Log times are the run's start time (the modification time of its
 //! scenario.toml, written when the run began) plus simulated time.
 
+mod file;
+mod scene;
 pub mod topics;
 
 use crate::events::Event;
@@ -21,13 +24,10 @@ use crate::rundir::{self, RunDir};
 use crate::sample::SampleRef;
 use crate::timeline::{Item, Timeline};
 use anyhow::{Context as _, anyhow, bail};
-use foxglove::{Context, McapCompression, McapWriteOptions, McapWriterHandle};
+use file::McapFile;
 use scentswarm_protocol::{Scene, SwarmFrame, VehicleStatus};
 use std::collections::BTreeMap;
-use std::fs::File;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::thread::JoinHandle;
 use std::time::UNIX_EPOCH;
@@ -35,7 +35,8 @@ use topics::Channels;
 
 /// Compression of the file's chunks: Zstandard at level 1, chosen by
 /// `scentswarm bench mcap` (on a 1 000-vehicle run it writes a file 30% smaller
-/// than LZ4 for about 7% more time: its own threads compress while ours encodes).
+/// than LZ4, in no more time: the chunk thread compresses while the encoding
+/// goes on).
 pub const DEFAULT_COMPRESSION: Compression = Compression::Zstd;
 
 /// How the chunks of a file are compressed.
@@ -45,18 +46,8 @@ pub enum Compression {
     None,
     /// LZ4 frames: about a quarter of the size.
     Lz4,
-    /// Zstandard at level 1, on its own threads: about a fifth of the size.
+    /// Zstandard at level 1: about a fifth of the size.
     Zstd,
-}
-
-impl Compression {
-    fn mcap(self) -> Option<McapCompression> {
-        match self {
-            Compression::None => None,
-            Compression::Lz4 => Some(McapCompression::Lz4),
-            Compression::Zstd => Some(McapCompression::Zstd),
-        }
-    }
 }
 
 /// The run's start, Unix ns: when its scenario.toml was written.
@@ -69,20 +60,10 @@ pub(crate) fn start_ns(dir: &Path) -> anyhow::Result<u64> {
     Ok(u64::try_from(since.as_nanos()).unwrap_or(u64::MAX))
 }
 
-/// An MCAP file being written: a Foxglove context whose one sink is the file.
+/// An MCAP file being written: our channels on run.mcap's own writer.
+#[derive(Debug)]
 pub(crate) struct McapLog {
-    // The context the channels live on; dropped after them.
-    channels: Channels,
-    writer: McapWriterHandle<BufWriter<File>>,
-    _ctx: Arc<Context>,
-}
-
-impl std::fmt::Debug for McapLog {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("McapLog")
-            .field("channels", &self.channels)
-            .finish_non_exhaustive()
-    }
+    channels: Channels<McapFile>,
 }
 
 impl McapLog {
@@ -102,56 +83,29 @@ impl McapLog {
             }
             _ => {}
         }
-        let ctx = Context::new();
-        let options = McapWriteOptions::new()
-            .compression(compression.mcap())
-            .chunk_size(Some(4 << 20))
-            .compression_level(if compression == Compression::Zstd {
-                1
-            } else {
-                0
-            })
-            .profile("");
-        let writer = ctx
-            .mcap_writer_with_options(options)
-            .create_new_buffered_file(path)
+        let writer = format!("scentswarm {}", env!("CARGO_PKG_VERSION"));
+        let mut file = McapFile::create(path, compression, &writer)
             .map_err(|e| anyhow!("cannot create {}: {e}", path.display()))?;
-        let meta = |pairs: &[(&str, String)]| -> BTreeMap<String, String> {
-            pairs
-                .iter()
-                .map(|(k, v)| ((*k).to_string(), v.clone()))
-                .collect()
-        };
-        writer
-            .write_metadata(
-                "scenario",
-                meta(&[(rundir::SCENARIO, scenario_toml.to_string())]),
-            )
-            .and_then(|()| {
-                writer.write_metadata(
-                    "run",
-                    meta(&[
-                        ("scenario", scene.scenario.clone()),
-                        ("vehicles", scene.ids.len().to_string()),
-                        ("start_unix_ns", start_ns.to_string()),
-                        (
-                            "log_time",
-                            "start_unix_ns + simulated time (start: when scenario.toml was written)"
-                                .into(),
-                        ),
-                        ("sample_period_s", scene.sample_period_s.to_string()),
-                        ("writer", format!("scentswarm {}", env!("CARGO_PKG_VERSION"))),
-                    ]),
-                )
-            })
+        let run: BTreeMap<&str, String> = [
+            ("scenario", scene.scenario.clone()),
+            ("vehicles", scene.ids.len().to_string()),
+            ("start_unix_ns", start_ns.to_string()),
+            (
+                "log_time",
+                "start_unix_ns + simulated time (start: when scenario.toml was written)".into(),
+            ),
+            ("sample_period_s", scene.sample_period_s.to_string()),
+            ("writer", writer.clone()),
+        ]
+        .into_iter()
+        .collect();
+        let pairs: Vec<(&str, &str)> = run.iter().map(|(k, v)| (*k, v.as_str())).collect();
+        file.metadata("scenario", &[(rundir::SCENARIO, scenario_toml)])
+            .and_then(|()| file.metadata("run", &pairs))
             .map_err(|e| anyhow!("cannot write to {}: {e}", path.display()))?;
-        let channels = Channels::new(&ctx, scene, start_ns)
-            .map_err(|e| anyhow!("cannot declare the channels of {}: {e}", path.display()))?;
-        Ok(Self {
-            channels,
-            writer,
-            _ctx: ctx,
-        })
+        let channels = Channels::new(file, scene, start_ns)
+            .map_err(|e| anyhow!("cannot declare the channels of {}: {e:#}", path.display()))?;
+        Ok(Self { channels })
     }
 
     /// Logs one item of a timeline.
@@ -164,13 +118,9 @@ impl McapLog {
 
     /// Writes the summary and closes the file.
     pub fn close(self, path: &Path) -> anyhow::Result<()> {
-        let McapLog {
-            channels, writer, ..
-        } = self;
-        drop(channels);
-        writer
+        self.channels
+            .into_outlet()
             .close()
-            .map(drop)
             .map_err(|e| anyhow!("cannot finish {}: {e}", path.display()))
     }
 }

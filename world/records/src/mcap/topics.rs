@@ -14,13 +14,12 @@
 //! Log time (and every message's timestamp) is the run's start time plus the
 //! simulated time of the sample or event.
 
+use super::scene::SceneParts;
 use crate::events::{Event, Severity};
 use foxglove::schemas::{
-    ArrowPrimitive, Color, CylinderPrimitive, FrameTransform, FrameTransforms, KeyValuePair,
-    LinePrimitive, Log, Point3, Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive,
-    Timestamp, Vector3, line_primitive, log,
+    FrameTransform, FrameTransforms, Log, Quaternion, SceneUpdate, Timestamp, Vector3, log,
 };
-use foxglove::{Context, Encode, FoxgloveError, PartialMetadata, RawChannel, Schema};
+use foxglove::{Context, Encode, PartialMetadata, RawChannel, Schema};
 use scentswarm_protocol::{Scene, SwarmFrame, SwarmMetrics, VehicleStatus};
 use serde::Serialize;
 use std::sync::Arc;
@@ -82,9 +81,6 @@ pub const METRICS_SCHEMA: &str = r#"{
   "required": ["tick", "t", "mean_goal_distance", "min_separation", "lost", "close_pairs", "running"]
 }"#;
 
-/// Height of a body cylinder, m (the model is planar; this only makes it visible in 3D).
-const BODY_HEIGHT_M: f64 = 0.1;
-
 #[derive(Serialize)]
 struct SenseMsg {
     tick: u64,
@@ -122,29 +118,69 @@ struct MetricsMsg {
     running: usize,
 }
 
-/// The channels of one run on a Foxglove [`Context`]: whatever sinks it has
-/// (an MCAP file, a WebSocket server) get every message logged here.
-pub struct Channels {
+/// Where [`Channels`] log: the Foxglove SDK's channels on a [`Context`]
+/// (the live bridge's WebSocket: [`Sdk`]) or run.mcap's own writer.
+pub trait Outlet {
+    /// A declared channel.
+    type Channel;
+    /// Declares the channel of `topic`.
+    fn declare(
+        &mut self,
+        topic: &str,
+        message_encoding: &str,
+        schema: &Schema,
+    ) -> anyhow::Result<Self::Channel>;
+    /// Logs one message at `log_time_ns`.
+    fn log(&mut self, channel: &Self::Channel, data: &[u8], log_time_ns: u64);
+}
+
+/// The Foxglove SDK's channels on a context: whatever sinks it has get
+/// every message.
+#[derive(Debug, Clone)]
+pub struct Sdk(pub Arc<Context>);
+
+impl Outlet for Sdk {
+    type Channel = Arc<RawChannel>;
+    fn declare(
+        &mut self,
+        topic: &str,
+        message_encoding: &str,
+        schema: &Schema,
+    ) -> anyhow::Result<Arc<RawChannel>> {
+        self.0
+            .channel_builder(topic)
+            .message_encoding(message_encoding)
+            .schema(schema.clone())
+            .build_raw()
+            .map_err(|e| anyhow::anyhow!("channel {topic}: {e}"))
+    }
+    fn log(&mut self, channel: &Arc<RawChannel>, data: &[u8], log_time_ns: u64) {
+        channel.log_with_meta(data, PartialMetadata::with_log_time(log_time_ns));
+    }
+}
+
+/// The channels of one run, logged to an [`Outlet`].
+pub struct Channels<O: Outlet> {
+    out: O,
     scene: Scene,
     start_ns: u64,
-    tf: Arc<RawChannel>,
-    scene_ch: Arc<RawChannel>,
-    events: Arc<RawChannel>,
-    metrics: Arc<RawChannel>,
-    sense: Vec<Arc<RawChannel>>,
-    cmd: Vec<Arc<RawChannel>>,
+    tf: O::Channel,
+    scene_ch: O::Channel,
+    events: O::Channel,
+    metrics: O::Channel,
+    sense: Vec<O::Channel>,
+    cmd: Vec<O::Channel>,
     /// Each vehicle's index in the scene, by id.
     index: std::collections::HashMap<u32, usize>,
     /// The /tf and /scene messages, built once and updated in place each
     /// sample (no allocation per vehicle and sample).
     tf_msg: FrameTransforms,
-    scene_msg: SceneUpdate,
-    /// Neighbour lines not drawn this sample, kept for the next.
-    spare_lines: Vec<LinePrimitive>,
+    /// The /scene message's parts, made once (see [`super::scene`]).
+    scene_parts: SceneParts,
     buf: Vec<u8>,
 }
 
-impl std::fmt::Debug for Channels {
+impl<O: Outlet> std::fmt::Debug for Channels<O> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Channels")
             .field("vehicles", &self.scene.ids.len())
@@ -153,39 +189,41 @@ impl std::fmt::Debug for Channels {
     }
 }
 
-/// A channel of Foxglove schema `T` (protobuf), logged through [`log_proto`]:
-/// encoded into one reused buffer rather than the SDK's per-message one,
-/// which grows by steps for a 1 000-vehicle scene.
-fn proto_channel<T: Encode>(
-    ctx: &Arc<Context>,
-    topic: &str,
-) -> Result<Arc<RawChannel>, FoxgloveError> {
-    ctx.channel_builder(topic)
-        .message_encoding(T::get_message_encoding())
-        .schema(T::get_schema())
-        .build_raw()
+/// The schema of Foxglove type `T` (protobuf); its messages are encoded by
+/// [`log_proto`] into one reused buffer rather than the SDK's per-message
+/// one, which grows by steps for a 1 000-vehicle scene.
+fn proto_channel<T: Encode, O: Outlet>(out: &mut O, topic: &str) -> anyhow::Result<O::Channel> {
+    let schema = T::get_schema().ok_or_else(|| anyhow::anyhow!("{topic}: no schema"))?;
+    out.declare(topic, &T::get_message_encoding(), &schema)
 }
 
-fn log_proto(ch: &RawChannel, buf: &mut Vec<u8>, msg: &impl Encode, ns: u64) {
+fn log_proto<O: Outlet>(
+    out: &mut O,
+    ch: &O::Channel,
+    buf: &mut Vec<u8>,
+    msg: &impl Encode,
+    ns: u64,
+) {
     buf.clear();
     if let Some(n) = msg.encoded_len() {
         buf.reserve(n);
     }
     if msg.encode(buf).is_ok() {
-        ch.log_with_meta(buf, PartialMetadata::with_log_time(ns));
+        out.log(ch, buf, ns);
     }
 }
 
-fn json_channel(
-    ctx: &Arc<Context>,
-    topic: String,
+fn json_channel<O: Outlet>(
+    out: &mut O,
+    topic: &str,
     name: &str,
     schema: &'static str,
-) -> Result<Arc<RawChannel>, FoxgloveError> {
-    ctx.channel_builder(topic)
-        .message_encoding("json")
-        .schema(Schema::new(name, "jsonschema", schema.as_bytes()))
-        .build_raw()
+) -> anyhow::Result<O::Channel> {
+    out.declare(
+        topic,
+        "json",
+        &Schema::new(name, "jsonschema", schema.as_bytes()),
+    )
 }
 
 /// A timestamp `t` simulated seconds after `start_ns`.
@@ -195,47 +233,6 @@ pub(crate) fn log_time_ns(start_ns: u64, t: f64) -> u64 {
 
 fn timestamp(ns: u64) -> Timestamp {
     Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)
-}
-
-fn colour(hex: u32, a: f64) -> Color {
-    let c = |s: u32| f64::from((hex >> s) & 0xff) / 255.0;
-    Color {
-        r: c(16),
-        g: c(8),
-        b: c(0),
-        a,
-    }
-}
-
-/// The web view's colours (Okabe–Ito): running blue, stale orange, gone grey, cut purple.
-fn status_colour(s: VehicleStatus) -> Color {
-    match s {
-        VehicleStatus::Running => colour(0x0072B2, 1.0),
-        VehicleStatus::Stale => colour(0xE69F00, 1.0),
-        VehicleStatus::Gone => colour(0x8C8C8C, 0.6),
-        VehicleStatus::Cut => colour(0xCC79A7, 1.0),
-    }
-}
-
-fn status_name(s: VehicleStatus) -> &'static str {
-    match s {
-        VehicleStatus::Running => "running",
-        VehicleStatus::Stale => "stale",
-        VehicleStatus::Gone => "gone",
-        VehicleStatus::Cut => "cut",
-    }
-}
-
-fn at(x: f64, y: f64, z: f64) -> Option<Pose> {
-    Some(Pose {
-        position: Some(Vector3 { x, y, z }),
-        orientation: Some(Quaternion {
-            x: 0.0,
-            y: 0.0,
-            z: 0.0,
-            w: 1.0,
-        }),
-    })
 }
 
 /// The rotation θ about z.
@@ -249,45 +246,44 @@ pub(crate) fn yaw(theta: f64) -> Quaternion {
     }
 }
 
-impl Channels {
-    /// Declares the run's channels on `ctx`; times count from `start_ns` (Unix ns).
-    pub fn new(ctx: &Arc<Context>, scene: &Scene, start_ns: u64) -> Result<Self, FoxgloveError> {
+impl<O: Outlet> Channels<O> {
+    /// Declares the run's channels on `out`; times count from `start_ns` (Unix ns).
+    pub fn new(mut out: O, scene: &Scene, start_ns: u64) -> anyhow::Result<Self> {
         let mut sense = Vec::with_capacity(scene.ids.len());
         let mut cmd = Vec::with_capacity(scene.ids.len());
+        let tf = proto_channel::<FrameTransforms, O>(&mut out, "/tf")?;
+        let scene_ch = proto_channel::<SceneUpdate, O>(&mut out, "/scene")?;
+        let events = proto_channel::<Log, O>(&mut out, "/events")?;
+        let metrics = json_channel(&mut out, "/metrics", "scentswarm.Metrics", METRICS_SCHEMA)?;
         for id in &scene.ids {
             let topic = |what| format!("/vehicle/{id}/{what}");
             sense.push(json_channel(
-                ctx,
-                topic("sense"),
+                &mut out,
+                &topic("sense"),
                 "scentswarm.Sense",
                 SENSE_SCHEMA,
             )?);
             cmd.push(json_channel(
-                ctx,
-                topic("cmd"),
+                &mut out,
+                &topic("cmd"),
                 "scentswarm.Cmd",
                 CMD_SCHEMA,
             )?);
         }
         Ok(Self {
+            out,
             scene: scene.clone(),
             start_ns,
-            tf: proto_channel::<FrameTransforms>(ctx, "/tf")?,
-            scene_ch: proto_channel::<SceneUpdate>(ctx, "/scene")?,
-            events: proto_channel::<Log>(ctx, "/events")?,
-            metrics: json_channel(ctx, "/metrics".into(), "scentswarm.Metrics", METRICS_SCHEMA)?,
+            tf,
+            scene_ch,
+            events,
+            metrics,
             sense,
             cmd,
             tf_msg: FrameTransforms {
                 transforms: scene.ids.iter().map(|&id| transform(id)).collect(),
             },
-            scene_msg: SceneUpdate {
-                deletions: Vec::new(),
-                entities: std::iter::once(goal_entity(scene))
-                    .chain(scene.ids.iter().map(|&id| vehicle_entity(scene, id)))
-                    .collect(),
-            },
-            spare_lines: Vec::new(),
+            scene_parts: SceneParts::new(scene),
             index: scene
                 .ids
                 .iter()
@@ -298,15 +294,14 @@ impl Channels {
         })
     }
 
-    /// Removes every channel from its context (a live bridge whose run changed).
-    pub fn close(&self) {
-        self.tf.close();
-        self.scene_ch.close();
-        self.events.close();
-        self.metrics.close();
-        for c in self.sense.iter().chain(&self.cmd) {
-            c.close();
-        }
+    /// The outlet.
+    pub fn outlet(&mut self) -> &mut O {
+        &mut self.out
+    }
+
+    /// The outlet, the channels dropped.
+    pub fn into_outlet(self) -> O {
+        self.out
     }
 
     /// Logs one sample on every channel but `/events`. Its vehicles are in
@@ -336,9 +331,10 @@ impl Channels {
             });
             tr.rotation = Some(yaw(v.theta));
         }
-        log_proto(&self.tf, &mut self.buf, &self.tf_msg, ns);
-        self.update_scene(f, stamp);
-        log_proto(&self.scene_ch, &mut self.buf, &self.scene_msg, ns);
+        log_proto(&mut self.out, &self.tf, &mut self.buf, &self.tf_msg, ns);
+        self.scene_parts
+            .encode(f, timestamp(ns), &self.index, &mut self.buf);
+        self.out.log(&self.scene_ch, &self.buf, ns);
         for (k, v) in f.vehicles.iter().enumerate() {
             let sense = SenseMsg {
                 tick: f.tick,
@@ -351,7 +347,7 @@ impl Channels {
                 }),
                 lost: v.sense_lost,
             };
-            log_json(&self.sense[k], &mut self.buf, &sense, ns);
+            log_json(&mut self.out, &self.sense[k], &mut self.buf, &sense, ns);
             let cmd = CmdMsg {
                 tick: f.tick,
                 t: f.t,
@@ -360,7 +356,7 @@ impl Channels {
                 lost: v.cmd_lost,
                 status: v.status,
             };
-            log_json(&self.cmd[k], &mut self.buf, &cmd, ns);
+            log_json(&mut self.out, &self.cmd[k], &mut self.buf, &cmd, ns);
         }
         let m = SwarmMetrics::of(f, &self.scene);
         let metrics = MetricsMsg {
@@ -376,7 +372,7 @@ impl Channels {
                 .filter(|v| v.status == VehicleStatus::Running)
                 .count(),
         };
-        log_json(&self.metrics, &mut self.buf, &metrics, ns);
+        log_json(&mut self.out, &self.metrics, &mut self.buf, &metrics, ns);
     }
 
     /// Logs line `line` of events.jsonl on `/events`.
@@ -415,43 +411,7 @@ impl Channels {
             file: file.into(),
             line: u32::try_from(line).unwrap_or(u32::MAX),
         };
-        log_proto(&self.events, &mut self.buf, &msg, ns);
-    }
-
-    /// The vehicles' entities of this sample: timestamps, colours, status,
-    /// and the line to the sensed neighbour.
-    fn update_scene(&mut self, f: &SwarmFrame, stamp: Option<Timestamp>) {
-        let d = self.scene.params.a_m;
-        let (goal, vehicles) = self.scene_msg.entities.split_at_mut(1);
-        goal[0].timestamp = stamp;
-        for (e, v) in vehicles.iter_mut().zip(&f.vehicles) {
-            e.timestamp = stamp;
-            e.cylinders[0].color = Some(status_colour(v.status));
-            if let Some(kv) = e.metadata.first_mut() {
-                kv.value.clear();
-                kv.value.push_str(status_name(v.status));
-            }
-            let to = v.neighbour.and_then(|n| {
-                let k = self.index.get(&n).copied()?;
-                f.vehicles.get(k)
-            });
-            match to {
-                Some(j) => {
-                    if e.lines.is_empty() {
-                        e.lines
-                            .push(self.spare_lines.pop().unwrap_or_else(neighbour_line));
-                    }
-                    // P_j in vehicle i's frame: R(−θ)(P_j − C_i).
-                    let (s, c) = v.theta.sin_cos();
-                    let (dx, dy) = (j.x_p - v.x_c, j.y_p - v.y_c);
-                    e.lines[0].points[0].x = d;
-                    let end = &mut e.lines[0].points[1];
-                    end.x = c * dx + s * dy;
-                    end.y = -s * dx + c * dy;
-                }
-                None => self.spare_lines.extend(e.lines.pop()),
-            }
-        }
+        log_proto(&mut self.out, &self.events, &mut self.buf, &msg, ns);
     }
 }
 
@@ -463,109 +423,28 @@ fn transform(id: u32) -> FrameTransform {
     }
 }
 
-/// The goal, in the world frame: a green sphere and its 2 m ring.
-fn goal_entity(scene: &Scene) -> SceneEntity {
-    let g = scene.goal;
-    let ring = (0..=48)
-        .map(|k| {
-            let a = f64::from(k) * std::f64::consts::TAU / 48.0;
-            Point3 {
-                x: 2.0 * a.cos(),
-                y: 2.0 * a.sin(),
-                z: 0.0,
-            }
-        })
-        .collect();
-    SceneEntity {
-        frame_id: "world".into(),
-        id: "goal".into(),
-        spheres: vec![SpherePrimitive {
-            pose: at(g.x, g.y, 0.1),
-            size: Some(Vector3 {
-                x: 0.3,
-                y: 0.3,
-                z: 0.3,
-            }),
-            color: Some(colour(0x009E73, 1.0)),
-        }],
-        lines: vec![LinePrimitive {
-            r#type: line_primitive::Type::LineStrip as i32,
-            pose: at(g.x, g.y, 0.0),
-            thickness: 0.03,
-            points: ring,
-            color: Some(colour(0x009E73, 0.8)),
-            ..LinePrimitive::default()
-        }],
-        metadata: vec![KeyValuePair {
-            key: "what".into(),
-            value: "the scent source, with a 2 m ring".into(),
-        }],
-        ..SceneEntity::default()
-    }
-}
-
-/// The line from P to the sensed neighbour's P, in the vehicle's frame (its
-/// far end set each sample).
-fn neighbour_line() -> LinePrimitive {
-    LinePrimitive {
-        r#type: line_primitive::Type::LineList as i32,
-        pose: at(0.0, 0.0, BODY_HEIGHT_M),
-        thickness: 0.03,
-        points: vec![Point3::default(), Point3::default()],
-        color: Some(colour(0x56B4E9, 0.9)),
-        ..LinePrimitive::default()
-    }
-}
-
-/// A vehicle in its own frame: body disc, heading arrow and point P (the
-/// colour, status and neighbour line are set each sample).
-fn vehicle_entity(scene: &Scene, id: u32) -> SceneEntity {
-    let r = scene.params.body_radius_m;
-    let d = scene.params.a_m;
-    let name = format!("vehicle_{id}");
-    SceneEntity {
-        frame_id: name.clone(),
-        id: name,
-        frame_locked: true,
-        metadata: vec![KeyValuePair {
-            key: "status".into(),
-            value: String::with_capacity(8),
-        }],
-        cylinders: vec![CylinderPrimitive {
-            pose: at(0.0, 0.0, BODY_HEIGHT_M / 2.0),
-            size: Some(Vector3 {
-                x: 2.0 * r,
-                y: 2.0 * r,
-                z: BODY_HEIGHT_M,
-            }),
-            bottom_scale: 1.0,
-            top_scale: 1.0,
-            color: None,
-        }],
-        arrows: vec![ArrowPrimitive {
-            pose: at(0.0, 0.0, BODY_HEIGHT_M + 0.01),
-            shaft_length: 0.7 * r,
-            shaft_diameter: 0.05,
-            head_length: 0.3 * r,
-            head_diameter: 0.12,
-            color: Some(colour(0xFFFFFF, 1.0)),
-        }],
-        spheres: vec![SpherePrimitive {
-            pose: at(d, 0.0, BODY_HEIGHT_M),
-            size: Some(Vector3 {
-                x: 0.1,
-                y: 0.1,
-                z: 0.1,
-            }),
-            color: Some(colour(0x000000, 0.9)),
-        }],
-        ..SceneEntity::default()
-    }
-}
-
-fn log_json(ch: &RawChannel, buf: &mut Vec<u8>, msg: &impl Serialize, ns: u64) {
+fn log_json<O: Outlet>(
+    out: &mut O,
+    ch: &O::Channel,
+    buf: &mut Vec<u8>,
+    msg: &impl Serialize,
+    ns: u64,
+) {
     buf.clear();
     if serde_json::to_writer(&mut *buf, msg).is_ok() {
-        ch.log_with_meta(buf, PartialMetadata::with_log_time(ns));
+        out.log(ch, buf, ns);
+    }
+}
+
+impl Channels<Sdk> {
+    /// Removes every channel from its context (a live bridge whose run changed).
+    pub fn close(&self) {
+        self.tf.close();
+        self.scene_ch.close();
+        self.events.close();
+        self.metrics.close();
+        for c in self.sense.iter().chain(&self.cmd) {
+            c.close();
+        }
     }
 }
