@@ -220,7 +220,7 @@ fn status_colour(s: VehicleStatus) -> Color {
     }
 }
 
-fn status_name(s: VehicleStatus) -> &'static str {
+pub(super) fn status_name(s: VehicleStatus) -> &'static str {
     match s {
         VehicleStatus::Running => "running",
         VehicleStatus::Stale => "stale",

@@ -14,7 +14,7 @@
 //! Log time (and every message's timestamp) is the run's start time plus the
 //! simulated time of the sample or event.
 
-use super::scene::SceneParts;
+use super::scene::{SceneParts, status_name};
 use crate::events::{Event, Severity};
 use foxglove::schemas::{
     FrameTransform, FrameTransforms, Log, Quaternion, SceneUpdate, Timestamp, Vector3, log,
@@ -105,6 +105,75 @@ struct CmdMsg {
     u2: f64,
     lost: bool,
     status: VehicleStatus,
+}
+
+/// A number as serde_json writes it: `zmij`'s shortest form (serde_json's
+/// own formatter), `null` when not finite.
+fn json_f64(out: &mut Vec<u8>, v: f64) {
+    if v.is_finite() {
+        out.extend_from_slice(zmij::Buffer::new().format_finite(v).as_bytes());
+    } else {
+        out.extend_from_slice(b"null");
+    }
+}
+
+fn json_int(out: &mut Vec<u8>, v: impl itoa::Integer) {
+    out.extend_from_slice(itoa::Buffer::new().format(v).as_bytes());
+}
+
+fn json_bool(out: &mut Vec<u8>, v: bool) {
+    out.extend_from_slice(if v { b"true" } else { b"false" });
+}
+
+/// The two messages of every vehicle and sample are written by hand, the
+/// bytes serde_json writes (the tests compare them), without its serializer's
+/// cost: about a quarter of run.mcap's encoding at 1 000 vehicles.
+impl SenseMsg {
+    fn push_json(&self, out: &mut Vec<u8>) {
+        out.extend_from_slice(br#"{"tick":"#);
+        json_int(out, self.tick);
+        out.extend_from_slice(br#","t":"#);
+        json_f64(out, self.t);
+        out.extend_from_slice(br#","goal_bearing":"#);
+        json_f64(out, self.goal_bearing);
+        out.extend_from_slice(br#","neighbour":"#);
+        match &self.neighbour {
+            None => out.extend_from_slice(b"null"),
+            Some(n) => {
+                out.extend_from_slice(br#"{"id":"#);
+                match n.id {
+                    Some(id) => json_int(out, id),
+                    None => out.extend_from_slice(b"null"),
+                }
+                out.extend_from_slice(br#","range":"#);
+                json_f64(out, n.range);
+                out.extend_from_slice(br#","bearing":"#);
+                json_f64(out, n.bearing);
+                out.push(b'}');
+            }
+        }
+        out.extend_from_slice(br#","lost":"#);
+        json_bool(out, self.lost);
+        out.push(b'}');
+    }
+}
+
+impl CmdMsg {
+    fn push_json(&self, out: &mut Vec<u8>) {
+        out.extend_from_slice(br#"{"tick":"#);
+        json_int(out, self.tick);
+        out.extend_from_slice(br#","t":"#);
+        json_f64(out, self.t);
+        out.extend_from_slice(br#","u1":"#);
+        json_f64(out, self.u1);
+        out.extend_from_slice(br#","u2":"#);
+        json_f64(out, self.u2);
+        out.extend_from_slice(br#","lost":"#);
+        json_bool(out, self.lost);
+        out.extend_from_slice(br#","status":""#);
+        out.extend_from_slice(status_name(self.status).as_bytes());
+        out.extend_from_slice(br#""}"#);
+    }
 }
 
 #[derive(Serialize)]
@@ -347,7 +416,9 @@ impl<O: Outlet> Channels<O> {
                 }),
                 lost: v.sense_lost,
             };
-            log_json(&mut self.out, &self.sense[k], &mut self.buf, &sense, ns);
+            self.buf.clear();
+            sense.push_json(&mut self.buf);
+            self.out.log(&self.sense[k], &self.buf, ns);
             let cmd = CmdMsg {
                 tick: f.tick,
                 t: f.t,
@@ -356,7 +427,9 @@ impl<O: Outlet> Channels<O> {
                 lost: v.cmd_lost,
                 status: v.status,
             };
-            log_json(&mut self.out, &self.cmd[k], &mut self.buf, &cmd, ns);
+            self.buf.clear();
+            cmd.push_json(&mut self.buf);
+            self.out.log(&self.cmd[k], &self.buf, ns);
         }
         let m = SwarmMetrics::of(f, &self.scene);
         let metrics = MetricsMsg {
@@ -445,6 +518,58 @@ impl Channels<Sdk> {
         self.metrics.close();
         for c in self.sense.iter().chain(&self.cmd) {
             c.close();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn number() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            any::<f64>(),
+            -1e3f64..1e3,
+            Just(f64::NAN),
+            Just(f64::INFINITY),
+            Just(-0.0)
+        ]
+    }
+
+    fn status() -> impl Strategy<Value = VehicleStatus> {
+        prop_oneof![
+            Just(VehicleStatus::Running),
+            Just(VehicleStatus::Stale),
+            Just(VehicleStatus::Gone),
+            Just(VehicleStatus::Cut)
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(5_000))]
+
+        #[test]
+        fn sense_and_cmd_are_the_bytes_serde_json_writes(
+            tick in any::<u64>(),
+            (t, a, b, c) in (number(), number(), number(), number()),
+            neighbour in proptest::option::of((proptest::option::of(any::<u32>()), number(), number())),
+            (lost, status) in (any::<bool>(), status()),
+        ) {
+            let sense = SenseMsg {
+                tick,
+                t,
+                goal_bearing: a,
+                neighbour: neighbour.map(|(id, range, bearing)| NeighbourMsg { id, range, bearing }),
+                lost,
+            };
+            let mut out = Vec::new();
+            sense.push_json(&mut out);
+            prop_assert_eq!(&out, &serde_json::to_vec(&sense).expect("json"));
+            let cmd = CmdMsg { tick, t, u1: b, u2: c, lost, status };
+            out.clear();
+            cmd.push_json(&mut out);
+            prop_assert_eq!(&out, &serde_json::to_vec(&cmd).expect("json"));
         }
     }
 }
