@@ -314,22 +314,40 @@ fn a_fault_list_over_its_limits_is_refused_and_named() {
     // 100 000 loss entries, over REST as a user's curl would put them.
     let entry = r#"{"kind":"loss","probability":0.1}"#;
     let many = format!("{{\"faults\":[{}]}}", vec![entry; 100_000].join(","));
-    let mut s = TcpStream::connect(("127.0.0.1", u.rest)).expect("REST");
-    s.write_all(
-        format!("PUT /{key} HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n", many.len())
-            .as_bytes(),
-    )
-    .expect("put");
-    s.write_all(many.as_bytes()).expect("body");
-    let mut reply = String::new();
-    let _ = s.read_to_string(&mut reply);
+    let rest_put = || {
+        let mut s = TcpStream::connect(("127.0.0.1", u.rest)).expect("REST");
+        s.write_all(
+            format!("PUT /{key} HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n", many.len())
+                .as_bytes(),
+        )
+        .expect("put");
+        s.write_all(many.as_bytes()).expect("body");
+        let mut reply = String::new();
+        let _ = s.read_to_string(&mut reply);
+        reply.lines().next().unwrap_or_default().to_string()
+    };
+    // The REST plugin puts with Zenoh's default congestion control (drop):
+    // on a loaded machine a 3.5 MB put can be dropped on its way, and is
+    // then put again, as its user would. Each that arrives must be refused.
+    let refused = || {
+        c.world_state(&u.run)
+            .filter(|st| st.fault_requests_rejected > 0)
+    };
+    let mut replies = Vec::new();
+    for _ in 0..5 {
+        replies.push(rest_put());
+        let until = std::time::Instant::now() + Duration::from_secs(10);
+        while refused().is_none() && std::time::Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        if refused().is_some() {
+            break;
+        }
+    }
     let state = wait_for(
-        "the refusal in world/state",
-        Duration::from_secs(30),
-        || {
-            c.world_state(&u.run)
-                .filter(|st| st.fault_requests_rejected > 0)
-        },
+        &format!("the refusal in world/state (REST replied {replies:?})"),
+        Duration::from_secs(5),
+        refused,
     );
     let why = state.fault_request_refused.expect("a reason");
     assert!(why.contains("is more than the limit of"), "{why}");
