@@ -108,14 +108,16 @@ fn exact_digits(v: f64) -> Option<u32> {
 /// The significant digits of `ryu`'s text of a finite number.
 fn significant_digits(s: &[u8]) -> u32 {
     let end = s.iter().position(|&c| c == b'e').unwrap_or(s.len());
-    let digits = s[..end].iter().filter(|c| c.is_ascii_digit());
-    let digits: Vec<u8> = digits.copied().collect();
-    let first = digits.iter().position(|&c| c != b'0');
-    let last = digits.iter().rposition(|&c| c != b'0');
-    match (first, last) {
-        (Some(a), Some(b)) => (b - a + 1) as u32,
-        _ => 1,
+    // Among the digits (the point skipped): the first and last that are not 0.
+    let (mut first, mut last, mut k) = (None, 0, 0);
+    for &c in s[..end].iter().filter(|c| c.is_ascii_digit()) {
+        if c != b'0' {
+            first.get_or_insert(k);
+            last = k;
+        }
+        k += 1;
     }
+    first.map_or(1, |a| last - a + 1)
 }
 
 /// Appends `v` in decimal.

@@ -94,13 +94,6 @@ impl TrajectoryRow {
         }
     }
 
-    /// Writes the row as one line of trajectory.csv.
-    pub fn write_to(&self, out: &mut impl Write) -> io::Result<()> {
-        let mut line = Vec::with_capacity(256);
-        self.push_to(&mut line);
-        out.write_all(&line)
-    }
-
     /// Appends the row as one line of trajectory.csv: every number as
     /// `Display` writes it (`decimal.rs` makes the same text faster).
     pub fn push_to(&self, out: &mut Vec<u8>) {
@@ -365,8 +358,8 @@ mod tests {
         };
         let mut out = Vec::new();
         writeln!(out, "{TRAJECTORY_HEADER}").expect("header");
-        row().write_to(&mut out).expect("row");
-        alone.write_to(&mut out).expect("row");
+        row().push_to(&mut out);
+        alone.push_to(&mut out);
         std::fs::write(&path, &out).expect("write");
         let mut r = TrajectoryReader::open(&path, u64::MAX).expect("opens");
         for want in [row(), alone] {

@@ -374,7 +374,11 @@ impl McapFile {
         statistics.close_record(at);
         let piece = Piece::Finish {
             schemas: self.schemas.concat(),
-            channels: self.channels.iter().flat_map(|c| c.bytes.clone()).collect(),
+            channels: self
+                .channels
+                .iter()
+                .flat_map(|c| c.bytes.iter().copied())
+                .collect(),
             statistics,
         };
         self.send(piece)?;
@@ -391,6 +395,17 @@ impl Drop for McapFile {
 
 fn too_many(what: &str) -> io::Error {
     io::Error::other(format!("more than 65 535 {what} in one run.mcap"))
+}
+
+impl Compression {
+    /// The compression's name in a chunk and its index.
+    fn name(self) -> &'static str {
+        match self {
+            Compression::Zstd => "zstd",
+            Compression::Lz4 => "lz4",
+            Compression::None => "",
+        }
+    }
 }
 
 /// A chunk index, as the summary holds it.
@@ -473,16 +488,20 @@ impl ChunkThread {
         self.out.write_all(b)
     }
 
-    fn compress(&mut self, records: &[u8]) -> io::Result<&'static str> {
+    /// Compresses `records` into `self.compressed` (nothing for `None`).
+    fn compress(&mut self, records: &[u8]) -> io::Result<()> {
         self.compressed.clear();
-        Ok(match (self.compression, &mut self.zstd) {
-            (Compression::Zstd, Some(z)) => {
+        match self.compression {
+            Compression::Zstd => {
+                let z = self
+                    .zstd
+                    .as_mut()
+                    .ok_or_else(|| io::Error::other("run.mcap's zstd context was not made"))?;
                 self.compressed
                     .reserve(zstd::zstd_safe::compress_bound(records.len()));
                 z.compress_to_buffer(records, &mut self.compressed)?;
-                "zstd"
             }
-            (Compression::Lz4, _) => {
+            Compression::Lz4 => {
                 let mut enc = lz4::EncoderBuilder::new()
                     .level(0)
                     .block_checksum(lz4::liblz4::BlockChecksum::NoBlockChecksum)
@@ -491,16 +510,17 @@ impl ChunkThread {
                 let (buf, result) = enc.finish();
                 result?;
                 self.compressed = buf;
-                "lz4"
             }
-            _ => "",
-        })
+            Compression::None => {}
+        }
+        Ok(())
     }
 
     fn chunk(&mut self, c: &OpenChunk) -> io::Result<()> {
         let crc = crc32fast::hash(&c.records);
-        let compression = self.compress(&c.records)?;
-        let body: &[u8] = if compression.is_empty() {
+        self.compress(&c.records)?;
+        let compression = self.compression.name();
+        let body: &[u8] = if self.compression == Compression::None {
             &c.records
         } else {
             &self.compressed
@@ -596,11 +616,7 @@ impl ChunkThread {
                 b.u64(o);
             }
             b.u64(c.message_index_length);
-            b.string(match self.compression {
-                Compression::Zstd => "zstd",
-                Compression::Lz4 => "lz4",
-                Compression::None => "",
-            });
+            b.string(self.compression.name());
             b.u64(c.compressed);
             b.u64(c.uncompressed);
             b.close_record(at);

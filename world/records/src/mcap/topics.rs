@@ -363,11 +363,6 @@ impl<O: Outlet> Channels<O> {
         })
     }
 
-    /// The outlet.
-    pub fn outlet(&mut self) -> &mut O {
-        &mut self.out
-    }
-
     /// The outlet, the channels dropped.
     pub fn into_outlet(self) -> O {
         self.out
