@@ -43,8 +43,9 @@ pub struct Figures {
     /// The processes' resident memory at its largest.
     pub memory: procs::Memory,
     /// CPU µs per timed tick of the hub (the process that sends every tick:
-    /// the echo's router and session, or the raw hub) and of one agent on
-    /// average; NaN where not read (the swarm's world, which times itself).
+    /// the swarm's world, the echo's router and session, or the raw hub) and
+    /// of one agent on average; NaN where not read (the swarm's agents: their
+    /// time is not split from their start).
     pub cpu_us_per_tick: (f64, f64),
     /// From starting the agent processes to the world's first sample with
     /// every answer in, ms (the swarm only; NaN elsewhere).
@@ -562,7 +563,7 @@ fn protocol_run(
         p99_ms: timing.p99_ms,
         ticks_per_s: timing.ticks_per_s,
         memory,
-        cpu_us_per_tick: (f64::NAN, f64::NAN),
+        cpu_us_per_tick: (timing.cpu_us_per_tick.unwrap_or(f64::NAN), f64::NAN),
         first_tick_ms: first_tick_ms(agents_started, timing.first_tick_unix_ms),
     };
     Ok((

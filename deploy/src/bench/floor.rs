@@ -209,6 +209,7 @@ fn json_line(n: u32, ours: &Figures, echo: &Figures, raw: &Figures) -> serde_jso
         "world_rss_mb": ours.memory.world_mb,
         "total_rss_mb": ours.memory.total_mb,
         "raw_child_rss_mean_mb": raw.memory.agent_mean_mb,
+        "world_cpu_us_per_tick": ours.cpu_us_per_tick.0,
         "echo_hub_cpu_us_per_tick": echo.cpu_us_per_tick.0,
         "echo_agent_cpu_us_per_tick": echo.cpu_us_per_tick.1,
         "raw_hub_cpu_us_per_tick": raw.cpu_us_per_tick.0,
@@ -230,7 +231,7 @@ pub fn run(agents: &[u32], ticks: u32, json: bool) -> anyhow::Result<()> {
             "distributed lockstep: world + N agent processes vs a bare Zenoh echo vs the raw-socket floor (no Zenoh: one hub, TCP loopback, epoll), {ticks} ticks each"
         );
         println!(
-            "  {:>5} | {:>19} | {:>19} | {:>19} | {:>25} | {:>6} | {:>8} | {:>13} | {:>10} | {:>10} | {:>29}",
+            "  {:>5} | {:>19} | {:>19} | {:>19} | {:>25} | {:>6} | {:>8} | {:>13} | {:>10} | {:>10} | {:>36}",
             "N",
             "protocol p50/p99 ms",
             "echo p50/p99 ms",
@@ -241,7 +242,7 @@ pub fn run(agents: &[u32], ticks: u32, json: bool) -> anyhow::Result<()> {
             "start→tick ms",
             "agent RSS",
             "world, all",
-            "CPU µs/tick echo / raw"
+            "CPU µs/tick world / echo / raw"
         );
     }
     for &n in agents {
@@ -253,7 +254,7 @@ pub fn run(agents: &[u32], ticks: u32, json: bool) -> anyhow::Result<()> {
             continue;
         }
         println!(
-            "  {:>5} | {:>8.2} / {:>8.2} | {:>8.2} / {:>8.2} | {:>8.3} / {:>8.3} | {:>7.1} / {:>7.1} / {:>7.0} | {:>5.2}× | {:>7.2}× | {:>13.0} | {:.1} MB (max {:.1}) | {:.0} MB, {:.0} MB | {:>6.0} + {:>4.0} / {:>4.0} + {:>3.0}",
+            "  {:>5} | {:>8.2} / {:>8.2} | {:>8.2} / {:>8.2} | {:>8.3} / {:>8.3} | {:>7.1} / {:>7.1} / {:>7.0} | {:>5.2}× | {:>7.2}× | {:>13.0} | {:.1} MB (max {:.1}) | {:.0} MB, {:.0} MB | {:>6.0} / {:>6.0} + {:>4.0} / {:>4.0} + {:>3.0}",
             n,
             ours.p50_ms,
             ours.p99_ms,
@@ -271,6 +272,7 @@ pub fn run(agents: &[u32], ticks: u32, json: bool) -> anyhow::Result<()> {
             ours.memory.agent_max_mb,
             ours.memory.world_mb,
             ours.memory.total_mb,
+            ours.cpu_us_per_tick.0,
             echo.cpu_us_per_tick.0,
             echo.cpu_us_per_tick.1,
             raw.cpu_us_per_tick.0,
@@ -281,7 +283,7 @@ pub fn run(agents: &[u32], ticks: u32, json: bool) -> anyhow::Result<()> {
         println!(
             "  (÷ echo = protocol ticks/s ÷ echo ticks/s, target ≥ 0.85; of floor = protocol ticks/s ÷ raw ticks/s, targets ≥ 1/4 at N = 10, ≥ 1/3 at 100, 500 and 1 000;
   start→tick: from starting the N agent processes to the world's first sample with every answer in; agent RSS ≤ 15 MB; world, all: the world's RSS and that of the world and every agent together;
-  CPU µs/tick: the hub's (the echo's router and session, or the raw hub) + one agent's, time on the CPU over the timed ticks)"
+  CPU µs/tick: the world's (its model, records and Zenoh router), the echo hub's (its router and session) + one agent's, the raw hub's + one child's, time on the CPU over the timed ticks; the world's less the echo hub's is the world's own share of a tick)"
         );
         println!("  binaries: {}", binary_sizes());
     }

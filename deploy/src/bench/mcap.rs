@@ -5,7 +5,9 @@
 //! records at all, then recorded into a fresh directory without run.mcap and
 //! with it under each compression, in rotation for several rounds; the median
 //! wall time of each (the run, its records, pictures and run.mcap all
-//! finished), run.mcap's size per vehicle-sample, and every record against
+//! finished), what run.mcap adds (the median and the range over the rounds of
+//! each round's own ratio, so a slow moment of a shared machine weighs on both
+//! sides of it), run.mcap's size per vehicle-sample, and every record against
 //! none are printed, then what `export --format mcap` takes to write the same
 //! file from the records.
 
@@ -35,10 +37,7 @@ enum Writes {
 const VARIANTS: [(&str, Writes); 5] = [
     ("no records", Writes::Nothing),
     ("without run.mcap", Writes::Records(None)),
-    (
-        "zstd -1 (default)",
-        Writes::Records(Some(Compression::Zstd)),
-    ),
+    ("zstd 1 (default)", Writes::Records(Some(Compression::Zstd))),
     ("lz4", Writes::Records(Some(Compression::Lz4))),
     ("uncompressed", Writes::Records(Some(Compression::None))),
 ];
@@ -61,6 +60,21 @@ fn record(s: &Scenario, dir: &Path, writes: Writes) -> anyhow::Result<f64> {
 fn median(mut xs: Vec<f64>) -> f64 {
     xs.sort_by(f64::total_cmp);
     xs[xs.len() / 2]
+}
+
+/// Each round's `a` over its `b`, less one: the median and the range, as
+/// `+M% (L to H)`.
+fn added(a: &[f64], b: &[f64]) -> String {
+    let mut r: Vec<f64> = a
+        .iter()
+        .zip(b)
+        .map(|(a, b)| (a / b - 1.0) * 100.0)
+        .collect();
+    r.sort_by(f64::total_cmp);
+    match (r.first(), r.last()) {
+        (Some(lo), Some(hi)) => format!("{:+.0}% ({lo:+.0} to {hi:+.0})", median(r.clone())),
+        _ => "—".to_string(),
+    }
 }
 
 /// Runs the benchmark: `n` vehicles, `samples` samples, `rounds` rounds.
@@ -86,14 +100,13 @@ pub fn run(n: u32, samples: u64, rounds: usize, controller: ControllerKind) -> a
     bar.finish_and_clear();
     let vs = f64::from(n) * (s.sample_count() + 1) as f64;
     let nothing = median(times[0].clone());
-    let base = median(times[1].clone());
     println!(
         "\nrun.mcap of a sim run: random, {n} vehicles, {} samples, {controller} controller; median of {rounds} rounds",
         s.sample_count() + 1
     );
     println!(
-        "  {:<18} {:>8} {:>9} {:>9} {:>14}",
-        "", "wall s", "added", "MB", "B/vehicle-sample"
+        "  {:<18} {:>8} {:>22} {:>9} {:>14}",
+        "", "wall s", "added (range)", "MB", "B/vehicle-sample"
     );
     for (k, (name, c)) in VARIANTS.iter().enumerate() {
         let t = median(times[k].clone());
@@ -102,15 +115,17 @@ pub fn run(n: u32, samples: u64, rounds: usize, controller: ControllerKind) -> a
                 ("—".to_string(), "—".to_string(), "—".to_string())
             }
             Writes::Records(Some(_)) => (
-                format!("{:+.0}%", (t / base - 1.0) * 100.0),
+                added(&times[k], &times[1]),
                 format!("{:.1}", sizes[k] as f64 / 1e6),
                 format!("{:.1}", sizes[k] as f64 / vs),
             ),
         };
-        println!("  {name:<18} {t:>8.2} {added:>9} {mb:>9} {per:>14}");
+        println!("  {name:<18} {t:>8.2} {added:>22} {mb:>9} {per:>14}");
     }
+    let every: Vec<f64> = times[2].iter().zip(&times[0]).map(|(a, b)| a / b).collect();
     println!(
-        "  every record (run.mcap zstd) against none: {:.2}×",
+        "  every record (run.mcap zstd) against none: {:.2}× (the median of each round's; {:.2}× of the medians)",
+        median(every),
         median(times[2].clone()) / nothing
     );
     // The same file from the records afterwards (the run directory of the last variant).

@@ -385,7 +385,7 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
             _ => 1000,
         };
         let samples = a.samples.unwrap_or(600);
-        crate::bench::mcap::run(n, samples, 3, a.controller)?;
+        crate::bench::mcap::run(n, samples, if n <= 2_000 { 5 } else { 3 }, a.controller)?;
     }
     if a.target == BenchTarget::Hosts {
         let sizes = if a.agents == [10, 100, 1000, 10_000, 100_000] {

@@ -145,15 +145,6 @@ pub fn cpu_s(pid: u32) -> Option<f64> {
     Some(ticks as f64 / per_s as f64)
 }
 
-/// CPU time this process has used so far, all its threads (those that have
-/// ended too), s.
-pub fn own_cpu_s() -> Option<f64> {
-    use nix::sys::resource::{UsageWho, getrusage};
-    let u = getrusage(UsageWho::RUSAGE_SELF).ok()?;
-    let s = |t: nix::sys::time::TimeVal| t.tv_sec() as f64 + t.tv_usec() as f64 * 1e-6;
-    Some(s(u.user_time()) + s(u.system_time()))
-}
-
 /// CPU time spent over a window of ticks: by this process (the hub) and by
 /// its agents, read at the window's start and end.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -167,7 +158,7 @@ impl CpuWindow {
     /// The CPU time used so far by this process and by `agents`.
     pub fn read(agents: &[Child]) -> Self {
         Self {
-            hub_s: own_cpu_s().unwrap_or(f64::NAN),
+            hub_s: scentswarm_world::node::state::own_cpu_s().unwrap_or(f64::NAN),
             agents_s: agents
                 .iter()
                 .map(|c| cpu_s(c.id()).unwrap_or(f64::NAN))

@@ -703,7 +703,7 @@ fn pace_line(clock: ClockKind, speed: f64, p: &Timing) -> String {
     if p.ticks == 0 {
         return "pace                 no tick was taken".to_string();
     }
-    match clock {
+    let pace = match clock {
         ClockKind::Lockstep => format!(
             "pace                 {:.1} ticks/s (lockstep); a tick's round trip p50 {:.2} ms, p99 {:.2} ms",
             p.ticks_per_s, p.p50_ms, p.p99_ms
@@ -712,6 +712,10 @@ fn pace_line(clock: ClockKind, speed: f64, p: &Timing) -> String {
             "pace                 {:.2} ticks/s (realtime ×{speed})",
             p.ticks_per_s
         ),
+    };
+    match p.cpu_us_per_tick {
+        Some(us) => format!("{pace}; the world {us:.0} µs on the CPU a tick"),
+        None => pace,
     }
 }
 
@@ -874,11 +878,16 @@ mod tests {
             p99_ms: 2.0,
             ticks_per_s: if ticks == 0 { 0.0 } else { 950.0 },
             first_tick_unix_ms: None,
+            cpu_us_per_tick: (ticks > 0).then_some(412.4),
         };
         let none = pace_line(ClockKind::Lockstep, 1.0, &timing(0));
         assert!(none.ends_with("no tick was taken"), "{none}");
         let some = pace_line(ClockKind::Lockstep, 1.0, &timing(40));
         assert!(some.contains("950.0 ticks/s (lockstep)"), "{some}");
+        assert!(
+            some.ends_with("the world 412 µs on the CPU a tick"),
+            "{some}"
+        );
         let real = pace_line(ClockKind::Realtime, 10.0, &timing(40));
         assert!(real.contains("(realtime ×10)"), "{real}");
     }

@@ -767,7 +767,9 @@ fn up_resumes_a_world_killed_again_and_again_and_the_run_is_the_uninterrupted_on
     let dir = tempfile::tempdir().expect("tmp");
     let out = dir.path().join("run");
     let port = free_port().to_string();
-    let duration = "2000";
+    // Long enough for at least three kills a second apart on a fast machine:
+    // 2 000 samples once took three seconds here and now take two.
+    let duration = "6000";
     let st = std::process::Command::new(bin("scentswarm"))
         .args(["up", "--scenario", "multi", "--clock", "lockstep"])
         .args(["--duration", duration, "--port", &port, "--rest", "none"])

@@ -31,6 +31,8 @@ pub(crate) struct RoundTrips {
     /// Microseconds, 1 µs to 1 h, three significant digits.
     micros: Histogram<u64>,
     started: Instant,
+    /// This process's CPU time when the samples began, s.
+    cpu_at_start: Option<f64>,
     ticks: u64,
     first_tick_unix_ms: Option<u64>,
 }
@@ -42,6 +44,7 @@ impl RoundTrips {
             micros: Histogram::new_with_bounds(1, 3_600_000_000, 3)
                 .unwrap_or_else(|_| unreachable!("valid histogram bounds")),
             started: Instant::now(),
+            cpu_at_start: None,
             ticks: 0,
             first_tick_unix_ms: None,
         }
@@ -51,6 +54,7 @@ impl RoundTrips {
     /// before the agents joined).
     pub(crate) fn start(&mut self) {
         self.started = Instant::now();
+        self.cpu_at_start = own_cpu_s();
         self.ticks = 0;
     }
 
@@ -91,8 +95,21 @@ impl RoundTrips {
                 0.0
             },
             first_tick_unix_ms: self.first_tick_unix_ms,
+            cpu_us_per_tick: match (self.cpu_at_start, own_cpu_s()) {
+                (Some(a), Some(b)) if self.ticks > 0 => Some((b - a) * 1e6 / self.ticks as f64),
+                _ => None,
+            },
         }
     }
+}
+
+/// CPU time this process has used so far, all its threads (those that have
+/// ended too), s.
+pub fn own_cpu_s() -> Option<f64> {
+    use nix::sys::resource::{UsageWho, getrusage};
+    let u = getrusage(UsageWho::RUSAGE_SELF).ok()?;
+    let s = |t: nix::sys::time::TimeVal| t.tv_sec() as f64 + t.tv_usec() as f64 * 1e-6;
+    Some(s(u.user_time()) + s(u.system_time()))
 }
 
 /// Builds and stores the state answer.

@@ -164,7 +164,16 @@ fn closeness(v: &[SwarmVehicle], near: f64) -> (Option<f64>, Vec<Close>) {
             if dx > best.max(near) {
                 break;
             }
-            let d = dx.hypot(v[j].y_c - v[i].y_c);
+            let dy = v[j].y_c - v[i].y_c;
+            // A pair farther than both bounds changes neither the minimum
+            // nor the close pairs: its squared distance (within a few ulps
+            // of the true one, far inside the margin) says so without the
+            // hypot, which most pairs of a crowded swarm would cost.
+            let bound = best.max(near);
+            if dx * dx + dy * dy > bound * bound * (1.0 + 1e-9) {
+                continue;
+            }
+            let d = dx.hypot(dy);
             best = best.min(d);
             if d < near {
                 let (a, b) = (v[i].id.min(v[j].id), v[i].id.max(v[j].id));
@@ -205,9 +214,18 @@ mod tests {
     #[test]
     fn closeness_agrees_with_every_pair() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        for n in [0, 1, 2, 5, 60] {
+        // Spread out, and crowded: 400 in 6 m by 6 m, where most pairs in
+        // the sweep's window are skipped by their squared distance.
+        for (n, side) in [
+            (0, 20.0),
+            (1, 20.0),
+            (2, 20.0),
+            (5, 20.0),
+            (60, 20.0),
+            (400, 6.0),
+        ] {
             let v: Vec<SwarmVehicle> = (0..n)
-                .map(|i| vehicle(i, rng.random_range(0.0..20.0), rng.random_range(0.0..20.0)))
+                .map(|i| vehicle(i, rng.random_range(0.0..side), rng.random_range(0.0..side)))
                 .collect();
             let (min, close) = closeness(&v, 1.4);
             let mut brute_min = f64::INFINITY;

@@ -174,6 +174,12 @@ pub struct Timing {
     /// is timed against (`scentswarm bench distributed`).
     #[serde(default)]
     pub first_tick_unix_ms: Option<u64>,
+    /// The world process's time on the CPU per sample since the samples
+    /// began, µs (every thread: the model, the records, Zenoh's routing and
+    /// sockets): what `scentswarm bench distributed` sets beside the bare
+    /// echo's hub to show the world's own share of a tick.
+    #[serde(default)]
+    pub cpu_us_per_tick: Option<f64>,
 }
 
 /// Where a run is.

@@ -152,6 +152,9 @@ pub(crate) struct McapFile {
     metadata_count: u32,
     bounds: Option<(u64, u64)>,
     tx: Option<SyncSender<Piece>>,
+    /// Chunks the chunk thread has written, handed back to be filled again:
+    /// a fresh 4 MiB buffer would fault its pages in anew.
+    spent: Receiver<OpenChunk>,
     worker: Option<JoinHandle<io::Result<()>>>,
     /// The first error of a message logged through [`Outlet::log`], which
     /// cannot return it: [`McapFile::close`] does.
@@ -184,13 +187,14 @@ impl McapFile {
         head.close_record(at);
         out.write_all(&head)?;
         let (tx, rx) = sync_channel(CHUNKS_QUEUED);
+        let (give_back, spent) = sync_channel(CHUNKS_QUEUED + 1);
         let worker = std::thread::Builder::new()
             .name("run.mcap chunks".into())
             .spawn(move || {
                 let mut w = ChunkThread::new(out, compression)?;
                 w.crc.update(&head);
                 w.offset = head.len() as u64;
-                w.run(&rx)
+                w.run(&rx, &give_back)
             })?;
         Ok(Self {
             schemas: Vec::new(),
@@ -206,6 +210,7 @@ impl McapFile {
             metadata_count: 0,
             bounds: None,
             tx: Some(tx),
+            spent,
             worker: Some(worker),
             failed: None,
         })
@@ -311,11 +316,18 @@ impl McapFile {
         if self.chunk.index.is_empty() {
             return Ok(());
         }
-        let next = OpenChunk {
-            records: Vec::with_capacity(CHUNK_BYTES + (64 << 10)),
-            index: Vec::with_capacity(self.chunk.index.len()),
-            start: 0,
-            end: 0,
+        let next = match self.spent.try_recv() {
+            Ok(mut c) => {
+                c.records.clear();
+                c.index.clear();
+                c
+            }
+            Err(_) => OpenChunk {
+                records: Vec::with_capacity(CHUNK_BYTES + (64 << 10)),
+                index: Vec::with_capacity(self.chunk.index.len()),
+                start: 0,
+                end: 0,
+            },
         };
         let full = std::mem::replace(&mut self.chunk, next);
         self.send(Piece::Chunk(full))
@@ -439,7 +451,17 @@ struct ChunkThread {
 impl ChunkThread {
     fn new(out: BufWriter<File>, compression: Compression) -> io::Result<Self> {
         let zstd = match compression {
-            Compression::Zstd => Some(zstd::bulk::Compressor::new(1)?),
+            Compression::Zstd => {
+                // Level 1 with a 128 KiB window and a 4 096-entry hash table:
+                // in `scentswarm bench mcap` 4–12 points less added time
+                // than level 1's own (a 512 KiB window, 8 192 entries), and a
+                // file no larger: the records repeat within a sample, so a
+                // short window loses nothing.
+                let mut c = zstd::bulk::Compressor::new(1)?;
+                c.set_parameter(zstd::zstd_safe::CParameter::WindowLog(17))?;
+                c.set_parameter(zstd::zstd_safe::CParameter::HashLog(12))?;
+                Some(c)
+            }
             _ => None,
         };
         Ok(Self {
@@ -455,7 +477,8 @@ impl ChunkThread {
         })
     }
 
-    fn run(&mut self, rx: &Receiver<Piece>) -> io::Result<()> {
+    /// Writes what arrives on `rx`, handing each chunk written back on `spent`.
+    fn run(&mut self, rx: &Receiver<Piece>, spent: &SyncSender<OpenChunk>) -> io::Result<()> {
         while let Ok(piece) = rx.recv() {
             match piece {
                 Piece::Raw(b) => self.data(&b)?,
@@ -463,7 +486,11 @@ impl ChunkThread {
                     self.metadata.push((self.offset, record.len() as u64, name));
                     self.data(&record)?;
                 }
-                Piece::Chunk(c) => self.chunk(&c)?,
+                Piece::Chunk(c) => {
+                    self.chunk(&c)?;
+                    // The encoder may have enough in hand already: then it goes.
+                    let _ = spent.try_send(c);
+                }
                 Piece::Finish {
                     schemas,
                     channels,

@@ -28,7 +28,7 @@ use file::McapFile;
 use scentswarm_protocol::{Scene, SwarmFrame, VehicleStatus};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{Receiver, Sender, channel};
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::thread::JoinHandle;
 use std::time::UNIX_EPOCH;
 use topics::Channels;
@@ -182,11 +182,13 @@ enum Start {
 #[derive(Debug)]
 pub struct McapRecorder {
     dir: PathBuf,
-    /// Unbounded: a resumed world's writer first rebuilds the file from the
-    /// whole records (a minute for a day of 50 vehicles), and the world's
-    /// samples must not wait for it; in a run's steady state the writer
-    /// keeps up (`scentswarm bench mcap`), so the queue stays short.
-    tx: Option<Sender<Msg>>,
+    /// Bounded by [`QUEUED_BYTES`] of frames: where the writer keeps up (a
+    /// distributed run, `sim` up to a few thousand vehicles: `scentswarm
+    /// bench mcap`) the queue stays short; where it does not (`sim` of
+    /// 10 000 vehicles), the samples wait for it instead of piling up in
+    /// memory for the length of the run. A resumed run sends nothing: its
+    /// file is written from the records at the end.
+    tx: Option<SyncSender<Msg>>,
     worker: Option<JoinHandle<anyhow::Result<()>>>,
 }
 
@@ -222,7 +224,11 @@ impl McapRecorder {
     }
 
     fn start(dir: &Path, start: Start) -> Self {
-        let (tx, rx) = channel();
+        let vehicles = match &start {
+            Start::Fresh { scene, .. } => scene.ids.len(),
+            Start::Resume { .. } => 0,
+        };
+        let (tx, rx) = sync_channel(queue_bound(vehicles));
         let d = dir.to_path_buf();
         let worker = std::thread::Builder::new()
             .name(rundir::MCAP.into())
@@ -272,6 +278,18 @@ impl McapRecorder {
     }
 }
 
+/// The most a run's queued samples hold before the next one waits for the
+/// writer: 256 MiB (a few thousand frames of 1 000 vehicles, a few hundred
+/// of 10 000; never fewer than 16 frames).
+pub const QUEUED_BYTES: usize = 256 << 20;
+
+/// How many messages the writer's queue holds for samples of `vehicles`.
+fn queue_bound(vehicles: usize) -> usize {
+    let frame = std::mem::size_of::<SwarmFrame>()
+        + vehicles * std::mem::size_of::<scentswarm_protocol::SwarmVehicle>();
+    (QUEUED_BYTES / frame).clamp(16, 1 << 16)
+}
+
 /// The writer thread: the file from the records (on resume) and what arrives.
 fn write(dir: &Path, start: Start, rx: &Receiver<Msg>) -> anyhow::Result<()> {
     let path = RunDir::new(dir).mcap();
@@ -313,4 +331,25 @@ fn write(dir: &Path, start: Start, rx: &Receiver<Msg>) -> anyhow::Result<()> {
     log.close(&part)?;
     std::fs::rename(&part, &path)
         .with_context(|| format!("cannot move {} to {}", part.display(), path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_writers_queue_holds_at_most_its_budget_of_frames_and_never_fewer_than_sixteen() {
+        let vehicle = std::mem::size_of::<scentswarm_protocol::SwarmVehicle>();
+        for n in [1, 10, 200, 1_000, 10_000, 100_000, 10_000_000] {
+            let bound = queue_bound(n);
+            assert!(bound >= 16, "{n} vehicles: {bound}");
+            assert!(
+                bound == 16 || bound * n * vehicle <= QUEUED_BYTES,
+                "{n} vehicles: {bound} frames exceed the budget"
+            );
+        }
+        assert!(queue_bound(1_000) >= 1_000, "{}", queue_bound(1_000));
+        assert!(queue_bound(10_000) < 500, "{}", queue_bound(10_000));
+        assert_eq!(queue_bound(10_000_000), 16);
+    }
 }
