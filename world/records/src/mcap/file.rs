@@ -531,6 +531,8 @@ impl ChunkThread {
             Compression::Lz4 => {
                 let mut enc = lz4::EncoderBuilder::new()
                     .level(0)
+                    .block_size(lz4::BlockSize::Max4MB)
+                    .block_mode(lz4::BlockMode::Independent)
                     .block_checksum(lz4::liblz4::BlockChecksum::NoBlockChecksum)
                     .build(std::mem::take(&mut self.compressed))?;
                 enc.write_all(records)?;
