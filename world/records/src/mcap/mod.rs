@@ -183,10 +183,10 @@ enum Start {
 pub struct McapRecorder {
     dir: PathBuf,
     /// Bounded by [`QUEUED_BYTES`] of frames: where the writer keeps up (a
-    /// distributed run, `sim` up to a few thousand vehicles: `scentswarm
-    /// bench mcap`) the queue stays short; where it does not (`sim` of
-    /// 10 000 vehicles), the samples wait for it instead of piling up in
-    /// memory for the length of the run. A resumed run sends nothing: its
+    /// distributed run; `sim` up to 10 000 vehicles, whose peak memory is
+    /// the same with the bound as without) the queue stays short; a writer
+    /// that falls further behind makes the samples wait for it instead of
+    /// letting them pile up in memory. A resumed run sends nothing: its
     /// file is written from the records at the end.
     tx: Option<SyncSender<Msg>>,
     worker: Option<JoinHandle<anyhow::Result<()>>>,
