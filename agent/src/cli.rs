@@ -244,29 +244,31 @@ fn run_with<C: Controller>(
         .enable_all()
         .build()
         .map_err(|e| anyhow::anyhow!("cannot start the async runtime: {e}"))?;
+    let opts = ClientOptions {
+        connect: args.connect.clone(),
+        config_file: args.zenoh_config.clone(),
+        open_timeout: (args.connect_timeout_s > 0)
+            .then(|| std::time::Duration::from_secs(args.connect_timeout_s)),
+    };
+    let o = AgentOptions {
+        run: args.run.clone(),
+        id: VehicleId(args.id),
+        implementation: implementation.to_string(),
+        ros2: args.ros2.domain().map(|domain| Ros2Options {
+            domain,
+            drive: inbox,
+        }),
+    };
     rt.block_on(async {
-        let opts = ClientOptions {
-            connect: args.connect.clone(),
-            config_file: args.zenoh_config.clone(),
-            open_timeout: (args.connect_timeout_s > 0)
-                .then(|| std::time::Duration::from_secs(args.connect_timeout_s)),
-        };
-        let mut session = session::open_client(&opts).await?;
-        let o = AgentOptions {
-            run: args.run.clone(),
-            id: VehicleId(args.id),
-            implementation: implementation.to_string(),
-            ros2: args.ros2.domain().map(|domain| Ros2Options {
-                domain,
-                drive: inbox,
-            }),
-        };
-        let r = match mode {
-            Mode::Drive(make) => drive(o, &mut session, &opts, make).await,
-            Mode::Echo => node::echo(o, session.clone(), shutdown_signal()).await,
-        };
-        let _ = session.close().await;
-        r
+        match mode {
+            Mode::Drive(make) => node::run(o, &opts, shutdown_signal(), make).await,
+            Mode::Echo => {
+                let session = session::open_client(&opts).await?;
+                let r = node::echo(o, session.clone(), shutdown_signal()).await;
+                let _ = session.close().await;
+                r
+            }
+        }
     })
 }
 
@@ -316,31 +318,6 @@ pub fn run_built_in(args: &BuiltInArgs, corrupt: Option<(u64, u8, u8)>) -> anyho
         &implementation,
         Mode::Drive(move |spawn: &_| ChipController::start(&o, spawn, corrupt)),
     )
-}
-
-/// Drives the vehicle until shutdown; a session gone deaf (the world ticks on,
-/// nothing reaches the agent) is closed and a new one opened, keeping the
-/// controller and its state.
-async fn drive<C: Controller>(
-    o: AgentOptions,
-    session: &mut zenoh::Session,
-    opts: &ClientOptions,
-    make: impl FnOnce(&SpawnRecord) -> anyhow::Result<C>,
-) -> anyhow::Result<()> {
-    let shutdown = shutdown_signal();
-    tokio::pin!(shutdown);
-    let Some(mut agent) = node::Agent::start(o, session, &mut shutdown, make).await? else {
-        return Ok(());
-    };
-    while agent.drive(session, &mut shutdown).await? == node::Ended::Deaf {
-        let _ = session.close().await;
-        *session = tokio::select! {
-            s = session::open_client(opts) => s?,
-            () = &mut shutdown => break,
-        };
-    }
-    agent.stop();
-    Ok(())
 }
 
 /// The whole `main` of a user's agent binary: parses [`AgentArgs`], drives the

@@ -10,8 +10,11 @@
 //! The controller is anything implementing [`Controller`]: the built-in ones
 //! ([`node::built_in`], what the `agent` binary runs) or a user's own, whose
 //! crate builds its own agent binary with [`main`] (see [`cli`] and
-//! `agent/examples/`). [`node::run`] is the whole agent given an open Zenoh
-//! session (opened with `scentswarm-net`, like every other process of the swarm).
+//! `agent/examples/`). [`node::run`] is the whole agent given where to connect
+//! and its shutdown: it opens its Zenoh session (with `scentswarm-net`, like
+//! every other process of the swarm) and opens a new one when that one goes
+//! deaf. It stops on Ctrl-C, SIGTERM or SIGHUP, and, when a launcher started
+//! it, when that launcher is gone (`scentswarm_net::lifeline`).
 
 pub mod chip;
 pub mod cli;

@@ -7,6 +7,7 @@ use crate::ros2::{AgentRos, Ros2Options};
 use crate::state::ekf_of;
 use scentswarm_model::controller::{BuiltIn, Controller};
 use scentswarm_model::scenario::VehicleId;
+use scentswarm_net::session::{self, ClientOptions};
 use scentswarm_protocol::keys::{self, RunName};
 use scentswarm_protocol::spawn::SpawnRecord;
 use scentswarm_protocol::{
@@ -416,19 +417,45 @@ impl<C: Controller> Agent<C> {
 }
 
 /// Runs the agent with the controller `make` builds from the spawn record,
-/// until `shutdown` resolves. A session gone deaf is given its declarations
-/// again (the `agent` binary opens a new session instead: [`crate::cli::run`]).
+/// on a session to `connect`, until `shutdown` resolves (the binary passes
+/// [`scentswarm_net::shutdown_signal`]). The one driving loop of every agent
+/// of ours: a session gone deaf (the world ticks on, nothing reaches the
+/// agent) is closed and a new one opened, keeping the controller and its
+/// state; a world that restarts is ridden out the same way.
 pub async fn run<C: Controller>(
     o: AgentOptions,
-    session: zenoh::Session,
+    connect: &ClientOptions,
     shutdown: impl Future<Output = ()>,
     make: impl FnOnce(&SpawnRecord) -> anyhow::Result<C>,
 ) -> anyhow::Result<()> {
     tokio::pin!(shutdown);
-    let Some(mut agent) = Agent::start(o, &session, &mut shutdown, make).await? else {
+    let mut session = tokio::select! {
+        s = session::open_client(connect) => s?,
+        () = &mut shutdown => return Ok(()),
+    };
+    let driven = drive_on(o, &mut session, connect, &mut shutdown, make).await;
+    let _ = session.close().await;
+    driven
+}
+
+/// [`run`]'s loop once the first session is open; `session` is the latest.
+async fn drive_on<C: Controller>(
+    o: AgentOptions,
+    session: &mut zenoh::Session,
+    connect: &ClientOptions,
+    shutdown: &mut std::pin::Pin<&mut impl Future<Output = ()>>,
+    make: impl FnOnce(&SpawnRecord) -> anyhow::Result<C>,
+) -> anyhow::Result<()> {
+    let Some(mut agent) = Agent::start(o, session, shutdown, make).await? else {
         return Ok(());
     };
-    while agent.drive(&session, &mut shutdown).await? == Ended::Deaf {}
+    while agent.drive(session, shutdown).await? == Ended::Deaf {
+        let _ = session.close().await;
+        *session = tokio::select! {
+            s = session::open_client(connect) => s?,
+            () = shutdown.as_mut() => break,
+        };
+    }
     agent.stop();
     Ok(())
 }

@@ -20,6 +20,14 @@ pub fn progress_bar(total: u64, what: &str) -> ProgressBar {
     bar
 }
 
+/// Writes `line` to stderr, and never fails: after SIGHUP the terminal may
+/// be gone, and a launcher stopping its run must not panic on a message
+/// (`eprintln!` does).
+pub fn say(line: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr().lock(), "{line}");
+}
+
 fn opt(v: Option<f64>, unit: &str) -> String {
     v.map_or_else(|| "—".to_string(), |x| format!("{x:.2} {unit}"))
 }

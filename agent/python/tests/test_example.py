@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from conftest import REPO
-from scentswarm_testkit import up_with_agent
+from scentswarm_testkit import events, up_with_agent
 
 
 def test_the_example_controller_drives_a_vehicle(tmp_path: Path) -> None:
@@ -18,4 +18,4 @@ def test_the_example_controller_drives_a_vehicle(tmp_path: Path) -> None:
     assert len(rows) == 151
     moved = ((float(rows[-1]["x_c"]) - float(rows[0]["x_c"])) ** 2 + (float(rows[-1]["y_c"]) - float(rows[0]["y_c"])) ** 2) ** 0.5
     assert moved > 5.0, f"vehicle 9 moved only {moved} m"
-    assert '"stale_stop"' not in (out / "events.jsonl").read_text()
+    assert not [e for e in events(out) if e["event"] == "stale_stop"]

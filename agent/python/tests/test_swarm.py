@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 from conftest import binary, free_port
+from scentswarm_testkit import events, wait_for
 
 import zenoh
 from scentswarm_agent import wire
@@ -60,7 +61,7 @@ class Run:
         return (self.out.parent / "up.log").read_text()
 
     def events(self) -> list[dict]:
-        return [json.loads(x) for x in (self.out / "events.jsonl").read_text().splitlines() if x.strip()]
+        return events(self.out)
 
 
 def positions(path: Path) -> list[tuple[float, float]]:
@@ -182,8 +183,9 @@ def test_a_python_agent_started_before_its_router_waits_for_it(tmp_path: Path) -
          "--connect", f"tcp/127.0.0.1:{port}"],
         stdout=open(tmp_path / "agent.log", "w"), stderr=subprocess.STDOUT)
     try:
-        time.sleep(3)
-        assert agent.poll() is None, (tmp_path / "agent.log").read_text()
+        log = tmp_path / "agent.log"
+        wait_for("the agent to find no router and wait", lambda: "no router answers" in log.read_text(), timeout=30)
+        assert agent.poll() is None, log.read_text()
         up = subprocess.run(
             [binary("scentswarm"), "up", "--scenario", "multi", "--controller", "exact", "--duration", "30",
              "--clock", "lockstep", "--external", "5", "--run", run, "--port", str(port), "--rest", "none",

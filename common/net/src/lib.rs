@@ -1,13 +1,15 @@
 //! The network side of scentswarm, in one place: how a process joins Zenoh
 //! (as a client, or as the embedded router the agents connect to), how it
-//! stops (SIGINT or SIGTERM), how it logs, and the check of `ZENOH_RUNTIME`
+//! stops (SIGINT, SIGTERM, SIGHUP, or its launcher gone), how it logs, and the check of `ZENOH_RUNTIME`
 //! (Zenoh panics at first use on a bad value, so it is checked at start).
 //!
 //! `scentswarm-model` and `scentswarm-protocol` stay free of I/O; the world, the agents and the
 //! command line all open their sessions through this crate, so none of them
 //! depends on another for it.
 
+pub mod lifeline;
 pub mod logging;
+pub mod ports;
 pub mod query;
 pub mod ros2;
 pub mod router;

@@ -11,6 +11,7 @@
 
 use crate::bench::agent::BenchAgentArgs;
 use crate::launch::procs;
+use crate::launch::procs::Process;
 use crate::live::view::ViewArgs;
 use anyhow::{Context, bail};
 use scentswarm_agent::cli::{AgentArgs, BuiltInArgs};
@@ -25,7 +26,6 @@ use scentswarm_world::cli::WorldArgs;
 use scentswarm_world::node::state::percentile;
 use scentswarm_world::scenario_args::ScenarioArgs;
 use std::path::PathBuf;
-use std::process::Child;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
@@ -61,7 +61,7 @@ impl Figures {
         ticks: u32,
         started: Instant,
         memory: procs::Memory,
-        (cpu, children): (&procs::CpuWindow, &[Child]),
+        (cpu, children): (&procs::CpuWindow, &[Process]),
     ) -> Self {
         let took = started.elapsed();
         let cpu_us_per_tick = procs::CpuWindow::read(children).per_tick_us(cpu, ticks);
@@ -108,7 +108,7 @@ fn spawn_agents(
     port: u16,
     who: &Agents,
     ros2: Ros2Bench,
-) -> anyhow::Result<Vec<Child>> {
+) -> anyhow::Result<Vec<Process>> {
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let program = match who {
         Agents::Python(python) => python.clone(),
@@ -345,7 +345,7 @@ fn attach_viewer(
     run: &RunName,
     port: u16,
     stop: &Arc<AtomicBool>,
-) -> anyhow::Result<(Child, std::thread::JoinHandle<u64>)> {
+) -> anyhow::Result<(Process, std::thread::JoinHandle<u64>)> {
     let http = procs::free_port()?;
     let mut view = ViewArgs::live(
         run.clone(),

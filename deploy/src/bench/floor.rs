@@ -9,6 +9,7 @@
 use crate::bench::agent::BenchAgentArgs;
 use crate::bench::distributed::{Figures, bare_echo, protocol};
 use crate::launch::procs;
+use crate::launch::procs::Process;
 use anyhow::{Context, bail};
 use mio::net::TcpStream;
 use mio::{Events, Interest, Poll, Token};
@@ -17,7 +18,6 @@ use scentswarm_agent::node::RAW_MESSAGE;
 use scentswarm_net::session::DEFAULT_ENDPOINT;
 use scentswarm_protocol::keys::RunName;
 use std::io::{ErrorKind, Read, Write};
-use std::process::Child;
 use std::time::{Duration, Instant};
 
 /// How long the children have to connect, and a tick to complete.
@@ -28,7 +28,7 @@ const TICK_WITHIN: Duration = Duration::from_secs(10);
 /// they are not all connected within [`CONNECT_WITHIN`].
 fn accept_all(
     listener: &std::net::TcpListener,
-    children: &mut [Child],
+    children: &mut [Process],
 ) -> anyhow::Result<Vec<TcpStream>> {
     listener.set_nonblocking(true)?;
     let until = Instant::now() + CONNECT_WITHIN;

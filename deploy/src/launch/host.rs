@@ -3,12 +3,15 @@
 //! any other host's: Zenoh routes between them), starts one agent process per
 //! vehicle of `--ids` on that router, restarts an agent that dies as `up`
 //! does, and claims its vehicles with liveliness tokens, so that two hosts
-//! given the same vehicle find out. It ends on SIGINT or SIGTERM, or when the
-//! world says the run finished. `up` is the one-machine case of the same
+//! given the same vehicle find out. It ends on SIGINT, SIGTERM or SIGHUP
+//! (exit code 130), or when the world says the run finished (0); its agents
+//! end with it, even when it is killed (their lifeline). `up` is the one-machine case of the same
 //! picture.
 
+use crate::launch::children::Launch;
 use crate::launch::procs;
 use crate::launch::supervise::{RestartPolicy, Supervisor};
+use crate::ui::say;
 use anyhow::{Context, bail};
 use clap::Args;
 use scentswarm_agent::cli::{AgentArgs, BuiltInArgs};
@@ -17,6 +20,7 @@ use scentswarm_net::query::get_one;
 use scentswarm_net::router;
 use scentswarm_net::runtime::{self, LEAN_ZENOH_RUNTIME};
 use scentswarm_net::session::{self, ClientOptions};
+use scentswarm_net::shutdown::INTERRUPTED;
 use scentswarm_protocol::keys::{self, RunName};
 use scentswarm_protocol::{Phase, WorldState};
 use scentswarm_records::RunDir;
@@ -305,7 +309,7 @@ async fn keep(
     let mut asked = Instant::now();
     loop {
         for line in agents.poll() {
-            eprintln!("host: {line}");
+            say(&format!("host: {line}"));
         }
         let mut finished = said.load(Ordering::Relaxed);
         if !finished && asked.elapsed() >= Duration::from_millis(500) {
@@ -315,18 +319,27 @@ async fn keep(
                 .is_ok_and(|w| w.is_some_and(|w| w.phase == Phase::Finished));
         }
         if finished {
-            eprintln!("host: run '{}' finished; stopping its agents", a.run);
+            say(&format!(
+                "host: run '{}' finished; stopping its agents",
+                a.run
+            ));
             return Ok(ExitCode::SUCCESS);
         }
         tokio::select! {
-            () = stop.as_mut() => return Ok(ExitCode::from(130)),
+            () = stop.as_mut() => {
+                say(&format!("host: stopping the agents of run '{}'", a.run));
+                return Ok(ExitCode::from(INTERRUPTED));
+            }
             () = tokio::time::sleep(Duration::from_millis(250)) => {}
         }
     }
 }
 
-/// Runs `host`.
-pub fn run(a: &HostArgs) -> anyhow::Result<ExitCode> {
+/// Runs `host` until the run finishes or `shutdown` resolves (the binary
+/// passes [`scentswarm_net::shutdown_signal`]: Ctrl-C, SIGTERM, SIGHUP);
+/// then its agents are stopped, and the exit code is 0 for a finished run,
+/// 130 for a host stopped early.
+pub fn run(a: &HostArgs, shutdown: impl Future<Output = ()>) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(!a.ids.is_empty(), "--ids: no vehicles given");
     let me = host_name(a)?;
     let dir = a
@@ -354,7 +367,7 @@ pub fn run(a: &HostArgs) -> anyhow::Result<ExitCode> {
         .await;
         let out = match session {
             Ok(s) => {
-                let out = serve(a, &me, &s, spawn, &dir).await;
+                let out = serve(a, &me, &s, spawn, &dir, shutdown).await;
                 let _ = s.close().await;
                 out
             }
@@ -373,11 +386,11 @@ async fn serve(
     s: &zenoh::Session,
     spawn: crate::launch::supervise::Spawner,
     dir: &Path,
+    stop: impl Future<Output = ()>,
 ) -> anyhow::Result<ExitCode> {
-    let stop = scentswarm_net::shutdown_signal();
     tokio::pin!(stop);
     let Some(world) = wait_world(s, a, &mut stop).await? else {
-        return Ok(ExitCode::from(130));
+        return Ok(ExitCode::from(INTERRUPTED));
     };
     check_ids(a, &world)?;
     check_claims(s, a, me).await?;
@@ -395,7 +408,11 @@ async fn serve(
     tokio::time::sleep(Duration::from_millis(500)).await;
     check_claims(s, a, me).await?;
     let ids: Vec<VehicleId> = a.ids.iter().map(|&i| VehicleId(i)).collect();
-    let mut agents = Supervisor::start(a.restart, &ids, spawn)?;
+    // Owns the agents from here on: any return below stops them.
+    let mut launch = Launch::default();
+    let agents = launch
+        .agents
+        .insert(Supervisor::start(a.restart, &ids, spawn)?);
     eprintln!(
         "host '{me}': agents of vehicles {} of run '{}' on the router at {} (linked to {}); logs in {}",
         span(&a.ids),
@@ -404,8 +421,8 @@ async fn serve(
         a.connect.join(", "),
         RunDir::new(dir).logs().display()
     );
-    let code = keep(a, s, &mut agents, &mut stop).await;
-    agents.stop_all(Duration::from_secs(5));
+    let code = keep(a, s, agents, &mut stop).await;
+    launch.stop_agents(Duration::from_secs(5));
     for t in tokens {
         let _ = t.undeclare().await;
     }

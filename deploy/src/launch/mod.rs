@@ -6,6 +6,7 @@
 //! plumbing.
 
 pub mod capacity;
+pub mod children;
 pub mod host;
 pub mod joined;
 pub mod nemesis;

@@ -1,9 +1,12 @@
 //! Starting and stopping the `world` and `agent` processes that sit beside the
-//! `scentswarm` binary: spawn with logs, SIGTERM then SIGKILL, read their memory.
+//! `scentswarm` binary: each started as a [`Process`] this launcher owns (its
+//! log, its lifeline, stopped when dropped), SIGTERM then SIGKILL, their memory
+//! and CPU read from /proc.
 
 use anyhow::{Context, bail};
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
+use scentswarm_net::lifeline;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -47,21 +50,58 @@ fn log_to(path: Option<&Path>) -> anyhow::Result<(Stdio, Stdio)> {
     }
 }
 
-/// Starts `program args…` with its output in `log` (or discarded), stdin closed.
+/// How long a [`Process`] dropped while running is given to stop after
+/// SIGTERM before it is killed.
+pub const DROP_GRACE: Duration = Duration::from_secs(5);
+
+/// A child process this launcher owns. It holds the launcher's lifeline, so
+/// it stops by itself when the launcher's process ends however it ends (even
+/// by SIGKILL); and dropping it stops it (SIGTERM, then SIGKILL after
+/// [`DROP_GRACE`]), so no early return leaves it running. It derefs to the
+/// [`Child`] for its pid and status.
+#[derive(Debug)]
+pub struct Process {
+    child: Child,
+}
+
+impl std::ops::Deref for Process {
+    type Target = Child;
+    fn deref(&self) -> &Child {
+        &self.child
+    }
+}
+
+impl std::ops::DerefMut for Process {
+    fn deref_mut(&mut self) -> &mut Child {
+        &mut self.child
+    }
+}
+
+impl Drop for Process {
+    fn drop(&mut self) {
+        stop(self, DROP_GRACE);
+    }
+}
+
+/// Starts `program args…` with its output in `log` (or discarded), holding
+/// this launcher's lifeline on its standard input.
 pub fn spawn(
     program: &Path,
     args: &[String],
     env: &[(&str, &str)],
     log: Option<&Path>,
-) -> anyhow::Result<Child> {
+) -> anyhow::Result<Process> {
     let (out, err) = log_to(log)?;
     let mut cmd = Command::new(program);
-    cmd.args(args).stdin(Stdio::null()).stdout(out).stderr(err);
+    cmd.args(args).stdout(out).stderr(err);
+    lifeline::hand_to(&mut cmd).context("cannot hand a child its lifeline")?;
     for (k, v) in env {
         cmd.env(k, v);
     }
-    cmd.spawn()
-        .with_context(|| format!("cannot start {}", program.display()))
+    let child = cmd
+        .spawn()
+        .with_context(|| format!("cannot start {}", program.display()))?;
+    Ok(Process { child })
 }
 
 /// Asks a child to stop with SIGTERM, waits up to `grace`, then kills it.
@@ -84,15 +124,34 @@ pub fn stop(child: &mut Child, grace: Duration) -> Option<std::process::ExitStat
     child.wait().ok()
 }
 
-/// Stops many children: SIGTERM to all first, then waits for each.
-pub fn stop_all(children: &mut [Child], grace: Duration) {
-    for c in children.iter() {
-        if let Ok(pid) = i32::try_from(c.id()) {
+/// Stops many children: SIGTERM to all first, then waits up to `grace` for
+/// them all together, and kills those still running.
+pub fn stop_all(children: &mut [Process], grace: Duration) {
+    for c in children.iter_mut() {
+        if let Ok(None) = c.try_wait()
+            && let Ok(pid) = i32::try_from(c.id())
+        {
             let _ = kill(Pid::from_raw(pid), Signal::SIGTERM);
         }
     }
+    let until = Instant::now() + grace;
+    loop {
+        let mut running = 0;
+        for c in children.iter_mut() {
+            if let Ok(None) = c.try_wait() {
+                running += 1;
+            }
+        }
+        if running == 0 || Instant::now() >= until {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
     for c in children.iter_mut() {
-        stop(c, grace);
+        if let Ok(None) = c.try_wait() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
     }
 }
 
@@ -156,7 +215,7 @@ pub struct CpuWindow {
 
 impl CpuWindow {
     /// The CPU time used so far by this process and by `agents`.
-    pub fn read(agents: &[Child]) -> Self {
+    pub fn read(agents: &[Process]) -> Self {
         Self {
             hub_s: scentswarm_world::node::state::own_cpu_s().unwrap_or(f64::NAN),
             agents_s: agents
@@ -193,11 +252,10 @@ impl CpuWindow {
     }
 }
 
-/// A TCP port on loopback that nothing listens on right now.
+/// A loopback port reserved for this process (no other process of ours
+/// takes it, and the kernel never hands it out): [`scentswarm_net::ports`].
 pub fn free_port() -> anyhow::Result<u16> {
-    let l = std::net::TcpListener::bind("127.0.0.1:0")
-        .context("cannot find a free port on 127.0.0.1")?;
-    Ok(l.local_addr().context("local address")?.port())
+    scentswarm_net::ports::reserve()
 }
 
 /// The largest resident memory seen of a run's processes, MB: the world's,
@@ -231,8 +289,8 @@ impl Memory {
     }
 
     /// [`Memory::sample`] of child processes.
-    pub fn sample_children(&mut self, world: Option<&Child>, agents: &[Child]) {
-        self.sample(world.map(Child::id), agents.iter().map(Child::id));
+    pub fn sample_children(&mut self, world: Option<&Process>, agents: &[Process]) {
+        self.sample(world.map(|w| w.id()), agents.iter().map(|a| a.id()));
     }
 
     /// One line for a summary.

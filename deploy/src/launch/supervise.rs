@@ -5,6 +5,7 @@
 //! dead agent by its liveliness token, stops its vehicle after `cmd_timeout`,
 //! and the vehicle resumes when a restarted agent answers again.
 
+use crate::launch::procs::{self, Process};
 use anyhow::Context;
 use clap::ValueEnum;
 use nix::sys::signal::{Signal, kill};
@@ -12,7 +13,6 @@ use nix::unistd::Pid;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use scentswarm_model::scenario::VehicleId;
-use std::process::Child;
 use std::time::{Duration, Instant};
 
 /// When an agent that exited is started again.
@@ -35,16 +35,17 @@ const HEALTHY_RUN: Duration = Duration::from_secs(30);
 
 struct Agent {
     id: VehicleId,
-    child: Option<Child>,
+    child: Option<Process>,
     started: Instant,
     backoff: Duration,
     restart_at: Option<Instant>,
 }
 
 /// Starts an agent process for a vehicle.
-pub type Spawner = Box<dyn FnMut(VehicleId) -> anyhow::Result<Child>>;
+pub type Spawner = Box<dyn FnMut(VehicleId) -> anyhow::Result<Process>>;
 
-/// The supervised agents.
+/// The supervised agents. Dropping it stops every one of them (SIGTERM to
+/// all, then SIGKILL to those still running after [`procs::DROP_GRACE`]).
 pub struct Supervisor {
     policy: RestartPolicy,
     agents: Vec<Agent>,
@@ -100,7 +101,7 @@ impl Supervisor {
     pub fn pids(&self) -> impl Iterator<Item = u32> + '_ {
         self.agents
             .iter()
-            .filter_map(|a| a.child.as_ref().map(Child::id))
+            .filter_map(|a| a.child.as_ref().map(|c| c.id()))
     }
 
     /// Agents running now.
@@ -208,7 +209,7 @@ impl Supervisor {
 
     /// Stops every agent (SIGTERM, then SIGKILL after `grace`), restarting none.
     pub fn stop_all(&mut self, grace: Duration) {
-        let mut children: Vec<Child> = self
+        let mut children: Vec<Process> = self
             .agents
             .iter_mut()
             .filter_map(|a| a.child.take())
@@ -216,7 +217,13 @@ impl Supervisor {
         for a in &mut self.agents {
             a.restart_at = None;
         }
-        crate::launch::procs::stop_all(&mut children, grace);
+        procs::stop_all(&mut children, grace);
+    }
+}
+
+impl Drop for Supervisor {
+    fn drop(&mut self) {
+        self.stop_all(procs::DROP_GRACE);
     }
 }
 

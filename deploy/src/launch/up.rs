@@ -1,16 +1,19 @@
 //! `scentswarm up`: a whole distributed run on this machine. Starts the `world`
 //! (which is also the Zenoh router, with the REST plugin) and one `agent` process
 //! per vehicle, shows live progress read from `world/state`, stops everything
-//! cleanly on Ctrl-C (SIGINT or SIGTERM) or at the scenario's end, and prints the
-//! summary. Logs go to `DIR/logs/`.
+//! cleanly on Ctrl-C (SIGINT, SIGTERM or SIGHUP: exit code 130) or at the
+//! scenario's end, and prints the summary. Every process it starts is owned by
+//! one [`Launch`] and holds its lifeline, so none outlives it, however it
+//! ends. Logs go to `DIR/logs/`.
 
+use crate::launch::children::{Launch, ViewTask, WORLD_GRACE};
 use crate::launch::nemesis::{ChaosArg, Nemesis};
 use crate::launch::procs;
 use crate::launch::secure::{self, SecureFiles};
 use crate::launch::supervise::{self, RestartPolicy, Supervisor};
 use crate::launch::world_proc::{SupervisedWorld, WorldPoll, WorldSpawner};
 use crate::live::view::Page;
-use crate::ui::{progress_bar, summary_text};
+use crate::ui::{progress_bar, say, summary_text};
 use anyhow::{Context, bail};
 use clap::Args;
 use scentswarm_agent::cli::{AgentArgs, BuiltInArgs};
@@ -20,6 +23,7 @@ use scentswarm_model::scenario::{Scenario, VehicleId};
 use scentswarm_net::query::get_one;
 use scentswarm_net::runtime::{self, LEAN_ZENOH_RUNTIME};
 use scentswarm_net::session::{self, ClientOptions};
+use scentswarm_net::shutdown::INTERRUPTED;
 use scentswarm_protocol::access::Identity;
 use scentswarm_protocol::keys::{self, RunName};
 use scentswarm_protocol::ros2::Ros2Args;
@@ -28,7 +32,7 @@ use scentswarm_records::RunDir;
 use scentswarm_world::cli::WorldArgs;
 use scentswarm_world::scenario_args::{self, ScenarioArgs};
 use std::path::{Path, PathBuf};
-use std::process::{Child, ExitCode, ExitStatus};
+use std::process::{ExitCode, ExitStatus};
 use std::time::{Duration, Instant};
 
 /// `scentswarm up`.
@@ -180,7 +184,7 @@ fn progress_line(state: &WorldState) -> String {
     )
 }
 
-async fn wait_port(port: u16, world: &mut Child, log: &Path) -> anyhow::Result<()> {
+async fn wait_port(port: u16, world: &mut std::process::Child, log: &Path) -> anyhow::Result<()> {
     let until = Instant::now() + Duration::from_secs(20);
     loop {
         if tokio::net::TcpStream::connect(("127.0.0.1", port))
@@ -610,9 +614,12 @@ struct Ended {
 async fn watch(
     a: &UpArgs,
     plan: &Plan,
-    world: &mut SupervisedWorld,
-    agents: &mut Supervisor,
+    launch: &mut Launch,
+    mut stopped: tokio::sync::watch::Receiver<bool>,
 ) -> anyhow::Result<Ended> {
+    let (Some(world), Some(agents)) = (launch.world.as_mut(), launch.agents.as_mut()) else {
+        bail!("up watches a run only once its world and agents are started");
+    };
     let steps = match &a.chaos_plan {
         Some(f) => crate::launch::nemesis::read_plan(f)?,
         None => Vec::new(),
@@ -634,8 +641,6 @@ async fn watch(
         None
     };
     let bar = progress_bar(plan.scenario.sample_count() + 1, "samples");
-    let stop = scentswarm_net::shutdown_signal();
-    tokio::pin!(stop);
     let mut tick = 0;
     let mut start_watch = crate::launch::joined::StartWatch::default();
     let (mut memory, mut polls) = (procs::Memory::default(), 0u32);
@@ -658,9 +663,9 @@ async fn watch(
         }
         polls += 1;
         tokio::select! {
-            () = &mut stop => {
+            _ = stopped.wait_for(|s| *s) => {
                 bar.set_message("stopping");
-                let status = world.stop(Duration::from_secs(15)).unwrap_or_default();
+                let status = world.stop(WORLD_GRACE).unwrap_or_default();
                 break Ended { status, interrupted: true, gave_up: None, memory, pace };
             }
             () = tokio::time::sleep(Duration::from_millis(250)) => {}
@@ -719,24 +724,38 @@ fn pace_line(clock: ClockKind, speed: f64, p: &Timing) -> String {
     }
 }
 
+/// Prints the summary's lines on stdout, and keeps them in
+/// logs/supervisor.log too: a terminal that was closed (SIGHUP) can no longer
+/// show them, and printing to it must not fail the run.
+fn print_summary(run_dir: &RunDir, lines: &[String]) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    for line in lines {
+        let _ = writeln!(out, "{line}");
+    }
+    let _ = out.flush();
+    log_line(&run_dir.supervisor_log(), &lines.join("\n"));
+}
+
 /// The summary and the exit code, from the world's records and exit status.
 fn conclude(a: &UpArgs, plan: &Plan, ended: &Ended, restarts: u32) -> anyhow::Result<ExitCode> {
     let (status, interrupted) = (ended.status, ended.interrupted);
     let run_dir = RunDir::new(&plan.out);
-    let metrics = run_dir.read_metrics().ok();
-    if let Some(m) = &metrics {
-        print!("{}", summary_text(m));
+    let mut lines: Vec<String> = Vec::new();
+    if let Ok(m) = run_dir.read_metrics() {
+        lines.extend(summary_text(&m).lines().map(String::from));
     }
     // The world's own figures for the whole run when it finished, else the latest it served.
     if let Some(p) = run_dir.read_timing().ok().or(ended.pace) {
-        println!("{}", pace_line(a.clock, a.speed, &p));
+        lines.push(pace_line(a.clock, a.speed, &p));
     }
-    println!("{}", ended.memory.line());
-    println!("run directory: {}", plan.out.display());
-    println!("replay it: scentswarm view {}", plan.out.display());
-    if interrupted || status.code() == Some(130) {
-        eprintln!("interrupted: the records cover the samples taken");
-        return Ok(ExitCode::from(130));
+    lines.push(ended.memory.line());
+    lines.push(format!("run directory: {}", plan.out.display()));
+    lines.push(format!("replay it: scentswarm view {}", plan.out.display()));
+    print_summary(&run_dir, &lines);
+    if interrupted || status.code() == Some(i32::from(INTERRUPTED)) {
+        say("interrupted: the records cover the samples taken");
+        return Ok(ExitCode::from(INTERRUPTED));
     }
     if !status.success() {
         let why = ended
@@ -749,16 +768,22 @@ fn conclude(a: &UpArgs, plan: &Plan, ended: &Ended, restarts: u32) -> anyhow::Re
         );
     }
     if restarts > 0 {
-        println!(
-            "the world was resumed {restarts} times from its checkpoint (logs/supervisor.log)"
+        print_summary(
+            &run_dir,
+            &[format!(
+                "the world was resumed {restarts} times from its checkpoint (logs/supervisor.log)"
+            )],
         );
     }
     // Judge the run's records as `scentswarm check` does.
     let verdict = scentswarm_records::check::check(&plan.out)?;
     for line in verdict.lines() {
-        eprintln!("{line}");
+        say(&line);
     }
-    println!("{}", crate::report::check::summary(&plan.out, &verdict));
+    print_summary(
+        &run_dir,
+        &[crate::report::check::summary(&plan.out, &verdict)],
+    );
     let ids: Vec<VehicleId> = plan.scenario.vehicles.iter().map(|v| v.id).collect();
     let missing = crate::launch::joined::never_joined(&run_dir.events(), &ids)?;
     if !missing.is_empty() {
@@ -779,8 +804,25 @@ the run is not the swarm asked for (logs in {})",
     Ok(ExitCode::SUCCESS)
 }
 
-/// Runs `up`.
-pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
+/// Runs `up` until the run ends or `shutdown` resolves (the binary passes
+/// [`scentswarm_net::shutdown_signal`]: Ctrl-C, SIGTERM, SIGHUP); then every
+/// process it started is stopped, the summary printed, and the exit code is
+/// 0 for a run that passed, 130 for one stopped early.
+pub fn run(
+    a: &UpArgs,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> anyhow::Result<ExitCode> {
+    run_with(a, shutdown, &mut |_| Ok(()))
+}
+
+/// [`run`], calling `started` with the process ids of the world and the
+/// agents once they all run: an error from it ends `up` there, as any error
+/// of its own would (for the tests of what such an error leaves behind).
+pub fn run_with(
+    a: &UpArgs,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+    started: &mut dyn FnMut(&[u32]) -> anyhow::Result<()>,
+) -> anyhow::Result<ExitCode> {
     let plan = prepare(a)?;
     // A log file and pipes per agent: a thousand agents pass the usual soft limit.
     runtime::raise_open_file_limit();
@@ -799,6 +841,13 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
         .enable_all()
         .build()?;
     rt.block_on(async {
+        // Listened to from the start (its signal handlers in place before any
+        // child runs), and awaited wherever `up` waits.
+        let (stopped_tx, stopped) = tokio::sync::watch::channel(false);
+        tokio::spawn(async move {
+            shutdown.await;
+            let _ = stopped_tx.send(true);
+        });
         let foxglove = match &a.foxglove {
             Some(addr) => {
                 let b = crate::live::view::bridge::Bridge::start(addr, "--foxglove").await?;
@@ -810,59 +859,61 @@ pub fn run(a: &UpArgs) -> anyhow::Result<ExitCode> {
             }
             None => None,
         };
+        // Owns every process from here on: any return below stops them.
+        let mut launch = Launch::default();
         let world_log = RunDir::new(&plan.out).world_log();
-        let mut world = procs::spawn(
-            &plan.world_bin,
-            &world_args(a, &plan, false)?,
-            &[],
-            Some(&world_log),
-        )?;
-        let started = match wait_port(a.port, &mut world, &world_log).await {
-            Ok(()) => agent_spawner(a, &plan).and_then(|spawn| {
-                let ids: Vec<_> = plan
-                    .scenario
-                    .vehicles
-                    .iter()
-                    .map(|v| v.id)
-                    .filter(|id| !plan.external.contains(id))
-                    .collect();
-                Supervisor::start(a.restart, &ids, spawn)
-            }),
-            Err(e) => Err(e),
-        };
-        let mut agents = match started {
-            Ok(s) => s,
-            Err(e) => {
-                procs::stop(&mut world, Duration::from_secs(5));
-                return Err(e);
+        let world = launch.world.insert(SupervisedWorld::new(
+            a.restart,
+            procs::spawn(
+                &plan.world_bin,
+                &world_args(a, &plan, false)?,
+                &[],
+                Some(&world_log),
+            )?,
+            world_spawner(a, &plan)?,
+            plan.out.clone(),
+        ));
+        let mut interrupted = stopped.clone();
+        tokio::select! {
+            r = wait_port(a.port, world.child(), &world_log) => r?,
+            _ = interrupted.wait_for(|s| *s) => {
+                say("interrupted before the world was ready");
+                return Ok(ExitCode::from(INTERRUPTED));
             }
-        };
-        let (stop_view, view_stopped) = tokio::sync::oneshot::channel();
-        let view = (view.is_some() || foxglove.is_some()).then(|| {
+        }
+        let ids: Vec<_> = plan
+            .scenario
+            .vehicles
+            .iter()
+            .map(|v| v.id)
+            .filter(|id| !plan.external.contains(id))
+            .collect();
+        let agents = launch.agents.insert(Supervisor::start(
+            a.restart,
+            &ids,
+            agent_spawner(a, &plan)?,
+        )?);
+        header(a, &plan, agents.running());
+        started(&launch.pids())?;
+        if view.is_some() || foxglove.is_some() {
+            let (stop, view_stopped) = tokio::sync::oneshot::channel();
             let outlets = crate::live::view::Outlets {
                 page: view,
                 foxglove,
             };
-            start_view(a, &plan, outlets, view_stopped)
-        });
-        header(a, &plan, agents.running());
+            let task = start_view(a, &plan, outlets, view_stopped);
+            launch.view = Some(ViewTask { stop, task });
+        }
         for &id in &plan.external {
             let [python, rust] = external_commands(a, &plan, id);
             eprintln!("waiting for vehicle {id}'s agent; start it with\n  {python}\n  or {rust}");
         }
-        let mut world =
-            SupervisedWorld::new(a.restart, world, world_spawner(a, &plan)?, plan.out.clone());
-        let ended = watch(a, &plan, &mut world, &mut agents).await;
-        agents.stop_all(Duration::from_secs(5));
-        if ended.is_err() {
-            world.stop(Duration::from_secs(5));
-        }
-        let ended = ended?;
-        let _ = stop_view.send(());
-        if let Some(v) = view {
-            let _ = tokio::time::timeout(Duration::from_secs(3), v).await;
-        }
-        conclude(a, &plan, &ended, world.restarts())
+        let ended = watch(a, &plan, &mut launch, stopped).await?;
+        launch.stop_agents(Duration::from_secs(5));
+        launch.stop_view(Duration::from_secs(3)).await;
+        let restarts = launch.world.as_ref().map_or(0, SupervisedWorld::restarts);
+        drop(launch);
+        conclude(a, &plan, &ended, restarts)
     })
 }
 

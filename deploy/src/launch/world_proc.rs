@@ -8,6 +8,7 @@
 //! A world that keeps dying before its checkpoint moves on is a crash loop:
 //! after [`MAX_QUICK_FAILURES`] such deaths in a row `up` gives up and says so.
 
+use crate::launch::procs::Process;
 use crate::launch::supervise::RestartPolicy;
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
@@ -21,7 +22,7 @@ use std::time::{Duration, Instant};
 pub const MAX_QUICK_FAILURES: u32 = 5;
 
 /// Starts the world: afresh (`false`) or resumed from its checkpoint (`true`).
-pub type WorldSpawner = Box<dyn FnMut(bool) -> anyhow::Result<Child>>;
+pub type WorldSpawner = Box<dyn FnMut(bool) -> anyhow::Result<Process>>;
 
 /// What [`SupervisedWorld::poll`] saw.
 #[derive(Debug)]
@@ -32,10 +33,10 @@ pub enum WorldPoll {
     Ended(ExitStatus, Option<String>),
 }
 
-/// The supervised world.
+/// The supervised world; dropping it stops the world process running then.
 pub struct SupervisedWorld {
     policy: RestartPolicy,
-    child: Child,
+    child: Process,
     spawn: WorldSpawner,
     dir: PathBuf,
     /// When the world last died, and the checkpoint's sample then.
@@ -57,7 +58,7 @@ impl std::fmt::Debug for SupervisedWorld {
 
 impl SupervisedWorld {
     /// Supervises `child`, the world of run directory `dir`.
-    pub fn new(policy: RestartPolicy, child: Child, spawn: WorldSpawner, dir: PathBuf) -> Self {
+    pub fn new(policy: RestartPolicy, child: Process, spawn: WorldSpawner, dir: PathBuf) -> Self {
         Self {
             policy,
             child,

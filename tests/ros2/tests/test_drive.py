@@ -10,7 +10,6 @@ import json
 import math
 import struct
 import subprocess
-import time
 from pathlib import Path
 
 import pytest
@@ -72,8 +71,16 @@ def test_its_driver_killed_the_vehicle_holds_stops_and_moves_again(tmp_path: Pat
     try:
         wait_for("the driver's 60th answer", lambda: driver.answered() >= 60, timeout=120)
         driver.kill()
-        # Each tick now waits --ros2-wait-ms (250) for a Twist: about a dozen ticks.
-        time.sleep(3)
+        # With no driver each tick waits --ros2-wait-ms (250) for a Twist; the
+        # vehicle holds the last one for 3 samples, then stops: bring the
+        # driver back only once the agent says it has stopped.
+        with client(swarm.endpoint) as s:
+            def drive_state() -> str | None:
+                for r in s.get(f"swarm/{swarm.run}/agent/4/state", timeout=2.0):
+                    if r.ok is not None:
+                        return (json.loads(r.ok.payload.to_bytes()).get("ros2") or {}).get("drive", {}).get("state")
+                return None
+            wait_for("vehicle 4 stopped without its driver", lambda: drive_state() == "stopped", timeout=60)
         again = Driver(tmp_path, swarm.port, msgdir, "driver-again")
         assert swarm.wait(300) == 0, swarm.text()
     finally:

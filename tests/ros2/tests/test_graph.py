@@ -7,6 +7,7 @@ the latched /goal."""
 
 from __future__ import annotations
 
+import json
 import math
 import threading
 import time
@@ -219,8 +220,18 @@ def test_ros2_off_declares_nothing(tmp_path: Path) -> None:
     raw = None
     try:
         raw = wait_for("the world's router", lambda: Raw(swarm.endpoint), timeout=30, every=0.5)
-        wait_for("the run to start", lambda: (swarm.out / "events.jsonl").exists(), timeout=60)
-        time.sleep(2)
+        # Once the router holds every agent's alive token and the world has
+        # taken three samples, a ROS 2 node would have declared its tokens
+        # (before the agent's link, on the same session) and the world would
+        # have published /clock, /tf and the rest three times.
+        def tick() -> int:
+            for r in raw.session.get(f"swarm/{swarm.run}/world/state", timeout=2.0):
+                if r.ok is not None:
+                    return json.loads(r.ok.payload.to_bytes())["tick"]
+            return -1
+        wait_for("the world's third sample", lambda: tick() >= 3, timeout=60)
+        assert [r for r in raw.session.liveliness().get(f"swarm/{swarm.run}/alive/**", timeout=2.0) if r.ok], \
+            "the agents' tokens are on the router"
         assert raw.tokens() == []
         assert raw.samples == []
         assert swarm.wait(60) == 0, swarm.text()

@@ -314,3 +314,59 @@ fn a_corrupted_reply_is_caught_and_the_failsafe_stops_the_vehicle() {
         "no stale_stop for vehicle 9"
     );
 }
+
+#[test]
+#[ignore = "needs gcc-avr, avr-libc, libsimavr-dev (installed by .ci/run)"]
+fn a_killed_up_leaves_no_agent_or_chip_behind() {
+    use crate::support::{assert_all_gone, descendants};
+    let dir = tempfile::tempdir().expect("tmp");
+    let (run, port) = (run_name("chipkill"), free_port().to_string());
+    let out = dir.path().join("run");
+    let mut args = vec!["up"];
+    args.extend(crate::lifecycle::LONG_RING);
+    args.extend([
+        "--avr",
+        "all",
+        "--view",
+        "none",
+        "--rest",
+        "none",
+        "--run",
+        &run,
+        "--port",
+        &port,
+        "--out",
+        out.to_str().expect("UTF-8"),
+    ]);
+    let mut up = Proc::start(&bin("scentswarm"), &args, Some(&dir.path().join("up.log")));
+    // The world, three agents and each agent's chip.
+    let below = wait_for(
+        "the world, 3 agents and 3 chips",
+        Duration::from_secs(180),
+        || {
+            assert!(
+                up.is_running(),
+                "up exited: {}",
+                std::fs::read_to_string(dir.path().join("up.log")).unwrap_or_default()
+            );
+            let below = descendants(up.child.id());
+            (below.len() == 11).then_some(below)
+        },
+    );
+    assert_eq!(
+        below
+            .iter()
+            .filter(|p| p.command().contains("scentswarm-simavr"))
+            .count(),
+        5,
+        "{:?}",
+        below.iter().map(|p| p.command()).collect::<Vec<_>>()
+    );
+    up.signal(nix::sys::signal::Signal::SIGKILL);
+    up.wait_exit(Duration::from_secs(5));
+    assert_all_gone(
+        "a SIGKILLed up's world, agents and chips",
+        &below,
+        Duration::from_secs(10),
+    );
+}

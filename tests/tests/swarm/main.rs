@@ -14,6 +14,7 @@ mod faults;
 mod fuzz_decoders;
 mod guard;
 mod layout;
+mod lifecycle;
 mod netns;
 mod paper;
 mod security;

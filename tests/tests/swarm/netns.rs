@@ -177,8 +177,20 @@ impl Drop for Kept {
     }
 }
 
-fn sleep_s(s: f64) {
-    std::thread::sleep(Duration::from_secs_f64(s));
+/// Waits until the world of run directory `out` has taken `samples` samples
+/// (its checkpoint, written every sample, says which comes next): the
+/// phases of a test follow the run's own clock, not the wall's, so a slow
+/// start moves them with the run.
+fn wait_samples(out: &std::path::Path, samples: u64, timeout: Duration) {
+    crate::support::wait_for(
+        &format!("sample {samples} of the run in {}", out.display()),
+        timeout,
+        || {
+            scentswarm_world::node::checkpoint::Checkpoint::read(out)
+                .ok()
+                .filter(|c| c.stepper.next_tick() >= samples)
+        },
+    );
 }
 
 #[test]
@@ -221,13 +233,13 @@ fn survives_loss_and_a_cut(transport: &str) {
                 "45",
             ],
         );
-        sleep_s(1.5);
+        // The agents wait for the world's router by themselves.
         ns.run(&["agents", transport, &run, "4"]);
-        sleep_s(4.0);
+        wait_samples(&out, 4, Duration::from_secs(90));
         ns.run(&["drop", "20"]);
-        sleep_s(5.0);
+        wait_samples(&out, 9, Duration::from_secs(30));
         ns.run(&["cut", "1", "2"]);
-        sleep_s(10.0);
+        wait_samples(&out, 19, Duration::from_secs(30));
         // Healed links come back clean; the others keep their 20%.
         ns.run(&["heal", "1", "2"]);
         ns.wait_world(Duration::from_secs(90));
@@ -304,7 +316,6 @@ fn tcp_turns_loss_into_latency_and_udp_keeps_it_loss() {
                 ],
             );
             ns.run(&["drop", "20"]);
-            sleep_s(1.0);
             ns.run(&["agents", transport, &run, "4"]);
             ns.wait_world(Duration::from_secs(120));
         }

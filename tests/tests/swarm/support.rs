@@ -1,49 +1,17 @@
-//! Helpers for tests that start real processes: binaries from the target
-//! directory, free ports, fresh run names, children killed on drop, and waits
-//! with timeouts instead of fixed sleeps.
+//! Helpers for the swarm's tests: the test kit's (binaries, reserved ports,
+//! fresh run names, children that end with the test, waits with deadlines,
+//! strict records, processes left behind: `scentswarm_testkit`, listed in
+//! tests/README.md), and what only these tests need: a blocking Zenoh client,
+//! trajectories computed in process, the run checker.
 
 #![allow(dead_code)]
 
-use nix::sys::signal::{Signal, kill};
-use nix::unistd::Pid;
 pub use scentswarm_protocol::{Phase, SwarmFrame, VehicleStatus, WorldState};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::atomic::{AtomicU32, Ordering};
-use std::time::{Duration, Instant};
-
-/// A binary of the workspace, built beside the test (cargo builds the binaries
-/// of every package that has integration tests: world, agent, scentswarm).
-pub fn bin(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().expect("test binary path");
-    let dir = exe
-        .parent()
-        .and_then(Path::parent)
-        .expect("target/<profile>");
-    let p = dir.join(name);
-    assert!(
-        p.is_file(),
-        "{} is missing: run `cargo build --release` or `cargo test --workspace --release`",
-        p.display()
-    );
-    p
-}
-
-/// A free TCP port on loopback.
-pub fn free_port() -> u16 {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
-    l.local_addr().expect("addr").port()
-}
-
-/// A run name no other test uses.
-pub fn run_name(tag: &str) -> String {
-    static N: AtomicU32 = AtomicU32::new(0);
-    format!(
-        "{tag}{}x{}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::Relaxed)
-    )
-}
+pub use scentswarm_testkit::{
+    LEAN, Pid, Proc, assert_all_gone, bin, descendants, events, free_port, run_name, wait_for,
+};
+use std::path::Path;
+use std::time::Duration;
 
 /// Judges a finished run directory as `scentswarm check` does: every sample
 /// once, exact transitions, every collision reported, counters, faults.
@@ -75,103 +43,6 @@ pub fn sim_trajectory(mut s: scentswarm_model::scenario::Scenario, duration_s: f
         .run(&mut csv, &mut |_, _| {})
         .expect("in memory");
     csv.into_inner().expect("bytes")
-}
-
-/// The lean Zenoh runtime the launcher gives agents.
-pub const LEAN: &str = scentswarm_net::runtime::LEAN_ZENOH_RUNTIME;
-
-/// A child process, killed when dropped.
-pub struct Proc {
-    pub child: Child,
-    pub name: String,
-}
-
-impl Proc {
-    pub fn start(program: &Path, args: &[&str], log: Option<&Path>) -> Proc {
-        let mut cmd = Command::new(program);
-        cmd.args(args)
-            .stdin(Stdio::null())
-            .env("ZENOH_RUNTIME", LEAN);
-        match log {
-            Some(p) => {
-                let f = std::fs::File::create(p).expect("log file");
-                cmd.stdout(f.try_clone().expect("dup")).stderr(f);
-            }
-            None => {
-                cmd.stdout(Stdio::null()).stderr(Stdio::null());
-            }
-        }
-        let child = cmd
-            .spawn()
-            .unwrap_or_else(|e| panic!("start {}: {e}", program.display()));
-        Proc {
-            child,
-            name: program.display().to_string(),
-        }
-    }
-
-    pub fn pid(&self) -> Pid {
-        Pid::from_raw(i32::try_from(self.child.id()).expect("pid fits"))
-    }
-
-    pub fn signal(&self, s: Signal) {
-        let _ = kill(self.pid(), s);
-    }
-
-    /// Waits for the process to exit, up to `timeout`.
-    pub fn wait_exit(&mut self, timeout: Duration) -> ExitStatus {
-        let until = Instant::now() + timeout;
-        loop {
-            if let Some(st) = self.child.try_wait().expect("try_wait") {
-                return st;
-            }
-            assert!(
-                Instant::now() < until,
-                "{} did not exit within {timeout:?}",
-                self.name
-            );
-            std::thread::sleep(Duration::from_millis(50));
-        }
-    }
-
-    pub fn is_running(&mut self) -> bool {
-        matches!(self.child.try_wait(), Ok(None))
-    }
-}
-
-impl Drop for Proc {
-    /// Stops the process as Ctrl-C does, and kills it only if it has not
-    /// stopped 10 s later: a test that fails half way must not leave an
-    /// `up`'s agents running (killed, `up` could not stop them).
-    fn drop(&mut self) {
-        if !self.is_running() {
-            return;
-        }
-        self.signal(Signal::SIGINT);
-        let until = Instant::now() + Duration::from_secs(10);
-        while self.is_running() && Instant::now() < until {
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        if self.is_running() {
-            let _ = self.child.kill();
-        }
-        let _ = self.child.wait();
-    }
-}
-
-/// Polls `f` until it gives a value, failing after `timeout`.
-pub fn wait_for<T>(what: &str, timeout: Duration, mut f: impl FnMut() -> Option<T>) -> T {
-    let until = Instant::now() + timeout;
-    loop {
-        if let Some(v) = f() {
-            return v;
-        }
-        assert!(
-            Instant::now() < until,
-            "timed out after {timeout:?} waiting for {what}"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
 }
 
 /// A blocking Zenoh client for tests.
@@ -249,13 +120,4 @@ impl Client {
         self.rt
             .block_on(async { self.session.put(key, bytes).await.expect("put") });
     }
-}
-
-/// events.jsonl as JSON values.
-pub fn events(dir: &Path) -> Vec<serde_json::Value> {
-    std::fs::read_to_string(dir.join("events.jsonl"))
-        .unwrap_or_default()
-        .lines()
-        .filter_map(|l| serde_json::from_str(l).ok())
-        .collect()
 }

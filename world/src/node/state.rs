@@ -86,7 +86,7 @@ impl RoundTrips {
         };
         let elapsed = self.started.elapsed().as_secs_f64();
         Timing {
-            ticks: self.micros.len(),
+            ticks: self.ticks,
             p50_ms: ms(0.5),
             p99_ms: ms(0.99),
             ticks_per_s: if elapsed > 0.0 {
@@ -215,10 +215,23 @@ mod tests {
         let mut r = RoundTrips::new();
         for ms in 1..=100u64 {
             r.record(Duration::from_millis(ms));
+            r.count_tick();
         }
         let t = r.timing();
         assert_eq!(t.ticks, 100);
         assert!((t.p50_ms - 50.0).abs() < 0.1, "{}", t.p50_ms);
         assert!((t.p99_ms - 99.0).abs() < 0.1, "{}", t.p99_ms);
+    }
+
+    #[test]
+    fn realtime_samples_are_counted_though_they_have_no_round_trip() {
+        let mut r = RoundTrips::new();
+        r.start();
+        for _ in 0..41 {
+            r.count_tick();
+        }
+        let t = r.timing();
+        assert_eq!(t.ticks, 41, "a realtime run of 41 samples took 41 ticks");
+        assert!(t.p50_ms == 0.0 && t.p99_ms == 0.0, "{t:?}");
     }
 }

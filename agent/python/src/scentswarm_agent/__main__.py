@@ -4,12 +4,30 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import sys
 import threading
 
 from .agent import DEFAULT_ENDPOINT, Options, run
 from .controllers import BUILT_IN
+
+
+# Set by a launcher of ours (`scentswarm bench`, ...) that gave this process
+# its lifeline as standard input: the read end of a pipe whose write end the
+# launcher holds and never writes to (scentswarm_net::lifeline, in Rust).
+LIFELINE_ENV = "SCENTSWARM_LIFELINE"
+
+
+def _watch_lifeline(stop: threading.Event) -> None:
+    """Reads standard input to its end: the launcher is gone then, and the agent stops as on Ctrl-C."""
+    try:
+        while sys.stdin.buffer.read(256):
+            pass
+    except OSError:
+        pass
+    logging.getLogger("scentswarm_agent").warning("the launcher that started this agent is gone: stopping")
+    stop.set()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -28,8 +46,10 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"--connect-timeout-s {a.connect_timeout_s:g}: give more than 0 and at most 86400 seconds")
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, lambda *_: stop.set())
+    if os.environ.get(LIFELINE_ENV) == "stdin":
+        threading.Thread(target=_watch_lifeline, args=(stop,), name="lifeline", daemon=True).start()
     try:
         run(a.controller, Options(a.run, a.id, a.connect, a.zenoh_config, connect_timeout_s=a.connect_timeout_s), stop)
     except Exception as e:  # noqa: BLE001 - one sentence, not a traceback

@@ -63,12 +63,16 @@ def _open(o: Options, stop: threading.Event) -> zenoh.Session | None:
     """Opens the session, trying again until the router answers (a host's agents may start before it), ``stop``
     is set (None) or ``o.connect_timeout_s`` has passed (an error that says which router)."""
     deadline = time.monotonic() + o.connect_timeout_s
+    said = False
     while True:
         try:
             return zenoh.open(_config(o))
         except Exception as e:  # noqa: BLE001 - Zenoh's error type is not part of its API
             if stop.is_set():
                 return None
+            if not said:
+                log.info("no router answers at %s yet; trying again every 0.5 s", o.zenoh_config or o.connect)
+                said = True
             if time.monotonic() >= deadline:
                 where = o.zenoh_config or o.connect
                 raise RuntimeError(f"cannot reach a Zenoh router at {where} within {o.connect_timeout_s:g} s ({e})") from e

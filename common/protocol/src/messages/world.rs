@@ -161,7 +161,9 @@ pub struct VehicleReport {
 /// Lockstep round-trip times so far (publishing the Senses to the last Cmd), ms.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 pub struct Timing {
-    /// Ticks measured.
+    /// Samples this world process has taken since its samples began, in
+    /// lockstep or realtime (the percentiles below are of lockstep ticks'
+    /// round trips only, 0 in realtime).
     pub ticks: u64,
     /// Median, ms.
     pub p50_ms: f64,

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
+from scentswarm_testkit import events as read_events
 
 PROTOBUF = {
     "/tf": "foxglove.FrameTransforms",
@@ -30,7 +31,7 @@ def check_run(run_dir: Path) -> dict[str, int]:
     """Every check the issue asks of run.mcap; returns counts for the caller."""
     rows = trajectory(run_dir)
     ids = [int(r["id"]) for r in next(iter(rows.values()))]
-    events = [json.loads(line) for line in (run_dir / "events.jsonl").read_text().splitlines() if line.strip()]
+    events = read_events(run_dir)
     with open(run_dir / "run.mcap", "rb") as f:
         # Every chunk's CRC checked as it is read.
         reader = make_reader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])

@@ -1,6 +1,7 @@
 """What scentswarm's Python test packages (``tests/browser``,
-``tests/recordings``) share: where our binaries are, a free port, waiting for
-a condition. Binaries come from ``$SCENTSWARM_BIN`` (default: ``target/release``
+``tests/recordings``, ``tests/ros2``, ``agent/python``, ``world/python``)
+share: where our binaries are, a reserved port, waiting for a condition, the
+records read strictly (tests/README.md lists them beside the Rust kit's). Binaries come from ``$SCENTSWARM_BIN`` (default: ``target/release``
 under ``$SCENTSWARM_REPO``, else the directory the tests run from)."""
 
 from __future__ import annotations
@@ -24,11 +25,66 @@ def binary(name: str) -> str:
     return str(path)
 
 
+# Ports this process holds: their lock files stay open (and locked) until it ends.
+_HELD: dict[int, object] = {}
+
+
+def _port_range() -> range:
+    """The 10 000 ports below the kernel's ephemeral range (it never hands those out by itself), as
+    scentswarm_net::ports picks them."""
+    try:
+        lo, hi = (int(x) for x in Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split())
+    except (OSError, ValueError):
+        lo, hi = 32768, 60999
+    return range(lo - 10_000, lo) if lo >= 20_000 else range(max(hi + 1, 10_000), 65535)
+
+
 def free_port() -> int:
-    """A loopback port free now."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+    """A loopback port reserved for this process until it ends, without the bind-drop-reuse race: picked
+    below the ephemeral range and locked with ``flock`` on ``$TMPDIR/scentswarm-ports/PORT.lock``, the same
+    locks the Rust tests and benches take (scentswarm_net::ports), so no two processes of ours get one port."""
+    import fcntl
+    import tempfile
+
+    locks = Path(tempfile.gettempdir()) / "scentswarm-ports"
+    locks.mkdir(exist_ok=True)
+    ports = _port_range()
+    start = os.getpid() % len(ports)
+    for i in range(len(ports)):
+        port = ports[(start + i) % len(ports)]
+        if port in _HELD:
+            continue
+        f = open(locks / f"{port}.lock", "a")
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            continue
+        try:
+            for kind in (socket.SOCK_STREAM, socket.SOCK_DGRAM):
+                with socket.socket(socket.AF_INET, kind) as s:
+                    s.bind(("127.0.0.1", port))
+        except OSError:
+            f.close()
+            continue
+        _HELD[port] = f
+        return port
+    raise RuntimeError(f"no loopback port free in {ports.start}..{ports.stop}")
+
+
+def events(run_dir: Path) -> list[dict]:
+    """``events.jsonl`` of a run directory, one dict a line. A missing file or a line that is not JSON is
+    an error, so that a test expecting no such event cannot pass on an empty or broken log."""
+    import json
+
+    path = Path(run_dir) / "events.jsonl"
+    out = []
+    for n, line in enumerate(path.read_text().splitlines(), 1):
+        try:
+            out.append(json.loads(line))
+        except json.JSONDecodeError as e:
+            raise AssertionError(f"{path} line {n} is not JSON ({e}): {line!r}") from e
+    return out
 
 
 def wait_for(what: str, check: Callable[[], Any], timeout: float = 30.0, every: float = 0.1) -> Any:
