@@ -239,11 +239,6 @@ fn run_with<C: Controller>(
         "--ros2-drive needs the agent to be a ROS 2 node: drop --ros2 off"
     );
     runtime::check_zenoh_runtime_env()?;
-    let rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(1)
-        .enable_all()
-        .build()
-        .map_err(|e| anyhow::anyhow!("cannot start the async runtime: {e}"))?;
     let opts = ClientOptions {
         connect: args.connect.clone(),
         config_file: args.zenoh_config.clone(),
@@ -259,7 +254,8 @@ fn run_with<C: Controller>(
             drive: inbox,
         }),
     };
-    rt.block_on(async {
+    // On Zenoh's own runtime: the agent's two threads are this one and Zenoh's worker.
+    runtime::block_on_zenoh(async {
         match mode {
             Mode::Drive(make) => node::run(o, &opts, shutdown_signal(), make).await,
             Mode::Echo => {

@@ -21,10 +21,10 @@
 //! `up` holds `up`'s lifeline, not the world's, so it still rides out a world
 //! that is killed and resumed.
 
-use std::io::{PipeReader, PipeWriter, Read};
+use std::io::{PipeReader, PipeWriter};
+use std::os::fd::{AsFd, OwnedFd};
 use std::process::{Command, Stdio};
 use std::sync::OnceLock;
-use tokio::sync::watch;
 
 /// The environment variable that tells a child it holds a lifeline.
 pub const ENV: &str = "SCENTSWARM_LIFELINE";
@@ -75,69 +75,73 @@ pub async fn launcher_gone() {
     if !is_held() {
         return std::future::pending().await;
     }
-    let mut gone = watcher().clone();
-    // An error means the watching thread could not start: nothing to wait for.
-    if gone.wait_for(|g| *g).await.is_err() {
-        return std::future::pending().await;
+    let watched = std::io::stdin()
+        .as_fd()
+        .try_clone_to_owned()
+        .and_then(hung_up);
+    match watched {
+        Ok(gone) => {
+            if let Err(e) = gone.await {
+                tracing::warn!("cannot watch the launcher's lifeline (standard input): {e}");
+                return std::future::pending().await;
+            }
+            tracing::warn!("the launcher that started this process is gone: stopping as on Ctrl-C");
+        }
+        Err(e) => {
+            tracing::warn!("cannot watch the launcher's lifeline (standard input): {e}");
+            std::future::pending().await
+        }
     }
-    tracing::warn!("the launcher that started this process is gone: stopping as on Ctrl-C");
 }
 
-/// The one thread that reads standard input until end-of-file, started at
-/// the first call; its flag turns true then (and stays true).
-fn watcher() -> &'static watch::Receiver<bool> {
-    static GONE: OnceLock<watch::Receiver<bool>> = OnceLock::new();
-    GONE.get_or_init(|| {
-        let (tx, rx) = watch::channel(false);
-        let started = std::thread::Builder::new()
-            .name("lifeline".into())
-            .spawn(move || {
-                read_to_end(&mut std::io::stdin().lock());
-                let _ = tx.send(true);
-            });
-        if let Err(e) = started {
-            tracing::warn!("cannot watch the launcher's lifeline: {e}");
+/// Resolves when every write end of the pipe `fd` reads from has closed. No
+/// thread of its own (an agent is counted in threads, and ten thousand
+/// agents are near `kernel.pid_max`): the pipe (a copy of standard input,
+/// made non-blocking, as it is for every child sharing it) waits in the
+/// runtime's epoll, and a read is only tried once it is readable.
+fn hung_up(fd: OwnedFd) -> std::io::Result<impl Future<Output = std::io::Result<()>>> {
+    let pipe = tokio::net::unix::pipe::Receiver::from_owned_fd(fd)?;
+    Ok(async move {
+        let mut buf = [0u8; 256];
+        loop {
+            pipe.readable().await?;
+            match pipe.try_read(&mut buf) {
+                Ok(0) => return Ok(()),
+                // Bytes (a launcher of ours writes none) are dropped.
+                Ok(_) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {}
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e),
+            }
         }
-        rx
     })
-}
-
-/// Reads (and drops) what comes until end-of-file or an error other than an
-/// interrupted read: the launcher writes nothing, so either means it is gone.
-fn read_to_end(r: &mut impl Read) {
-    let mut buf = [0u8; 256];
-    loop {
-        match r.read(&mut buf) {
-            Ok(0) => return,
-            Ok(_) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(_) => return,
-        }
-    }
 }
 
 #[cfg(test)]
 mod tests {
-    use super::read_to_end;
+    use super::hung_up;
+    use std::time::Duration;
 
     #[test]
     fn the_lifeline_ends_when_its_write_end_closes_and_not_before() {
-        let (mut reader, writer) = std::io::pipe().expect("a pipe");
-        let (tx, rx) = std::sync::mpsc::channel();
-        let t = std::thread::spawn(move || {
-            read_to_end(&mut reader);
-            tx.send(()).expect("the test waits");
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .enable_all()
+            .build()
+            .expect("runtime");
+        rt.block_on(async {
+            let (reader, writer) = std::io::pipe().expect("a pipe");
+            let gone = tokio::spawn(hung_up(reader.into()).expect("watched"));
+            // A byte written is no end; the write end still open, no end either.
+            std::io::Write::write_all(&mut &writer, b"x").expect("write");
+            tokio::time::sleep(Duration::from_millis(300)).await;
+            assert!(!gone.is_finished(), "ended with its write end open");
+            drop(writer);
+            tokio::time::timeout(Duration::from_secs(5), gone)
+                .await
+                .expect("ended once the write end closed")
+                .expect("the task")
+                .expect("no error");
         });
-        // A byte written is no end; the write end still open, no end either.
-        std::io::Write::write_all(&mut &writer, b"x").expect("write");
-        assert!(
-            rx.recv_timeout(std::time::Duration::from_millis(300))
-                .is_err(),
-            "ended with its write end open"
-        );
-        drop(writer);
-        rx.recv_timeout(std::time::Duration::from_secs(5))
-            .expect("ended once the write end closed");
-        t.join().expect("reader thread");
     }
 }

@@ -5,8 +5,21 @@ use anyhow::bail;
 use serde::Deserialize;
 
 /// The thread budget an agent runs with when launched by `scentswarm up`: one
-/// worker for everything (measured here: 3 threads instead of 7–9, no loss of speed).
+/// worker for everything (with [`block_on_zenoh`], an agent has 2 threads
+/// instead of 7–9, with no loss of speed).
 pub const LEAN_ZENOH_RUNTIME: &str = "(app:(worker_threads:1,max_blocking_threads:1),acc:(handover:app),tx:(handover:app),rx:(handover:app),net:(handover:app))";
+
+/// Runs `future` to its end on the calling thread, with Zenoh's own
+/// application runtime (its `app` worker) driving I/O, timers and spawned
+/// tasks: a process that needs no threads beyond Zenoh's builds no tokio
+/// runtime of its own. An agent on [`LEAN_ZENOH_RUNTIME`] so runs on two
+/// threads, this one and Zenoh's one worker (ten thousand agents are near
+/// `kernel.pid_max`, which every thread counts against). Call
+/// [`check_zenoh_runtime_env`] first: Zenoh builds that runtime from
+/// `ZENOH_RUNTIME` at first use and panics on a bad value.
+pub fn block_on_zenoh<F: Future>(future: F) -> F::Output {
+    zenoh::internal::runtime::ZRuntime::Application.block_on(future)
+}
 
 /// One Zenoh runtime's parameters, as zenoh-runtime reads them.
 #[derive(Debug, Deserialize)]

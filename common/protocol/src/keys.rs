@@ -76,6 +76,22 @@ pub fn world_state(run: &RunName) -> String {
     format!("{ROOT}/{run}/world/state")
 }
 
+/// The query parameter (name, value) of [`world_state_without_vehicles`].
+pub const WITHOUT_VEHICLES: (&str, &str) = ("vehicles", "none");
+
+/// `swarm/{run}/world/state?vehicles=none`: the selector of the world's
+/// state without its `vehicles` (an empty list): the same answer otherwise,
+/// a few hundred bytes however large the swarm, for those that ask often
+/// (`up`'s progress, a host's waves).
+pub fn world_state_without_vehicles(run: &RunName) -> String {
+    format!(
+        "{}?{}={}",
+        world_state(run),
+        WITHOUT_VEHICLES.0,
+        WITHOUT_VEHICLES.1
+    )
+}
+
 /// `swarm/{run}/world/frame`: JSON [`crate::SwarmFrame`], the whole swarm in
 /// one message, world → anyone, every sample while someone subscribes.
 pub fn world_frame(run: &RunName) -> String {

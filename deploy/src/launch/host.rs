@@ -9,6 +9,7 @@
 //! picture.
 
 use crate::launch::children::Launch;
+use crate::launch::joined::AliveCount;
 use crate::launch::procs;
 use crate::launch::supervise::{RestartPolicy, Supervisor};
 use crate::ui::say;
@@ -307,16 +308,25 @@ async fn keep(
         .await
         .map_err(|e| anyhow::anyhow!("cannot subscribe to {key}: {e}"))?;
     let mut asked = Instant::now();
+    // This host's agents alive, for the start-up waves.
+    let alive = AliveCount::declare(s, &a.run, Some(a.ids.clone())).await?;
     loop {
+        if agents.unstarted() > 0 {
+            agents.start_more(alive.count())?;
+        }
         for line in agents.poll() {
             say(&format!("host: {line}"));
         }
         let mut finished = said.load(Ordering::Relaxed);
         if !finished && asked.elapsed() >= Duration::from_millis(500) {
             asked = Instant::now();
-            finished = get_one::<WorldState>(s, &key, Duration::from_millis(400))
-                .await
-                .is_ok_and(|w| w.is_some_and(|w| w.phase == Phase::Finished));
+            finished = get_one::<WorldState>(
+                s,
+                &keys::world_state_without_vehicles(&a.run),
+                Duration::from_millis(400),
+            )
+            .await
+            .is_ok_and(|w| w.is_some_and(|w| w.phase == Phase::Finished));
         }
         if finished {
             say(&format!(

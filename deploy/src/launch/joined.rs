@@ -4,10 +4,14 @@
 
 use anyhow::bail;
 use scentswarm_model::scenario::VehicleId;
+use scentswarm_protocol::keys::{self, RunName};
 use scentswarm_protocol::{Phase, WorldState};
 use scentswarm_records::{Event, events, rundir};
 use std::collections::BTreeSet;
 use std::path::Path;
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::Instant;
+use zenoh::sample::SampleKind;
 
 /// Most ids listed in one sentence; the rest are counted.
 const LISTED: usize = 20;
@@ -65,34 +69,242 @@ pub fn explain(logs: &Path, ids: &[VehicleId]) -> String {
     text
 }
 
-/// Says once, when the world starts sampling without every agent, which are missing.
-#[derive(Debug, Default)]
+/// The agents alive now (among `only`, if given), counted from their
+/// liveliness tokens (`alive/{id}`) as they come and go: what paces the
+/// start-up waves, without asking the world (which is busy then).
+pub struct AliveCount {
+    ids: Arc<Mutex<BTreeSet<u32>>>,
+    _subscriber: zenoh::pubsub::Subscriber<()>,
+}
+
+impl std::fmt::Debug for AliveCount {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AliveCount")
+            .field("alive", &self.count())
+            .finish_non_exhaustive()
+    }
+}
+
+impl AliveCount {
+    /// Counts run `run`'s agents (of `only`, if given) on `session`, the
+    /// tokens already there included.
+    pub async fn declare(
+        session: &zenoh::Session,
+        run: &RunName,
+        only: Option<BTreeSet<u32>>,
+    ) -> anyhow::Result<Self> {
+        let ids = Arc::new(Mutex::new(BTreeSet::new()));
+        let (seen, r) = (Arc::clone(&ids), run.clone());
+        let key = keys::alive_all(run);
+        let subscriber = session
+            .liveliness()
+            .declare_subscriber(&key)
+            .history(true)
+            .callback(move |sample| {
+                let Some(id) = keys::id_of(sample.key_expr().as_str(), &r, "alive") else {
+                    return;
+                };
+                if only.as_ref().is_some_and(|o| !o.contains(&id.0)) {
+                    return;
+                }
+                let mut set = seen.lock().unwrap_or_else(PoisonError::into_inner);
+                if sample.kind() == SampleKind::Put {
+                    set.insert(id.0);
+                } else {
+                    set.remove(&id.0);
+                }
+            })
+            .await
+            .map_err(|e| anyhow::anyhow!("cannot watch {key}: {e}"))?;
+        Ok(Self {
+            ids,
+            _subscriber: subscriber,
+        })
+    }
+
+    /// Agents alive now.
+    pub fn count(&self) -> usize {
+        self.ids
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .len()
+    }
+}
+
+/// Says once, when the world starts sampling, how long its agents took to
+/// join (from `up` starting them), or which are missing if it started
+/// without them; while they join, what the progress line shows.
+#[derive(Debug)]
 pub struct StartWatch {
     said: bool,
+    since: Instant,
+}
+
+impl Default for StartWatch {
+    fn default() -> Self {
+        Self {
+            said: false,
+            since: Instant::now(),
+        }
+    }
 }
 
 impl StartWatch {
-    /// A line to show if this state is the first one sampling without every agent.
-    pub fn look(&mut self, state: &WorldState) -> Option<String> {
+    /// Whether this state is the first one sampling (true once).
+    pub fn first_sample(&mut self, state: &WorldState) -> bool {
         if self.said || state.phase == Phase::Waiting {
-            return None;
+            return false;
         }
         self.said = true;
-        let missing: Vec<VehicleId> = state
-            .vehicles
-            .iter()
-            .filter(|v| !v.alive)
-            .map(|v| VehicleId(v.pose.id))
-            .collect();
-        (!missing.is_empty()).then(|| {
+        true
+    }
+
+    /// The line for the world's first sample: every agent joined in so many
+    /// seconds.
+    pub fn all_joined(&self, total: usize) -> String {
+        format!(
+            "all {total} agents joined in {:.1} s",
+            self.since.elapsed().as_secs_f64()
+        )
+    }
+
+    /// The progress line while the agents join (none once the world
+    /// samples): `alive` of `total` agents hold their liveliness token.
+    pub fn joining(
+        &self,
+        state: &WorldState,
+        alive: usize,
+        total: usize,
+        unstarted: usize,
+    ) -> Option<String> {
+        (state.phase == Phase::Waiting).then(|| {
+            let waiting = if unstarted > 0 {
+                format!(", {unstarted} waiting for their wave")
+            } else {
+                String::new()
+            };
             format!(
-                "the world started without {} of its {} agents (join timeout): {}",
-                missing.len(),
-                state.vehicles.len(),
-                list(&missing)
+                "joining: {alive} of {total} agents in {:.0} s{waiting}",
+                self.since.elapsed().as_secs_f64()
             )
         })
     }
+}
+
+/// How often a line says how the agents' joining goes (in logs/supervisor.log,
+/// and above the progress bar on a terminal).
+const JOIN_LINE_EVERY: std::time::Duration = std::time::Duration::from_secs(10);
+
+/// `up`'s view of its agents joining: it paces the start-up waves by the
+/// agents' liveliness tokens, and says how the joining goes and how it ended.
+#[derive(Debug)]
+pub struct Joining {
+    alive: Option<AliveCount>,
+    watch: StartWatch,
+    last_line: Instant,
+    total: usize,
+}
+
+impl Joining {
+    /// Counts on `observer` the agents of `run`'s `total` vehicles as they
+    /// join (with no session to count on, the waves are not paced: every
+    /// agent starts at once).
+    pub async fn new(
+        observer: Option<&zenoh::Session>,
+        run: &RunName,
+        total: usize,
+    ) -> anyhow::Result<Self> {
+        let alive = match observer {
+            Some(s) => Some(AliveCount::declare(s, run, None).await?),
+            None => None,
+        };
+        Ok(Self {
+            alive,
+            watch: StartWatch::default(),
+            last_line: Instant::now(),
+            total,
+        })
+    }
+
+    /// Starts the agents whose wave has come.
+    pub fn pace(&self, agents: &mut crate::launch::supervise::Supervisor) -> anyhow::Result<()> {
+        if agents.unstarted() > 0 {
+            agents.start_more(
+                self.alive
+                    .as_ref()
+                    .map_or(usize::MAX / 2, AliveCount::count),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// What to say of the world's `state` (without its vehicles): a line
+    /// every [`JOIN_LINE_EVERY`] while the agents join, one when the world
+    /// takes its first sample (asking `s` for its whole state once if some
+    /// agent is missing); and the progress line while they join.
+    pub async fn look(
+        &mut self,
+        s: &zenoh::Session,
+        run: &RunName,
+        state: &WorldState,
+        unstarted: usize,
+    ) -> (Vec<String>, Option<String>) {
+        let total = self.total;
+        let alive = self
+            .alive
+            .as_ref()
+            .map_or(state.agents_alive, AliveCount::count);
+        let progress = self.watch.joining(state, alive, total, unstarted);
+        let mut said = Vec::new();
+        if let Some(line) = &progress
+            && self.last_line.elapsed() >= JOIN_LINE_EVERY
+        {
+            self.last_line = Instant::now();
+            said.push(line.clone());
+        }
+        if self.watch.first_sample(state) {
+            said.push(if state.agents_alive >= total {
+                self.watch.all_joined(total)
+            } else {
+                // Which are missing: the whole state, once.
+                let whole: Option<WorldState> = scentswarm_net::query::get_one(
+                    s,
+                    &keys::world_state(run),
+                    std::time::Duration::from_secs(10),
+                )
+                .await
+                .ok()
+                .flatten();
+                whole.map_or_else(
+                    || {
+                        format!(
+                            "the world started with {} of its {total} agents (join timeout)",
+                            state.agents_alive
+                        )
+                    },
+                    |w| started_without(&w),
+                )
+            });
+        }
+        (said, progress)
+    }
+}
+
+/// The line for a world that started sampling without some of its agents
+/// (its join timeout), from its whole state.
+pub fn started_without(state: &WorldState) -> String {
+    let missing: Vec<VehicleId> = state
+        .vehicles
+        .iter()
+        .filter(|v| !v.alive)
+        .map(|v| VehicleId(v.pose.id))
+        .collect();
+    format!(
+        "the world started without {} of its {} agents (join timeout): {}",
+        missing.len(),
+        state.vehicles.len(),
+        list(&missing)
+    )
 }
 
 #[cfg(test)]

@@ -155,16 +155,6 @@ pub fn stop_all(children: &mut [Process], grace: Duration) {
     }
 }
 
-/// Resident memory of a process, kB, from /proc.
-pub fn rss_kb(pid: u32) -> Option<u64> {
-    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
-    status
-        .lines()
-        .find_map(|l| l.strip_prefix("VmRSS:"))
-        .and_then(|v| v.split_whitespace().next())
-        .and_then(|v| v.parse().ok())
-}
-
 /// CPU time a process has used so far (all its threads now alive), s: the
 /// nanoseconds on the CPU that /proc/PID/task/*/schedstat counts, or, where
 /// the kernel keeps no schedstat, /proc/PID/stat's user and system time (in
@@ -258,9 +248,41 @@ pub fn free_port() -> anyhow::Result<u16> {
     scentswarm_net::ports::reserve()
 }
 
-/// The largest resident memory seen of a run's processes, MB: the world's,
-/// the agents' (the mean of one reading and the largest one agent), and all of
-/// them together.
+/// A process's memory, kB, from /proc/PID/smaps_rollup.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct MemoryOf {
+    /// Its proportional set size: each page it maps divided among the
+    /// processes that map it (the agents' shared binary counted once over all
+    /// of them), so that the processes' PSS add up to the memory they use.
+    pub pss_kb: u64,
+    /// Its private pages (clean and dirty): what one more such process costs.
+    pub private_kb: u64,
+}
+
+/// [`MemoryOf`] process `pid`, if it still runs and may be read.
+pub fn memory_of(pid: u32) -> Option<MemoryOf> {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/smaps_rollup")).ok()?;
+    let kb = |key: &str| -> Option<u64> {
+        text.lines()
+            .find_map(|l| l.strip_prefix(key))
+            .and_then(|v| v.split_whitespace().next())
+            .and_then(|v| v.parse().ok())
+    };
+    Some(MemoryOf {
+        pss_kb: kb("Pss:")?,
+        private_kb: kb("Private_Clean:")? + kb("Private_Dirty:")?,
+    })
+}
+
+/// Agents read at each [`Memory::sample`] at most: reading smaps_rollup
+/// walks a process's mappings, too much to do for ten thousand agents
+/// every two seconds. The readings rotate over the agents.
+pub const MEMORY_SAMPLE: usize = 256;
+
+/// The largest memory seen of a run's processes, MB, as proportional set
+/// sizes (PSS: see [`MemoryOf`]): the world's, the agents' (the mean of one
+/// reading and the largest one agent, with the mean of their private pages),
+/// and all of them together.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Memory {
     /// The world process.
@@ -269,23 +291,47 @@ pub struct Memory {
     pub agent_mean_mb: f64,
     /// The largest one agent.
     pub agent_max_mb: f64,
-    /// The world and every agent together.
+    /// The agents' private memory, mean, at the reading where it was largest.
+    pub agent_private_mb: f64,
+    /// The world and every agent together (the agents read at a reading
+    /// standing for all of them when there are more than [`MEMORY_SAMPLE`]).
     pub total_mb: f64,
+    /// Agents read at the latest reading, and running then.
+    pub read: (usize, usize),
+    readings: usize,
 }
 
 impl Memory {
-    /// Reads the world's and the agents' memory now (a process that has just
-    /// exited is left out) and keeps each figure's largest.
+    /// Reads the world's and (up to [`MEMORY_SAMPLE`] of) the agents' memory
+    /// now, a process that has just exited left out, and keeps each figure's
+    /// largest.
     pub fn sample(&mut self, world: Option<u32>, agents: impl IntoIterator<Item = u32>) {
         let mb = |kb: u64| kb as f64 / 1024.0;
-        let kb: Vec<u64> = agents.into_iter().filter_map(rss_kb).collect();
-        let (w, sum) = (world.and_then(rss_kb).unwrap_or(0), kb.iter().sum::<u64>());
+        let pids: Vec<u32> = agents.into_iter().collect();
+        let step = pids.len().div_ceil(MEMORY_SAMPLE).max(1);
+        let offset = self.readings % step;
+        self.readings += 1;
+        let read: Vec<MemoryOf> = pids
+            .iter()
+            .skip(offset)
+            .step_by(step)
+            .filter_map(|&p| memory_of(p))
+            .collect();
+        let w = world.and_then(memory_of).map_or(0, |m| m.pss_kb);
         self.world_mb = self.world_mb.max(mb(w));
-        if let Some(&largest) = kb.iter().max() {
-            self.agent_mean_mb = self.agent_mean_mb.max(mb(sum) / kb.len() as f64);
-            self.agent_max_mb = self.agent_max_mb.max(mb(largest));
+        self.read = (read.len(), pids.len());
+        if read.is_empty() {
+            self.total_mb = self.total_mb.max(mb(w));
+            return;
         }
-        self.total_mb = self.total_mb.max(mb(w + sum));
+        let n = read.len() as f64;
+        let mean = mb(read.iter().map(|m| m.pss_kb).sum::<u64>()) / n;
+        let private = mb(read.iter().map(|m| m.private_kb).sum::<u64>()) / n;
+        let largest = read.iter().map(|m| m.pss_kb).max().unwrap_or(0);
+        self.agent_mean_mb = self.agent_mean_mb.max(mean);
+        self.agent_private_mb = self.agent_private_mb.max(private);
+        self.agent_max_mb = self.agent_max_mb.max(mb(largest));
+        self.total_mb = self.total_mb.max(mb(w) + mean * pids.len() as f64);
     }
 
     /// [`Memory::sample`] of child processes.
@@ -295,9 +341,20 @@ impl Memory {
 
     /// One line for a summary.
     pub fn line(&self) -> String {
+        let (read, of) = self.read;
+        let sampled = if read < of {
+            format!("; {read} of {of} agents read each time")
+        } else {
+            String::new()
+        };
         format!(
-            "memory at its largest: world {:.1} MB, agents {:.1} MB each (largest {:.1} MB), {:.1} MB in all",
-            self.world_mb, self.agent_mean_mb, self.agent_max_mb, self.total_mb
+            "memory at its largest (PSS: shared pages split among the processes): world {:.1} MB, \
+             agents {:.1} MB each (largest {:.1} MB; {:.1} MB of it private), {:.1} MB in all{sampled}",
+            self.world_mb,
+            self.agent_mean_mb,
+            self.agent_max_mb,
+            self.agent_private_mb,
+            self.total_mb
         )
     }
 }
@@ -311,18 +368,46 @@ mod tests {
         let me = std::process::id();
         let mut m = Memory::default();
         m.sample(Some(me), [me, me]);
-        let one = super::rss_kb(me).expect("this process's memory") as f64 / 1024.0;
+        let one = super::memory_of(me).expect("this process's memory");
+        assert!(one.pss_kb > 0 && one.private_kb > 0, "{one:?}");
+        let one = one.pss_kb as f64 / 1024.0;
         assert!(
             m.world_mb > 0.5 * one && m.world_mb < 2.0 * one,
             "{m:?} vs {one}"
         );
         assert!((m.agent_mean_mb - m.agent_max_mb).abs() < 1.0, "{m:?}");
+        assert!(
+            m.agent_private_mb > 0.0 && m.agent_private_mb <= m.agent_max_mb + 1.0,
+            "{m:?}"
+        );
         assert!(m.total_mb >= 2.5 * m.world_mb.min(m.agent_mean_mb), "{m:?}");
+        assert_eq!(m.read, (2, 2));
         let before = m;
         // A process that is gone is left out and lowers nothing.
         m.sample(None, [u32::MAX]);
-        assert_eq!(m, before);
-        assert!(m.line().contains("MB in all"), "{}", m.line());
+        assert_eq!(
+            (m.world_mb, m.agent_mean_mb, m.total_mb),
+            (before.world_mb, before.agent_mean_mb, before.total_mb)
+        );
+        assert!(
+            m.line().contains("MB in all") && m.line().contains("PSS"),
+            "{}",
+            m.line()
+        );
+    }
+
+    #[test]
+    fn many_agents_are_read_in_a_rotating_sample_that_stands_for_all() {
+        let me = std::process::id();
+        let mut m = Memory::default();
+        let many = vec![me; 3 * super::MEMORY_SAMPLE];
+        m.sample(None, many.iter().copied());
+        assert_eq!(m.read, (super::MEMORY_SAMPLE, many.len()));
+        assert!(
+            m.total_mb > 0.9 * m.agent_mean_mb * many.len() as f64,
+            "the sample stands for every agent: {m:?}"
+        );
+        assert!(m.line().contains("256 of 768 agents read"), "{}", m.line());
     }
 
     #[test]

@@ -50,7 +50,12 @@ pub struct Supervisor {
     policy: RestartPolicy,
     agents: Vec<Agent>,
     spawn: Spawner,
+    /// The last agents of `agents`, never started yet.
+    unstarted: usize,
 }
+
+/// Agents started and not yet joined at most, while a swarm starts.
+pub const START_WINDOW: usize = 256;
 
 impl std::fmt::Debug for Supervisor {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -62,39 +67,53 @@ impl std::fmt::Debug for Supervisor {
 }
 
 impl Supervisor {
-    /// Starts one agent per id.
-    pub fn start(
-        policy: RestartPolicy,
-        ids: &[VehicleId],
-        mut spawn: Spawner,
-    ) -> anyhow::Result<Self> {
-        let mut agents = Vec::with_capacity(ids.len());
-        for &id in ids {
-            let child = match spawn(id) {
-                Ok(c) => c,
-                Err(e) => {
-                    let mut started = Supervisor {
-                        policy,
-                        agents,
-                        spawn,
-                    };
-                    started.stop_all(Duration::from_secs(3));
-                    return Err(e);
-                }
-            };
-            agents.push(Agent {
-                id,
-                child: Some(child),
-                started: Instant::now(),
-                backoff: FIRST_BACKOFF,
-                restart_at: None,
-            });
-        }
-        Ok(Self {
+    /// Starts one agent per id, in waves: the first [`START_WINDOW`] now,
+    /// the others as [`Supervisor::start_more`] is told of agents that have
+    /// joined. Thousands of agents started at once would all open their
+    /// sessions and ask for their spawn records in the same second, and each
+    /// has a third thread for its first seconds (`kernel.pid_max` counts it).
+    pub fn start(policy: RestartPolicy, ids: &[VehicleId], spawn: Spawner) -> anyhow::Result<Self> {
+        let mut s = Self {
             policy,
-            agents,
+            agents: ids
+                .iter()
+                .map(|&id| Agent {
+                    id,
+                    child: None,
+                    started: Instant::now(),
+                    backoff: FIRST_BACKOFF,
+                    restart_at: None,
+                })
+                .collect(),
             spawn,
-        })
+            unstarted: ids.len(),
+        };
+        s.start_more(0)?;
+        Ok(s)
+    }
+
+    /// Starts more agents, never yet started, while fewer than
+    /// [`START_WINDOW`] of those started have not joined (`joined` of them
+    /// have); how many it started. A spawn that fails ends the start with its
+    /// error (the agents already started are stopped when the supervisor is
+    /// dropped).
+    pub fn start_more(&mut self, joined: usize) -> anyhow::Result<usize> {
+        let started = self.agents.len() - self.unstarted;
+        let room = (joined + START_WINDOW)
+            .saturating_sub(started)
+            .min(self.unstarted);
+        let first = started;
+        for a in &mut self.agents[first..first + room] {
+            a.child = Some((self.spawn)(a.id)?);
+            a.started = Instant::now();
+            self.unstarted -= 1;
+        }
+        Ok(room)
+    }
+
+    /// Agents not started yet (waiting for their wave).
+    pub fn unstarted(&self) -> usize {
+        self.unstarted
     }
 
     /// The process ids of the agents running now.
@@ -217,6 +236,7 @@ impl Supervisor {
         for a in &mut self.agents {
             a.restart_at = None;
         }
+        self.unstarted = 0;
         procs::stop_all(&mut children, grace);
     }
 }
@@ -263,4 +283,55 @@ pub fn parse_duration(s: &str) -> anyhow::Result<Duration> {
         .with_context(|| format!("'{s}' is not a duration (say 30s, 500ms or 2m)"))?;
     anyhow::ensure!(d >= Duration::from_millis(100), "'{s}': at least 100ms");
     Ok(d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A supervisor of `n` agents that are `sleep` processes.
+    fn sleepers(n: u32) -> Supervisor {
+        let ids: Vec<VehicleId> = (0..n).map(VehicleId).collect();
+        let spawn: Spawner =
+            Box::new(|_| procs::spawn(std::path::Path::new("sleep"), &["60".into()], &[], None));
+        Supervisor::start(RestartPolicy::Never, &ids, spawn).expect("sleep starts")
+    }
+
+    #[test]
+    fn agents_start_in_waves_as_the_started_ones_join() {
+        let n = START_WINDOW as u32 * 2 + 10;
+        let mut s = sleepers(n);
+        assert_eq!(s.running(), START_WINDOW, "the first wave only");
+        assert_eq!(s.unstarted(), n as usize - START_WINDOW);
+        // None joined yet: no more.
+        assert_eq!(s.start_more(0).expect("spawns"), 0);
+        // 100 joined: 100 more, so that 256 are still joining.
+        assert_eq!(s.start_more(100).expect("spawns"), 100);
+        assert_eq!(s.running(), START_WINDOW + 100);
+        // All that can join joined: the rest start, and no more than there are.
+        assert_eq!(
+            s.start_more(n as usize).expect("spawns"),
+            n as usize - START_WINDOW - 100
+        );
+        assert_eq!((s.running(), s.unstarted()), (n as usize, 0));
+        assert_eq!(s.start_more(n as usize).expect("spawns"), 0);
+        let pids: Vec<u32> = s.pids().collect();
+        drop(s);
+        // Dropped, the supervisor stopped every one of them.
+        for pid in pids {
+            let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+            assert!(
+                stat.is_empty() || stat.contains(") Z"),
+                "agent process {pid} still runs: {stat}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_stopped_supervisor_starts_no_more() {
+        let mut s = sleepers(START_WINDOW as u32 + 5);
+        s.stop_all(Duration::from_secs(2));
+        assert_eq!(s.running(), 0);
+        assert_eq!(s.start_more(usize::MAX / 2).expect("nothing to spawn"), 0);
+    }
 }

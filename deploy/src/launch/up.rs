@@ -7,6 +7,7 @@
 //! ends. Logs go to `DIR/logs/`.
 
 use crate::launch::children::{Launch, ViewTask, WORLD_GRACE};
+use crate::launch::joined::Joining;
 use crate::launch::nemesis::{ChaosArg, Nemesis};
 use crate::launch::procs;
 use crate::launch::secure::{self, SecureFiles};
@@ -146,6 +147,12 @@ fn world_args(a: &UpArgs, plan: &Plan, resume: bool) -> anyhow::Result<Vec<Strin
     if !plan.external.is_empty() {
         // Agents started by hand may take a while: the world waits up to a day.
         w.join_timeout_s = 86_400;
+    } else {
+        // Thousands of agents start in waves ([`Supervisor::start`]): a
+        // minute, and a second more for every 25 of them.
+        w.join_timeout_s = w
+            .join_timeout_s
+            .max(60 + plan.scenario.vehicles.len() as u64 / 25);
     }
     w.clock = a.clock;
     w.speed = a.speed;
@@ -171,7 +178,7 @@ fn tail(path: &Path, lines: usize) -> String {
 }
 
 /// Progress read from the world's state.
-fn progress_line(state: &WorldState) -> String {
+fn progress_line(state: &WorldState, total: usize) -> String {
     let m = &state.metrics;
     format!(
         "t {:>6.0} s | mean distance {:.2} m | min separation {} m | agents alive {} of {}",
@@ -180,7 +187,7 @@ fn progress_line(state: &WorldState) -> String {
         m.min_separation_m
             .map_or("—".to_string(), |x| format!("{x:.2}")),
         state.agents_alive,
-        state.vehicles.len()
+        total
     )
 }
 
@@ -634,6 +641,8 @@ async fn watch(
     );
     let supervisor_log = RunDir::new(&plan.out).supervisor_log();
     let observer = session::open_client(&client_of(plan, Identity::Observer)).await;
+    let total = plan.scenario.vehicles.len();
+    let mut joining = Joining::new(observer.as_ref().ok(), &a.run, total).await?;
     // The nemesis changes faults as the operator does.
     let operator = if nemesis.needs_faults() {
         Some(session::open_client(&client_of(plan, Identity::Operator)).await?)
@@ -642,7 +651,6 @@ async fn watch(
     };
     let bar = progress_bar(plan.scenario.sample_count() + 1, "samples");
     let mut tick = 0;
-    let mut start_watch = crate::launch::joined::StartWatch::default();
     let (mut memory, mut polls) = (procs::Memory::default(), 0u32);
     let mut pace = None;
     let ended = loop {
@@ -675,17 +683,22 @@ async fn watch(
             let faults = operator.as_ref().map(|s| (s, &a.run));
             said.extend(nemesis.tick(tick, world, agents, faults).await);
         }
+        joining.pace(agents)?;
         if let Ok(s) = &observer
-            && let Ok(Some(state)) =
-                get_one::<WorldState>(s, &keys::world_state(&a.run), Duration::from_millis(500))
-                    .await
+            && let Ok(Some(state)) = get_one::<WorldState>(
+                s,
+                &keys::world_state_without_vehicles(&a.run),
+                Duration::from_millis(1000),
+            )
+            .await
         {
             tick = state.tick;
             pace = Some(state.timing);
             said.extend(world.answered(state.tick));
-            said.extend(start_watch.look(&state));
+            let (lines, progress) = joining.look(s, &a.run, &state, agents.unstarted()).await;
+            said.extend(lines);
             bar.set_position(state.tick);
-            bar.set_message(progress_line(&state));
+            bar.set_message(progress.unwrap_or_else(|| progress_line(&state, total)));
         }
         for line in said {
             bar.println(&line);
@@ -888,12 +901,12 @@ pub fn run_with(
             .map(|v| v.id)
             .filter(|id| !plan.external.contains(id))
             .collect();
-        let agents = launch.agents.insert(Supervisor::start(
+        launch.agents = Some(Supervisor::start(
             a.restart,
             &ids,
             agent_spawner(a, &plan)?,
         )?);
-        header(a, &plan, agents.running());
+        header(a, &plan, ids.len());
         started(&launch.pids())?;
         if view.is_some() || foxglove.is_some() {
             let (stop, view_stopped) = tokio::sync::oneshot::channel();

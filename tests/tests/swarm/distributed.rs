@@ -170,6 +170,23 @@ fn live_state_liveliness_and_bad_messages() {
         },
     );
 
+    // The world's state without its vehicles: the same answer, the list empty.
+    let whole = client.world_state(&run).expect("the whole state");
+    let replies = client.get(&scentswarm_protocol::keys::world_state_without_vehicles(
+        &run.parse().expect("run name"),
+    ));
+    assert_eq!(replies.len(), 1, "{replies:?}");
+    let brief: WorldState = serde_json::from_value(replies[0].1.clone()).expect("a WorldState");
+    assert_eq!(whole.vehicles.len(), 3);
+    assert!(brief.vehicles.is_empty(), "{brief:?}");
+    assert_eq!((brief.run, brief.agents_alive), (whole.run, 3));
+    assert!(
+        brief.tick >= whole.tick,
+        "{} then {}",
+        whole.tick,
+        brief.tick
+    );
+
     // Every agent answers on its own key, as JSON.
     let states = client.get(&format!("swarm/{run}/agent/*/state"));
     assert_eq!(states.len(), 3, "{states:?}");
@@ -453,17 +470,27 @@ fn scentswarm_up_runs_a_swarm_and_stops_it_on_interrupt() {
     );
     let said = String::from_utf8_lossy(&complete.stdout);
     assert!(said.contains("collisions"), "{said}");
-    // The world's and the agents' memory were read and reported.
+    // The world's and the agents' memory were read and reported, as PSS:
+    // world, agents' mean and largest, their private part, all together.
     let memory = said
         .lines()
-        .find_map(|l| l.strip_prefix("memory at its largest: world "))
+        .find_map(|l| {
+            l.strip_prefix(
+                "memory at its largest (PSS: shared pages split among the processes): world ",
+            )
+        })
         .unwrap_or_else(|| panic!("no memory line in\n{said}"));
     let mb: Vec<f64> = memory
         .split(" MB")
         .filter_map(|part| part.rsplit(' ').next()?.parse().ok())
         .collect();
     assert!(
-        mb.len() == 4 && mb.iter().all(|&x| x > 1.0) && mb[3] > mb[0] && mb[3] > 3.0 * mb[1],
+        mb.len() == 5
+            && [mb[0], mb[1], mb[2], mb[4]].iter().all(|&x| x > 1.0)
+            && mb[3] > 0.0
+            && mb[3] <= mb[2]
+            && mb[4] > mb[0]
+            && mb[4] > 3.0 * mb[1],
         "{memory}"
     );
     assert!(out.join("logs/world.log").is_file() && out.join("logs/agent-3.log").is_file());

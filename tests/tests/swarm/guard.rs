@@ -396,11 +396,23 @@ fn up_refuses_a_swarm_too_big_or_an_open_view_without_a_token_before_starting_an
     // How long the refusal took is a figure for the notes, not a bound here.
     println!("`up --agents 100000` refused in {took:?}");
     assert!(
-        err.contains("--agents: 100000 agent processes need about")
-            && err.contains("scentswarm sim"),
+        err.contains(
+            "--agents: 100000 agent processes do not fit on this machine, which holds about"
+        ) && err.contains("scentswarm sim"),
         "{err}"
     );
-    assert!(err.contains("GiB of memory available"), "{err}");
+    // The limit that binds is named, whichever it is on this machine.
+    assert!(
+        [
+            "of available memory",
+            "kernel.pid_max",
+            "kernel.threads-max",
+            "open-file limit"
+        ]
+        .iter()
+        .any(|l| err.contains(l)),
+        "{err}"
+    );
     assert!(!out.exists(), "a refused run wrote its directory");
     // A view on every interface asks for a token.
     let err = refused(&["--view", "0.0.0.0:0", "--view-token", "none"]);

@@ -92,7 +92,14 @@ async fn state(
     session
         .declare_queryable(&key)
         .callback(move |query| {
-            if let Some(json) = lock(&sh.state).clone() {
+            let brief =
+                query.parameters().get(keys::WITHOUT_VEHICLES.0) == Some(keys::WITHOUT_VEHICLES.1);
+            let json = if brief {
+                lock(&sh.brief).clone()
+            } else {
+                lock(&sh.state).clone()
+            };
+            if let Some(json) = json {
                 reply_json(&query, &reply_key, json);
             }
         })

@@ -99,6 +99,7 @@ fn new_shared(o: &WorldOptions) -> Shared {
         intake: Mutex::new(intake),
         notify: Notify::new(),
         state: Mutex::new(None),
+        brief: Mutex::new(None),
         liveliness: Mutex::new(Vec::new()),
         fault_requests: AtomicU64::new(0),
         fault_refusal: Mutex::new(None),

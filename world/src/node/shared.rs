@@ -17,6 +17,9 @@ pub(crate) struct Shared {
     pub notify: Notify,
     /// The latest `world/state` answer, as JSON.
     pub state: Mutex<Option<Vec<u8>>>,
+    /// The same answer without its vehicles (for `world/state?vehicles=none`:
+    /// a launcher watching ten thousand agents asks four times a second).
+    pub brief: Mutex<Option<Vec<u8>>>,
     /// Liveliness changes not yet recorded as events.
     pub liveliness: Mutex<Vec<(VehicleId, bool)>>,
     /// Puts on `ctl/faults` refused.

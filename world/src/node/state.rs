@@ -150,8 +150,12 @@ impl StateBoard {
             return Ok(());
         }
         self.last = Some((Instant::now(), phase));
-        let json = serde_json::to_vec(&self.build(shared, world, phase, timing()))?;
+        let mut state = self.build(shared, world, phase, timing());
+        let json = serde_json::to_vec(&state)?;
+        state.vehicles = Vec::new();
+        let brief = serde_json::to_vec(&state)?;
         *lock(&shared.state) = Some(json);
+        *lock(&shared.brief) = Some(brief);
         Ok(())
     }
 

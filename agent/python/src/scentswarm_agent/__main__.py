@@ -20,10 +20,20 @@ LIFELINE_ENV = "SCENTSWARM_LIFELINE"
 
 
 def _watch_lifeline(stop: threading.Event) -> None:
-    """Reads standard input to its end: the launcher is gone then, and the agent stops as on Ctrl-C."""
+    """Waits for standard input's end: the launcher is gone then, and the agent stops as on Ctrl-C. The pipe
+    is shared with the launcher's other children, and a Rust one makes it non-blocking: wait until it is
+    readable, then read (end-of-file, or bytes to drop: a launcher of ours writes none)."""
+    import select
+
+    fd = sys.stdin.fileno()
     try:
-        while sys.stdin.buffer.read(256):
-            pass
+        while True:
+            select.select([fd], [], [])
+            try:
+                if not os.read(fd, 256):
+                    break
+            except BlockingIOError:
+                continue
     except OSError:
         pass
     logging.getLogger("scentswarm_agent").warning("the launcher that started this agent is gone: stopping")
