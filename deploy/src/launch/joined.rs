@@ -239,7 +239,7 @@ impl Joining {
     }
 
     /// What to say of the world's `state` (without its vehicles): a line
-    /// every [`JOIN_LINE_EVERY`] while the agents join, one when the world
+    /// every ten seconds while the agents join, one when the world
     /// takes its first sample (asking `s` for its whole state once if some
     /// agent is missing); and the progress line while they join.
     pub async fn look(
