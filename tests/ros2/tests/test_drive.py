@@ -73,14 +73,28 @@ def test_its_driver_killed_the_vehicle_holds_stops_and_moves_again(tmp_path: Pat
         driver.kill()
         # With no driver each tick waits --ros2-wait-ms (250) for a Twist; the
         # vehicle holds the last one for 3 samples, then stops: bring the
-        # driver back only once the agent says it has stopped.
+        # driver back once the agent says it has stopped and the world has
+        # taken 4 samples more, so that the stop lasts at least that long.
         with client(swarm.endpoint) as s:
-            def drive_state() -> str | None:
-                for r in s.get(f"swarm/{swarm.run}/agent/4/state", timeout=2.0):
+            def reply(selector: str) -> dict | None:
+                for r in s.get(selector, timeout=2.0):
                     if r.ok is not None:
-                        return (json.loads(r.ok.payload.to_bytes()).get("ros2") or {}).get("drive", {}).get("state")
+                        return json.loads(r.ok.payload.to_bytes())
                 return None
+
+            def drive_state() -> str | None:
+                st = reply(f"swarm/{swarm.run}/agent/4/state")
+                return st and (st.get("ros2") or {}).get("drive", {}).get("state")
+
+            def tick() -> int:
+                st = reply(f"swarm/{swarm.run}/world/state?vehicles=none")
+                return st["tick"] if st else -1
+
             wait_for("vehicle 4 stopped without its driver", lambda: drive_state() == "stopped", timeout=60)
+            stopped_at = tick()
+            assert stopped_at >= 0, "the world answers"
+            wait_for("4 samples of vehicle 4 stopped", lambda: tick() >= stopped_at + 4, timeout=60)
+            assert drive_state() == "stopped", "vehicle 4 moved without a driver"
         again = Driver(tmp_path, swarm.port, msgdir, "driver-again")
         assert swarm.wait(300) == 0, swarm.text()
     finally:
