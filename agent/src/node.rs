@@ -1,5 +1,5 @@
 //! The agent's life: spawn record, state queryable, link (subscriber,
-//! publisher, liveliness token), and the Sense → controller → Cmd loop. What
+//! the Cmd key, liveliness token), and the Sense → controller → Cmd loop. What
 //! to do with each Sense is the protocol's [`Responder`]; this module is only
 //! the adapter to Zenoh.
 
@@ -8,7 +8,7 @@ use crate::state::ekf_of;
 use scentswarm_model::controller::{BuiltIn, Controller};
 use scentswarm_model::scenario::VehicleId;
 use scentswarm_net::session::{self, ClientOptions};
-use scentswarm_protocol::keys::{self, RunName};
+use scentswarm_protocol::keys::{self, RunName, StateVehicles};
 use scentswarm_protocol::spawn::SpawnRecord;
 use scentswarm_protocol::{
     AgentState, CmdReport, Phase, Received, Responder, SenseReport, WorldState,
@@ -44,6 +44,12 @@ pub fn built_in(spawn: &SpawnRecord) -> anyhow::Result<BuiltIn> {
     Ok(BuiltIn::new(law, state))
 }
 
+/// How long the agent waits for the world's answer with its spawn record. A
+/// world that is not there answers at once (no queryable: an empty reply);
+/// one that is there but busy with thousands of agents joining answers
+/// late, and asking again sooner only adds to what it is busy with.
+const SPAWN_ANSWER_WITHIN: Duration = Duration::from_secs(10);
+
 /// Asks the world for the spawn record until it answers with a valid one.
 pub async fn fetch_spawn(
     session: &zenoh::Session,
@@ -54,7 +60,7 @@ pub async fn fetch_spawn(
     loop {
         let replies = session
             .get(&key)
-            .timeout(Duration::from_secs(2))
+            .timeout(SPAWN_ANSWER_WITHIN)
             .await
             .map_err(|e| anyhow::anyhow!("query {key}: {e}"))?;
         while let Ok(reply) = replies.recv_async().await {
@@ -75,23 +81,25 @@ pub async fn fetch_spawn(
     }
 }
 
-/// The agent's side of the link: Cmd publisher, Sense subscriber, and the
+/// The agent's side of the link: the Cmd key, the Sense subscriber, and the
 /// liveliness token, declared last so the world never sees an agent that could
 /// still miss a Sense (declarations travel in order over one session).
 struct Link {
     cmd_key: String,
-    publisher: zenoh::pubsub::Publisher<'static>,
+    session: zenoh::Session,
     subscriber:
         zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
     _token: zenoh::liveliness::LivelinessToken,
 }
 
 async fn declare_link(session: &zenoh::Session, o: &AgentOptions) -> anyhow::Result<Link> {
+    // A key, neither a publisher nor a declared key expression: a publisher
+    // asks the router to tell it of every subscriber that matches it, and a
+    // declared key expression is a resource of the router's that matches
+    // nothing, so the router looks for its matches among every agent's keys
+    // at each put. A plain key is matched against the world's `cmd/*` alone
+    // (GUIDE.md, "Thousands of agents").
     let cmd_key = keys::cmd(&o.run, o.id);
-    let publisher = session
-        .declare_publisher(cmd_key.clone())
-        .await
-        .map_err(|e| anyhow::anyhow!("publisher {cmd_key}: {e}"))?;
     let sense_key = keys::sense(&o.run, o.id);
     let subscriber = session
         .declare_subscriber(&sense_key)
@@ -105,7 +113,7 @@ async fn declare_link(session: &zenoh::Session, o: &AgentOptions) -> anyhow::Res
         .map_err(|e| anyhow::anyhow!("liveliness token {alive_key}: {e}"))?;
     Ok(Link {
         cmd_key,
-        publisher,
+        session: session.clone(),
         subscriber,
         _token: token,
     })
@@ -198,7 +206,8 @@ impl DeafWatch {
         if at.elapsed() < DEAF_AFTER {
             return false;
         }
-        let key = keys::world_state(&o.run);
+        // Its own vehicle only: thousands of agents may ask at once.
+        let key = keys::world_state_with(&o.run, &StateVehicles::Only(vec![o.id]));
         let answer =
             scentswarm_net::query::get_one::<WorldState>(session, &key, Duration::from_secs(2))
                 .await
@@ -344,7 +353,7 @@ impl<C: Controller> Agent<C> {
             if let Some(reply) = self.take(&bytes) {
                 deaf.heard(reply.1);
                 if let Some(b) = reply.0
-                    && let Err(e) = link.publisher.put(b).await
+                    && let Err(e) = link.session.put(&link.cmd_key, b).await
                 {
                     tracing::warn!("publish {}: {e}", link.cmd_key);
                 }
@@ -474,7 +483,7 @@ pub async fn echo(
         tokio::select! {
             s = link.subscriber.recv_async() => match s {
                 Ok(sample) => {
-                    if let Err(e) = link.publisher.put(sample.payload().clone()).await {
+                    if let Err(e) = link.session.put(&link.cmd_key, sample.payload().clone()).await {
                         tracing::warn!("publish {}: {e}", link.cmd_key);
                     }
                 }

@@ -76,20 +76,72 @@ pub fn world_state(run: &RunName) -> String {
     format!("{ROOT}/{run}/world/state")
 }
 
-/// The query parameter (name, value) of [`world_state_without_vehicles`].
-pub const WITHOUT_VEHICLES: (&str, &str) = ("vehicles", "none");
+/// Which vehicles a `world/state` answer lists: the `vehicles` parameter of
+/// its selector. Without it, every vehicle (MBs at ten thousand); `none`, none
+/// (a few hundred bytes however large the swarm, for those that ask often:
+/// `up`'s progress, a host's waves); `ID,ID…`, just those (an agent asking
+/// whether the world still speaks to it).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum StateVehicles {
+    /// Every vehicle, in scenario order.
+    All,
+    /// None: the answer's `vehicles` is empty.
+    None,
+    /// These vehicles, in the order asked; ids of no vehicle are left out.
+    Only(Vec<VehicleId>),
+}
 
-/// `swarm/{run}/world/state?vehicles=none`: the selector of the world's
-/// state without its `vehicles` (an empty list): the same answer otherwise,
-/// a few hundred bytes however large the swarm, for those that ask often
-/// (`up`'s progress, a host's waves).
+/// A `vehicles` parameter that is neither `none` nor a list of vehicle ids.
+#[derive(Debug, Error, PartialEq, Eq)]
+#[error("the parameter vehicles='{0}' must be `none` or vehicle ids separated by commas")]
+pub struct BadStateVehicles(pub String);
+
+impl StateVehicles {
+    /// The selector parameter's name.
+    pub const PARAMETER: &'static str = "vehicles";
+
+    /// The selection a query's `vehicles` parameter asks for (absent: all).
+    pub fn parse(value: Option<&str>) -> Result<Self, BadStateVehicles> {
+        let Some(v) = value else {
+            return Ok(Self::All);
+        };
+        if v == "none" {
+            return Ok(Self::None);
+        }
+        v.split(',')
+            .map(|id| id.parse::<u32>().map(VehicleId))
+            .collect::<Result<Vec<_>, _>>()
+            .map(Self::Only)
+            .map_err(|_| BadStateVehicles(v.to_string()))
+    }
+
+    /// The parameter's value (none for [`StateVehicles::All`]).
+    fn value(&self) -> Option<String> {
+        match self {
+            Self::All => None,
+            Self::None => Some("none".into()),
+            Self::Only(ids) => Some(
+                ids.iter()
+                    .map(|id| id.0.to_string())
+                    .collect::<Vec<_>>()
+                    .join(","),
+            ),
+        }
+    }
+}
+
+/// The selector of run `run`'s `world/state` listing `vehicles`.
+pub fn world_state_with(run: &RunName, vehicles: &StateVehicles) -> String {
+    match vehicles.value() {
+        None => world_state(run),
+        Some(v) => format!("{}?{}={v}", world_state(run), StateVehicles::PARAMETER),
+    }
+}
+
+/// `swarm/{run}/world/state?vehicles=none`: the world's state without its
+/// vehicles (see [`StateVehicles`]).
 pub fn world_state_without_vehicles(run: &RunName) -> String {
-    format!(
-        "{}?{}={}",
-        world_state(run),
-        WITHOUT_VEHICLES.0,
-        WITHOUT_VEHICLES.1
-    )
+    world_state_with(run, &StateVehicles::None)
 }
 
 /// `swarm/{run}/world/frame`: JSON [`crate::SwarmFrame`], the whole swarm in
@@ -99,7 +151,7 @@ pub fn world_frame(run: &RunName) -> String {
 }
 
 /// `swarm/{run}/world/pose/{id}`: JSON [`crate::PoseReport`], world →
-/// anyone, every sample while someone subscribes.
+/// anyone, every sample while someone subscribes to any vehicle's pose.
 pub fn world_pose(run: &RunName, id: VehicleId) -> String {
     format!("{ROOT}/{run}/world/pose/{id}")
 }
@@ -182,6 +234,29 @@ pub fn id_of(key: &str, run: &RunName, kind: &str) -> Option<VehicleId> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_state_selection_is_built_and_parsed_by_one_definition() {
+        let run: RunName = "r".parse().expect("a run name");
+        for v in [
+            StateVehicles::All,
+            StateVehicles::None,
+            StateVehicles::Only(vec![VehicleId(7)]),
+            StateVehicles::Only(vec![VehicleId(0), VehicleId(9999)]),
+        ] {
+            let selector = world_state_with(&run, &v);
+            let value = selector
+                .split_once('?')
+                .map(|(_, p)| p.strip_prefix("vehicles=").expect("the parameter"));
+            assert_eq!(StateVehicles::parse(value), Ok(v), "{selector}");
+        }
+        for bad in ["", "all", "1,,2", "-1", "1;2", "4294967296"] {
+            assert_eq!(
+                StateVehicles::parse(Some(bad)),
+                Err(BadStateVehicles(bad.into()))
+            );
+        }
+    }
+
     use super::*;
 
     fn run() -> RunName {

@@ -169,21 +169,13 @@ pub async fn bare_echo(n: u32, ticks: u32) -> anyhow::Result<Figures> {
     })
     .await?;
     let session = ws.session.clone();
-    let tick = Arc::new(AtomicU64::new(u64::MAX));
-    let answered = Arc::new(AtomicUsize::new(0));
-    let done = Arc::new(tokio::sync::Notify::new());
-    let (t2, a2, d2) = (Arc::clone(&tick), Arc::clone(&answered), Arc::clone(&done));
+    let echo = Arc::new(EchoAnswers::new(n));
+    let (e2, r2) = (Arc::clone(&echo), run.clone());
     let _sub = session
         .declare_subscriber(keys::cmd_all(&run))
         .callback(move |s| {
-            let b = s.payload().to_bytes();
-            if b.len() >= 8
-                && u64::from_le_bytes(b[..8].try_into().unwrap_or([0; 8]))
-                    == t2.load(Ordering::Acquire)
-                && a2.fetch_add(1, Ordering::AcqRel) + 1 == n as usize
-            {
-                d2.notify_one();
-            }
+            let id = keys::id_of(s.key_expr().as_str(), &r2, "cmd");
+            e2.heard(id, &s.payload().to_bytes());
         })
         .await
         .map_err(|e| anyhow::anyhow!("subscribe: {e}"))?;
@@ -229,8 +221,8 @@ pub async fn bare_echo(n: u32, ticks: u32) -> anyhow::Result<Figures> {
                 started = Instant::now();
                 cpu = procs::CpuWindow::read(&agents);
             }
-            answered.store(0, Ordering::Release);
-            tick.store(k, Ordering::Release);
+            echo.answered.store(0, Ordering::Release);
+            echo.tick.store(k, Ordering::Release);
             let mut payload = [0u8; 64];
             payload[..8].copy_from_slice(&k.to_le_bytes());
             let t0 = Instant::now();
@@ -239,13 +231,23 @@ pub async fn bare_echo(n: u32, ticks: u32) -> anyhow::Result<Figures> {
                     .wait()
                     .map_err(|e| anyhow::anyhow!("put: {e}"))?;
             }
-            tokio::time::timeout(Duration::from_secs(10), async {
-                while answered.load(Ordering::Acquire) < n as usize {
-                    done.notified().await;
+            // The first tick after the last agent joined waits for the
+            // router to finish what the joining left it (the world waits
+            // as long: its join timeout).
+            let within = Duration::from_secs(if k == 0 { 120 } else { 10 });
+            tokio::time::timeout(within, async {
+                while echo.answered.load(Ordering::Acquire) < n as usize {
+                    echo.done.notified().await;
                 }
             })
             .await
-            .map_err(|_| anyhow::anyhow!("tick {k}: not every echo agent answered within 10 s"))?;
+            .map_err(|_| {
+                anyhow::anyhow!(
+                    "tick {k}: {} of {n} echo agents answered within {within:?}; {}",
+                    echo.answered.load(Ordering::Acquire),
+                    echo.unanswered(k, &mut agents)
+                )
+            })?;
             if k >= 10 {
                 rtts.push(t0.elapsed().as_secs_f64() * 1e3);
             }
@@ -260,6 +262,80 @@ pub async fn bare_echo(n: u32, ticks: u32) -> anyhow::Result<Figures> {
     drop(session);
     ws.close().await;
     result
+}
+
+/// The echo hub's count of the answers to the tick it waits for.
+#[derive(Debug)]
+struct EchoAnswers {
+    /// The tick whose answers are counted.
+    tick: AtomicU64,
+    /// Answers to it so far.
+    answered: AtomicUsize,
+    /// Woken when every agent has answered it.
+    done: tokio::sync::Notify,
+    /// The tick each agent last answered (`u64::MAX`: none yet).
+    last: Vec<AtomicU64>,
+}
+
+impl EchoAnswers {
+    fn new(n: u32) -> Self {
+        Self {
+            tick: AtomicU64::new(u64::MAX),
+            answered: AtomicUsize::new(0),
+            done: tokio::sync::Notify::new(),
+            last: (0..n).map(|_| AtomicU64::new(u64::MAX)).collect(),
+        }
+    }
+
+    /// An answer from vehicle `id` (if the key named one): its first 8 bytes
+    /// are the tick it answers.
+    fn heard(&self, id: Option<VehicleId>, payload: &[u8]) {
+        let Some(k) = payload
+            .get(..8)
+            .and_then(|b| b.try_into().ok())
+            .map(u64::from_le_bytes)
+        else {
+            return;
+        };
+        if let Some(l) = id.and_then(|id| self.last.get(id.0 as usize)) {
+            l.store(k, Ordering::Release);
+        }
+        if k == self.tick.load(Ordering::Acquire)
+            && self.answered.fetch_add(1, Ordering::AcqRel) + 1 == self.last.len()
+        {
+            self.done.notify_one();
+        }
+    }
+
+    /// Which agents did not answer tick `k`: the first ten ids with the
+    /// tick each last answered, and how many of them still run.
+    fn unanswered(&self, k: u64, agents: &mut [Process]) -> String {
+        let last = |i: usize| self.last[i].load(Ordering::Acquire);
+        let missing: Vec<usize> = (0..self.last.len()).filter(|&i| last(i) != k).collect();
+        let running = missing
+            .iter()
+            .filter(|&&i| {
+                agents
+                    .get_mut(i)
+                    .is_some_and(|a| matches!(a.try_wait(), Ok(None)))
+            })
+            .count();
+        let first: Vec<String> = missing
+            .iter()
+            .take(10)
+            .map(|&i| match last(i) {
+                u64::MAX => format!("{i} (never)"),
+                t => format!("{i} (tick {t})"),
+            })
+            .collect();
+        format!(
+            "missing {} (last answer): {}{}; {running} of the {} still run",
+            missing.len(),
+            first.join(", "),
+            if missing.len() > 10 { ", …" } else { "" },
+            missing.len()
+        )
+    }
 }
 
 /// What a flood did: messages sent, seconds, vehicle 0's last link counters.

@@ -5,7 +5,8 @@
 use crate::support::*;
 use nix::sys::signal::Signal;
 use scentswarm_model::faults::FaultKind;
-use scentswarm_model::scenario::{Overrides, builtin};
+use scentswarm_model::scenario::{Overrides, VehicleId, builtin};
+use scentswarm_protocol::keys::{self, RunName, StateVehicles};
 use scentswarm_protocol::wire::{self, Cmd, Sense, WIRE_VERSION};
 use scentswarm_records::TrajectoryCsv;
 use scentswarm_world::Simulation;
@@ -172,9 +173,8 @@ fn live_state_liveliness_and_bad_messages() {
 
     // The world's state without its vehicles: the same answer, the list empty.
     let whole = client.world_state(&run).expect("the whole state");
-    let replies = client.get(&scentswarm_protocol::keys::world_state_without_vehicles(
-        &run.parse().expect("run name"),
-    ));
+    let run_name: RunName = run.parse().expect("run name");
+    let replies = client.get(&keys::world_state_without_vehicles(&run_name));
     assert_eq!(replies.len(), 1, "{replies:?}");
     let brief: WorldState = serde_json::from_value(replies[0].1.clone()).expect("a WorldState");
     assert_eq!(whole.vehicles.len(), 3);
@@ -186,6 +186,21 @@ fn live_state_liveliness_and_bad_messages() {
         whole.tick,
         brief.tick
     );
+
+    // One vehicle's state (what an agent asks when it hears nothing), and a
+    // selection that is none is refused in words.
+    let only = |ids: &[u32]| {
+        let v = StateVehicles::Only(ids.iter().copied().map(VehicleId).collect());
+        let replies = client.get(&keys::world_state_with(&run_name, &v));
+        assert_eq!(replies.len(), 1, "{replies:?}");
+        let s: WorldState = serde_json::from_value(replies[0].1.clone()).expect("a WorldState");
+        s.vehicles.iter().map(|v| v.pose.id).collect::<Vec<_>>()
+    };
+    assert_eq!(only(&[2]), [2]);
+    assert_eq!(only(&[1, 99, 0]), [1, 0], "an id of no vehicle is left out");
+    let refused = client.get_errors(&format!("swarm/{run}/world/state?vehicles=all"));
+    assert_eq!(refused.len(), 1, "{refused:?}");
+    assert!(refused[0].contains("vehicles='all'"), "{refused:?}");
 
     // Every agent answers on its own key, as JSON.
     let states = client.get(&format!("swarm/{run}/agent/*/state"));

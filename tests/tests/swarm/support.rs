@@ -90,6 +90,22 @@ impl Client {
         })
     }
 
+    /// Every error reply to a query on `key`, as text.
+    pub fn get_errors(&self, key: &str) -> Vec<String> {
+        self.rt.block_on(async {
+            let Ok(replies) = self.session.get(key).timeout(Duration::from_secs(2)).await else {
+                return Vec::new();
+            };
+            let mut out = Vec::new();
+            while let Ok(r) = replies.recv_async().await {
+                if let Err(e) = r.result() {
+                    out.push(e.payload().try_to_string().unwrap_or_default().into_owned());
+                }
+            }
+            out
+        })
+    }
+
     /// The world's state, if it answers, read through the protocol's type.
     pub fn world_state(&self, run: &str) -> Option<WorldState> {
         let (_, v, _) = self

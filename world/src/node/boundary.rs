@@ -15,7 +15,7 @@ use scentswarm_records::Event;
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use zenoh::Wait;
-use zenoh::pubsub::Publisher;
+use zenoh::key_expr::KeyExpr;
 
 /// The world's side of the network.
 pub(crate) struct ZenohBoundary {
@@ -23,7 +23,8 @@ pub(crate) struct ZenohBoundary {
     ids: Vec<u32>,
     period_s: f64,
     seed: u64,
-    sense_pubs: Vec<Publisher<'static>>,
+    session: zenoh::Session,
+    sense_keys: Vec<KeyExpr<'static>>,
     sense_late: Vec<bool>,
 }
 
@@ -36,20 +37,23 @@ impl std::fmt::Debug for ZenohBoundary {
 }
 
 impl ZenohBoundary {
-    /// Declares a Sense publisher per vehicle of `s`.
+    /// Declares the Sense key of every vehicle of `s`: keys, not publishers,
+    /// for a publisher asks the router to be told of every subscriber that
+    /// matches it, and the router checks every agent's declarations against
+    /// every such question (GUIDE.md, "Thousands of agents").
     pub(crate) async fn new(
         session: &zenoh::Session,
         run: &RunName,
         s: &Scenario,
         shared: Arc<Shared>,
     ) -> anyhow::Result<Self> {
-        let mut sense_pubs = Vec::with_capacity(s.vehicles.len());
+        let mut sense_keys = Vec::with_capacity(s.vehicles.len());
         for v in &s.vehicles {
-            sense_pubs.push(
+            sense_keys.push(
                 session
-                    .declare_publisher(keys::sense(run, v.id))
+                    .declare_keyexpr(keys::sense(run, v.id))
                     .await
-                    .map_err(|e| anyhow::anyhow!("declare a Sense publisher: {e}"))?,
+                    .map_err(|e| anyhow::anyhow!("declare the key of a Sense: {e}"))?,
             );
         }
         Ok(Self {
@@ -57,7 +61,8 @@ impl ZenohBoundary {
             ids: s.vehicles.iter().map(|v| v.id.0).collect(),
             period_s: s.sample_period_s,
             seed: s.seed,
-            sense_pubs,
+            session: session.clone(),
+            sense_keys,
             sense_late: vec![false; s.vehicles.len()],
         })
     }
@@ -168,7 +173,7 @@ impl ZenohBoundary {
         };
         self.sense_late[i] = !out.on_time;
         for p in out.publish {
-            if let Err(e) = self.sense_pubs[i].put(p).wait() {
+            if let Err(e) = self.session.put(&self.sense_keys[i], p).wait() {
                 tracing::warn!("publish the Sense of {}: {e}", VehicleId(self.ids[i]));
             }
         }

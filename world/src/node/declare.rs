@@ -4,7 +4,7 @@
 
 use super::shared::{Shared, lock};
 use scentswarm_model::scenario::Scenario;
-use scentswarm_protocol::keys::{self, RunName};
+use scentswarm_protocol::keys::{self, RunName, StateVehicles};
 use scentswarm_protocol::{FaultList, FaultProfile, SpawnRecord};
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
@@ -92,15 +92,21 @@ async fn state(
     session
         .declare_queryable(&key)
         .callback(move |query| {
-            let brief =
-                query.parameters().get(keys::WITHOUT_VEHICLES.0) == Some(keys::WITHOUT_VEHICLES.1);
-            let json = if brief {
-                lock(&sh.brief).clone()
-            } else {
-                lock(&sh.state).clone()
+            let asked = query.parameters().get(StateVehicles::PARAMETER);
+            let selection = match StateVehicles::parse(asked) {
+                Ok(s) => s,
+                Err(e) => {
+                    if let Err(e) = query.reply_err(e.to_string()).wait() {
+                        tracing::warn!("refuse a query on {reply_key}: {e}");
+                    }
+                    return;
+                }
             };
-            if let Some(json) = json {
-                reply_json(&query, &reply_key, json);
+            let answers = lock(&sh.state).clone();
+            match answers.map(|a| a.json(&selection)) {
+                Some(Ok(json)) => reply_json(&query, &reply_key, json),
+                Some(Err(e)) => tracing::warn!("{reply_key}: {e}"),
+                None => {}
             }
         })
         .await

@@ -1,7 +1,8 @@
 //! What the world publishes every sample for whoever watches: each vehicle's
 //! pose on `world/pose/{id}` and the whole swarm in one [`SwarmFrame`] on
-//! `world/frame`, each built and routed only while someone subscribes (with 500
-//! vehicles the poses alone are a third of the router's work per tick). It is
+//! `world/frame`, built and routed only while someone subscribes (the poses
+//! while anyone subscribes to any of them: with 500 vehicles they are a third
+//! of the router's work per tick). It is
 //! a [`Recorder`], so it sees each sample exactly when the run's records do.
 
 use super::shared::{Shared, lock};
@@ -56,7 +57,18 @@ impl Watched {
 /// The pose and frame publishers.
 pub(crate) struct LivePublisher {
     shared: Arc<Shared>,
-    poses: Vec<Watched>,
+    session: zenoh::Session,
+    /// Whether anyone subscribes to some vehicle's pose: one question to the
+    /// router for them all (a publisher on `world/pose/*`, used only for
+    /// that), not one per vehicle, for the router checks every agent's
+    /// declarations against every such question.
+    poses: Watched,
+    /// Each vehicle's pose key: while anyone watches a pose, every pose is
+    /// put, and the router sends each only where it is subscribed. Plain
+    /// keys, not declared ones: a declared key expression that nobody
+    /// subscribes to is a resource of the router's that matches nothing, and
+    /// the router looks for its matches among all its siblings at each put.
+    pose_keys: Vec<String>,
     frame: Watched,
 }
 
@@ -89,15 +101,17 @@ impl LivePublisher {
         s: &Scenario,
         shared: Arc<Shared>,
     ) -> anyhow::Result<Self> {
-        let mut poses = Vec::with_capacity(s.vehicles.len());
-        for v in &s.vehicles {
-            poses.push(Watched::declare(session, keys::world_pose(run, v.id)).await?);
-        }
-        let frame = Watched::declare(session, keys::world_frame(run)).await?;
+        let pose_keys = s
+            .vehicles
+            .iter()
+            .map(|v| keys::world_pose(run, v.id))
+            .collect();
         Ok(Self {
             shared,
-            poses,
-            frame,
+            session: session.clone(),
+            poses: Watched::declare(session, keys::world_pose_all(run)).await?,
+            pose_keys,
+            frame: Watched::declare(session, keys::world_frame(run)).await?,
         })
     }
 
@@ -120,9 +134,16 @@ impl LivePublisher {
 
 impl Recorder for LivePublisher {
     fn sample(&mut self, w: &World) -> io::Result<()> {
-        for (i, p) in self.poses.iter().enumerate() {
-            if p.is_watched() {
-                p.put(serde_json::to_vec(&pose_report(w, i)).map_err(io::Error::other)?);
+        if self.poses.is_watched() {
+            for (i, key) in self.pose_keys.iter().enumerate() {
+                let json = serde_json::to_vec(&pose_report(w, i)).map_err(io::Error::other)?;
+                let put = self
+                    .session
+                    .put(key, json)
+                    .encoding(Encoding::APPLICATION_JSON);
+                if let Err(e) = put.wait() {
+                    tracing::warn!("publish {key}: {e}");
+                }
             }
         }
         if self.frame.is_watched() {

@@ -99,7 +99,6 @@ fn new_shared(o: &WorldOptions) -> Shared {
         intake: Mutex::new(intake),
         notify: Notify::new(),
         state: Mutex::new(None),
-        brief: Mutex::new(None),
         liveliness: Mutex::new(Vec::new()),
         fault_requests: AtomicU64::new(0),
         fault_refusal: Mutex::new(None),
@@ -191,7 +190,7 @@ pub async fn run(
     let outcome = node.finish(stepper, recorder, interrupted)?;
     // The last word, for those who cannot ask once the world is gone (a
     // host's agents): the final state, put once on its key.
-    let last = lock(&shared.state).clone();
+    let last = lock(&shared.state).as_ref().map(|a| a.full.clone());
     if let Some(json) = last
         && let Err(e) = session.put(&key, json).await
     {

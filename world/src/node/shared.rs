@@ -4,8 +4,10 @@ use crate::faulty::FaultyLinks;
 use crate::intake::CommandIntake;
 use scentswarm_model::faults::FaultSpec;
 use scentswarm_model::scenario::VehicleId;
+use scentswarm_protocol::keys::StateVehicles;
+use scentswarm_protocol::{VehicleReport, WorldState};
 use std::sync::atomic::AtomicU64;
-use std::sync::{Mutex, MutexGuard, PoisonError};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use tokio::sync::Notify;
 
 /// The world process's state that callbacks touch.
@@ -15,11 +17,8 @@ pub(crate) struct Shared {
     pub intake: Mutex<CommandIntake>,
     /// Woken when a command or a liveliness change arrives.
     pub notify: Notify,
-    /// The latest `world/state` answer, as JSON.
-    pub state: Mutex<Option<Vec<u8>>>,
-    /// The same answer without its vehicles (for `world/state?vehicles=none`:
-    /// a launcher watching ten thousand agents asks four times a second).
-    pub brief: Mutex<Option<Vec<u8>>>,
+    /// The latest `world/state` answers (none before the first).
+    pub state: Mutex<Option<Arc<StateAnswers>>>,
     /// Liveliness changes not yet recorded as events.
     pub liveliness: Mutex<Vec<(VehicleId, bool)>>,
     /// Puts on `ctl/faults` refused.
@@ -32,6 +31,50 @@ pub(crate) struct Shared {
     pub fault_puts: Mutex<Option<Vec<FaultSpec>>>,
     /// Fault lists installed so far (each reseeds the faults' generators).
     pub fault_profiles: AtomicU64,
+}
+
+/// One `world/state` as each selection gets it ([`StateVehicles`]).
+#[derive(Debug)]
+pub(crate) struct StateAnswers {
+    /// Every vehicle, as JSON.
+    pub full: Vec<u8>,
+    /// The state without its vehicles.
+    brief: WorldState,
+    /// `brief`, as JSON.
+    brief_json: Vec<u8>,
+    /// Every vehicle, in scenario order.
+    vehicles: Vec<VehicleReport>,
+}
+
+impl StateAnswers {
+    /// The answers of `state`.
+    pub(crate) fn of(mut state: WorldState) -> serde_json::Result<Self> {
+        let full = serde_json::to_vec(&state)?;
+        let vehicles = std::mem::take(&mut state.vehicles);
+        Ok(Self {
+            full,
+            brief_json: serde_json::to_vec(&state)?,
+            brief: state,
+            vehicles,
+        })
+    }
+
+    /// The answer listing `selection`, as JSON.
+    pub(crate) fn json(&self, selection: &StateVehicles) -> serde_json::Result<Vec<u8>> {
+        match selection {
+            StateVehicles::All => Ok(self.full.clone()),
+            StateVehicles::None => Ok(self.brief_json.clone()),
+            StateVehicles::Only(ids) => {
+                let mut state = self.brief.clone();
+                state.vehicles = ids
+                    .iter()
+                    .filter_map(|id| self.vehicles.iter().find(|v| v.pose.id == id.0))
+                    .copied()
+                    .collect();
+                serde_json::to_vec(&state)
+            }
+        }
+    }
 }
 
 /// Locks `m`. A callback that panicked while holding a lock leaves it

@@ -5,11 +5,12 @@
 //! tick as on the first.
 
 use super::live::pose_report;
-use super::shared::{Shared, lock};
+use super::shared::{Shared, StateAnswers, lock};
 use crate::engine::World;
 use hdrhistogram::Histogram;
 use scentswarm_model::scenario::Scenario;
 use scentswarm_protocol::{ClockKind, Phase, Scene, Timing, VehicleReport, WorldState};
+use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
@@ -150,12 +151,8 @@ impl StateBoard {
             return Ok(());
         }
         self.last = Some((Instant::now(), phase));
-        let mut state = self.build(shared, world, phase, timing());
-        let json = serde_json::to_vec(&state)?;
-        state.vehicles = Vec::new();
-        let brief = serde_json::to_vec(&state)?;
-        *lock(&shared.state) = Some(json);
-        *lock(&shared.brief) = Some(brief);
+        let answers = StateAnswers::of(self.build(shared, world, phase, timing()))?;
+        *lock(&shared.state) = Some(Arc::new(answers));
         Ok(())
     }
 

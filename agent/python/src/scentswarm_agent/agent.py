@@ -85,7 +85,8 @@ def fetch_spawn(session: zenoh.Session, o: Options, stop: threading.Event) -> sp
     key = f"swarm/{o.run}/world/spawn/{o.id}"
     wait = 0.1
     while not stop.is_set():
-        for reply in session.get(key, timeout=2.0):
+        # 10 s: a busy world answers late, and asking again adds to it (PROTOCOL.md §2).
+        for reply in session.get(key, timeout=10.0):
             if reply.ok is None:
                 log.warning("%s: the world refused: %s", key, reply.err.payload.to_string())
                 continue
