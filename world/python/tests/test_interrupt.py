@@ -16,10 +16,24 @@ LONG = {
 }
 
 
+def _default_sigint() -> None:
+    # A process started in the background by a shell without job control
+    # (`(.ci/run &)`) inherits SIGINT ignored, and Python installs no
+    # KeyboardInterrupt handler for a signal ignored at its start: the child
+    # gets SIGINT as a terminal would give it.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.parametrize("case", LONG)
 def test_ctrl_c_stops_a_run(case: str) -> None:
     code = f"import scentswarm as ss\nprint('started', flush=True)\n{LONG[case]}\nprint('finished')"
-    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        [sys.executable, "-c", code],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=_default_sigint,
+    )
     try:
         assert p.stdout.readline().strip() == "started"
         time.sleep(1.5)
