@@ -18,6 +18,7 @@ use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Duration;
 use zenoh::Wait;
 use zenoh::bytes::Encoding;
+use zenoh::qos::CongestionControl;
 
 /// What the agent is.
 #[derive(Debug, Clone)]
@@ -353,7 +354,11 @@ impl<C: Controller> Agent<C> {
             if let Some(reply) = self.take(&bytes) {
                 deaf.heard(reply.1);
                 if let Some(b) = reply.0
-                    && let Err(e) = link.session.put(&link.cmd_key, b).await
+                    && let Err(e) = link
+                        .session
+                        .put(&link.cmd_key, b)
+                        .congestion_control(CongestionControl::Block)
+                        .await
                 {
                     tracing::warn!("publish {}: {e}", link.cmd_key);
                 }
@@ -483,7 +488,12 @@ pub async fn echo(
         tokio::select! {
             s = link.subscriber.recv_async() => match s {
                 Ok(sample) => {
-                    if let Err(e) = link.session.put(&link.cmd_key, sample.payload().clone()).await {
+                    if let Err(e) = link
+                        .session
+                        .put(&link.cmd_key, sample.payload().clone())
+                        .congestion_control(CongestionControl::Block)
+                        .await
+                    {
                         tracing::warn!("publish {}: {e}", link.cmd_key);
                     }
                 }

@@ -59,6 +59,7 @@ pub fn summary_text(m: &RunMetrics) -> String {
          within 2 m           {} of {} (mean time {}, all by {})\n\
          min separation       {}\n\
          collisions           {} pairs ({} contacts)\n\
+         links                {} samples and {} commands lost, {} stale stops\n\
          smoothness           mean |Δu| {:.4} m/s, {:.3} rad turned per metre, path ratio {:.2}\n\
          overshoot            {}; RMS after arrival {}\n\
          success              {}\n",
@@ -74,6 +75,9 @@ pub fn summary_text(m: &RunMetrics) -> String {
         opt(s.min_separation_m, "m"),
         s.collisions,
         s.collision_events,
+        s.lost_samples,
+        s.lost_commands,
+        s.stale_stops,
         s.mean_abs_du_m_s,
         s.turn_per_metre_rad_m,
         s.path_ratio,

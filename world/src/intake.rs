@@ -12,6 +12,7 @@ use scentswarm_protocol::keys::{self, RunName};
 use scentswarm_protocol::wire::{self, Cmd};
 use scentswarm_protocol::{Freshness, LinkCounters, TickGate};
 use serde::{Deserialize, Serialize};
+use std::cell::Cell;
 use std::collections::HashMap;
 
 /// What an intake keeps across a restart of the world (its checkpoint).
@@ -55,6 +56,10 @@ pub struct CommandIntake {
     expected: Vec<u32>,
     got: Vec<u32>,
     alive: Vec<bool>,
+    /// Every live agent below this index has answered the current tick:
+    /// where [`CommandIntake::all_alive_answered`] goes on looking, so that
+    /// a tick's commands cost a pass over the vehicles in all, not one each.
+    answered_below: Cell<usize>,
     /// Counters and last ticks.
     pub record: IntakeRecord,
 }
@@ -75,6 +80,7 @@ impl CommandIntake {
             expected: vec![1; n],
             got: vec![0; n],
             alive: vec![false; n],
+            answered_below: Cell::new(0),
             record: IntakeRecord {
                 counters: vec![LinkCounters::default(); n],
                 gates: vec![TickGate::default(); n],
@@ -95,6 +101,7 @@ impl CommandIntake {
         self.fresh.fill(false);
         self.expected.fill(1);
         self.got.fill(0);
+        self.answered_below.set(0);
     }
 
     /// The current tick.
@@ -106,6 +113,7 @@ impl CommandIntake {
     /// than any it took that reaches it now (faults drop and delay Senses).
     pub(crate) fn set_expected(&mut self, i: usize, answers: u32) {
         self.expected[i] = answers;
+        self.look_again_from(i);
     }
 
     /// One answer of vehicle `i` arrived (a fault may hold or eat it).
@@ -118,16 +126,24 @@ impl CommandIntake {
     pub(crate) fn under_faults(&mut self) {
         self.accept_late = true;
         self.record.under_faults = true;
+        self.answered_below.set(0);
     }
 
     /// Marks every vehicle's agent alive (in-process agents always are).
     pub(crate) fn all_alive(&mut self) {
         self.alive.fill(true);
+        self.answered_below.set(0);
     }
 
     /// Marks a vehicle's agent alive or gone.
     pub(crate) fn set_alive(&mut self, i: usize, alive: bool) {
         self.alive[i] = alive;
+        self.look_again_from(i);
+    }
+
+    /// Vehicle `i` may owe an answer again (it came alive, or owes more).
+    fn look_again_from(&self, i: usize) {
+        self.answered_below.set(self.answered_below.get().min(i));
     }
 
     /// Whether a vehicle's agent is alive.
@@ -142,14 +158,22 @@ impl CommandIntake {
 
     /// Whether every live agent has answered the current tick.
     pub(crate) fn all_alive_answered(&self) -> bool {
-        (0..self.alive.len()).all(|i| {
+        // Within a tick an answer once in stays in, so the vehicles below
+        // `answered_below` need no second look.
+        let done = |i: usize| {
             !self.alive[i]
                 || if self.record.under_faults {
                     self.got[i] >= self.expected[i]
                 } else {
                     self.fresh[i]
                 }
-        })
+        };
+        let mut i = self.answered_below.get();
+        while i < self.alive.len() && done(i) {
+            i += 1;
+        }
+        self.answered_below.set(i);
+        i == self.alive.len()
     }
 
     /// Takes each vehicle's command accepted since the last call, with whether
@@ -270,6 +294,33 @@ mod tests {
             u1,
             u2: 0.1,
         })
+    }
+
+    #[test]
+    fn every_live_agent_answered_is_judged_afresh_when_one_comes_alive_or_a_tick_begins() {
+        let mut b = inbox(false);
+        b.set_alive(0, true);
+        b.begin_tick(1);
+        assert!(!b.all_alive_answered());
+        assert_eq!(b.offer("swarm/r/cmd/4", &cmd(4, 1, 0.2)), Verdict::Fresh);
+        assert!(b.all_alive_answered(), "vehicle 9's agent is not alive");
+        b.set_alive(1, true);
+        assert!(!b.all_alive_answered(), "vehicle 9's agent came alive");
+        assert_eq!(b.offer("swarm/r/cmd/9", &cmd(9, 1, 0.2)), Verdict::Fresh);
+        assert!(b.all_alive_answered());
+        b.set_alive(0, false);
+        b.set_alive(0, true);
+        assert!(b.all_alive_answered(), "vehicle 4 answered this tick");
+        b.begin_tick(2);
+        assert!(!b.all_alive_answered());
+        b.under_faults();
+        b.set_expected(0, 2);
+        assert_eq!(b.offer("swarm/r/cmd/4", &cmd(4, 2, 0.2)), Verdict::Fresh);
+        b.mark_answered(0);
+        b.mark_answered(1);
+        assert!(!b.all_alive_answered(), "vehicle 4 owes two answers");
+        b.mark_answered(0);
+        assert!(b.all_alive_answered());
     }
 
     #[test]

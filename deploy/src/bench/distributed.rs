@@ -184,6 +184,8 @@ pub async fn bare_echo(n: u32, ticks: u32) -> anyhow::Result<Figures> {
         pubs.push(
             session
                 .declare_publisher(keys::sense(&run, VehicleId(id)))
+                // As the world's Senses: never dropped at a full queue.
+                .congestion_control(zenoh::qos::CongestionControl::Block)
                 .await
                 .map_err(|e| anyhow::anyhow!("publisher: {e}"))?,
         );

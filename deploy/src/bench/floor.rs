@@ -204,11 +204,11 @@ fn json_line(n: u32, ours: &Figures, echo: &Figures, raw: &Figures) -> serde_jso
         "raw_ticks_per_s": raw.ticks_per_s,
         "raw_p50_ms": raw.p50_ms,
         "raw_p99_ms": raw.p99_ms,
-        "agent_rss_mean_mb": ours.memory.agent_mean_mb,
-        "agent_rss_max_mb": ours.memory.agent_max_mb,
-        "world_rss_mb": ours.memory.world_mb,
-        "total_rss_mb": ours.memory.total_mb,
-        "raw_child_rss_mean_mb": raw.memory.agent_mean_mb,
+        "agent_pss_mean_mb": ours.memory.agent_mean_mb,
+        "agent_pss_max_mb": ours.memory.agent_max_mb,
+        "world_pss_mb": ours.memory.world_mb,
+        "total_pss_mb": ours.memory.total_mb,
+        "raw_child_pss_mean_mb": raw.memory.agent_mean_mb,
         "world_cpu_us_per_tick": ours.cpu_us_per_tick.0,
         "echo_hub_cpu_us_per_tick": echo.cpu_us_per_tick.0,
         "echo_agent_cpu_us_per_tick": echo.cpu_us_per_tick.1,
@@ -240,7 +240,7 @@ pub fn run(agents: &[u32], ticks: u32, json: bool) -> anyhow::Result<()> {
             "÷ echo",
             "of floor",
             "start→tick ms",
-            "agent RSS",
+            "agent PSS",
             "world, all",
             "CPU µs/tick world / echo / raw"
         );
@@ -282,7 +282,7 @@ pub fn run(agents: &[u32], ticks: u32, json: bool) -> anyhow::Result<()> {
     if !json {
         println!(
             "  (÷ echo = protocol ticks/s ÷ echo ticks/s, target ≥ 0.85; of floor = protocol ticks/s ÷ raw ticks/s, targets ≥ 1/4 at N = 10, ≥ 1/3 at 100, 500 and 1 000;
-  start→tick: from starting the N agent processes to the world's first sample with every answer in; agent RSS ≤ 15 MB; world, all: the world's RSS and that of the world and every agent together;
+  start→tick: from starting the N agent processes to the world's first sample with every answer in; agent PSS: an agent's proportional set size (its shared binary split among the agents), the mean and the largest; world, all: the world's PSS and that of the world and every agent together;
   CPU µs/tick: the world's (its model, records and Zenoh router), the echo hub's (its router and session) + one agent's, the raw hub's + one child's, time on the CPU over the timed ticks; the world's less the echo hub's is the world's own share of a tick)"
         );
         println!("  binaries: {}", binary_sizes());

@@ -10,6 +10,7 @@ pub mod distributed;
 pub mod floor;
 pub mod hosts;
 pub mod mcap;
+pub mod scale;
 
 use anyhow::Context;
 use clap::{Args, ValueEnum};
@@ -45,6 +46,8 @@ pub enum BenchTarget {
     Mcap,
     /// Lockstep ticks/s over 1, 2 and 3 host containers against one machine (--agents, default 30,150; --ticks, at least 1000; needs Docker and --image).
     Hosts,
+    /// Realtime `up` runs of thousands of agent processes, one size after another (--agents, default 1000,2000,5000,10000; --samples, the simulated seconds of each, default 120): start → all joined, memory, CPU per sample, stale stops, check.
+    Scale,
     /// The fixed-point C controller on a simulated ATmega328P (needs gcc-avr, avr-libc, libsimavr-dev).
     Avr,
     /// Controllers and simulation (not distributed, not AVR).
@@ -98,14 +101,14 @@ pub struct BenchArgs {
     #[arg(long)]
     pub avr: bool,
     /// `distributed`: print one JSON object per size (agents, ticks/s, p50 and
-    /// p99 of the protocol, the bare echo and the raw-socket floor, agent RSS)
+    /// p99 of the protocol, the bare echo and the raw-socket floor, agent PSS)
     /// instead of the table; the Python and chip lines are left out.
     #[arg(long)]
     pub json: bool,
     /// `hosts`: the image of deploy/container/build.sh.
     #[arg(long, default_value = "scentswarm:latest")]
     pub image: String,
-    /// Directory that keeps `avr`'s artefacts (C files, firmware, inputs, outputs, report.json); a temporary one otherwise.
+    /// Directory that keeps `avr`'s artefacts (C files, firmware, inputs, outputs, report.json) or `scale`'s run directories and `up` logs; a temporary one otherwise.
     #[arg(long)]
     pub out: Option<PathBuf>,
 }
@@ -394,6 +397,14 @@ pub fn run(a: &BenchArgs) -> anyhow::Result<ExitCode> {
             a.agents.clone()
         };
         crate::bench::hosts::run(&a.image, &sizes, a.ticks.max(1000))?;
+    }
+    if a.target == BenchTarget::Scale {
+        let sizes = if a.agents == [10, 100, 1000, 10_000, 100_000] {
+            vec![1_000, 2_000, 5_000, 10_000]
+        } else {
+            a.agents.clone()
+        };
+        crate::bench::scale::run(&sizes, a.samples.unwrap_or(120), a.out.as_ref())?;
     }
     if a.target == BenchTarget::Avr {
         return bench_avr(a);

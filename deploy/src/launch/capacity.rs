@@ -23,6 +23,36 @@ use scentswarm_net::router::MAX_SESSIONS;
 /// (1.4 MB measured, docs/measurements.md), rounded up with room for its
 /// queues under load.
 pub const AGENT_PRIVATE_BYTES: u64 = 2 * 1024 * 1024;
+/// CPU an agent process takes for one sample at realtime, s: its Sense
+/// read, its controller, its Cmd written, and the wake-ups around them
+/// (`scentswarm bench scale`: 0.25–0.35 ms a sample on a 2-core machine,
+/// docs/measurements.md).
+pub const AGENT_CPU_S_PER_SAMPLE: f64 = 300e-6;
+/// CPU the world (its model, records and Zenoh router) takes for one
+/// vehicle's sample at realtime, s (the same runs: 60–80 µs).
+pub const WORLD_CPU_S_PER_VEHICLE: f64 = 70e-6;
+/// The share of the cores past which a realtime swarm is warned of.
+const CPU_SHARE: f64 = 0.8;
+
+/// A warning, if `agents` agent processes and their world sampled
+/// `samples_per_s` times a second (realtime) need more than a safe share of
+/// `cores`: then Senses and Cmds wait for the CPU and commands come late or
+/// are lost. Machines differ, so this warns and does not refuse.
+pub fn cpu_warning(agents: usize, samples_per_s: f64, cores: usize) -> Option<String> {
+    let need = agents as f64 * (AGENT_CPU_S_PER_SAMPLE + WORLD_CPU_S_PER_VEHICLE) * samples_per_s;
+    (need > CPU_SHARE * cores as f64).then(|| {
+        format!(
+            "warning: {agents} agents sampled {samples_per_s} times a second need about {need:.1} of \
+             this machine's {cores} cores (about {:.2} ms of CPU an agent and {:.2} ms of the \
+             world's a vehicle, each sample, as measured on 2 cores: docs/measurements.md); \
+             expect late and lost commands, or run them in lockstep, at a lower --speed, or over \
+             more machines (scentswarm host)",
+            AGENT_CPU_S_PER_SAMPLE * 1e3,
+            WORLD_CPU_S_PER_VEHICLE * 1e3
+        )
+    })
+}
+
 /// Threads of a running agent: its own and Zenoh's one worker (the lean
 /// runtime, on which the agent runs its code: `block_on_zenoh`).
 pub const AGENT_THREADS: u64 = 2;
@@ -183,6 +213,18 @@ fn meminfo_kb(key: &str) -> Option<u64> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_realtime_swarm_past_the_cores_is_warned_of_and_one_within_them_is_not() {
+        assert_eq!(super::cpu_warning(1_000, 1.0, 2), None);
+        let w = super::cpu_warning(10_000, 1.0, 2).expect("10 000 at 1 Hz on 2 cores");
+        assert!(
+            w.contains("need about 3.7 of this machine's 2 cores"),
+            "{w}"
+        );
+        assert!(super::cpu_warning(10_000, 0.1, 2).is_none(), "at ×0.1");
+        assert!(super::cpu_warning(2_000, 4.0, 2).is_some(), "at ×4");
+    }
+
     use super::*;
 
     /// This machine as the issue measured it: 24 GiB, pid_max 32 768,

@@ -388,6 +388,41 @@ fn external_commands(a: &UpArgs, plan: &Plan, id: VehicleId) -> [String; 2] {
     ]
 }
 
+/// The command line of an `up` run of `scenario` at realtime ×`speed` with
+/// its router on `port`, no REST and no view, recorded in `out`: how
+/// `bench scale` starts one (the one place besides the flags above that
+/// spells them).
+pub fn headless_realtime_args(
+    scenario: &ScenarioArgs,
+    speed: f64,
+    port: u16,
+    run: &RunName,
+    out: &Path,
+) -> Vec<String> {
+    let mut v = vec!["up".to_string()];
+    v.extend(scenario.to_args());
+    v.extend(
+        [
+            "--clock",
+            "realtime",
+            "--speed",
+            &speed.to_string(),
+            "--rest",
+            "none",
+            "--view",
+            "none",
+            "--port",
+            &port.to_string(),
+            "--run",
+            run.as_str(),
+            "--out",
+            &out.to_string_lossy(),
+        ]
+        .map(String::from),
+    );
+    v
+}
+
 /// Checks the flags, writes the run directory's scenario (and credentials),
 /// and refuses a port in use, all before any process starts.
 fn prepare(a: &UpArgs) -> anyhow::Result<Plan> {
@@ -398,6 +433,13 @@ fn prepare(a: &UpArgs) -> anyhow::Result<Plan> {
     crate::launch::capacity::Capacity::of_this_machine()
         .check(agents, a.force)
         .map_err(|e| anyhow::anyhow!("{}: {e}", a.scenario.vehicles_source()))?;
+    if a.clock == ClockKind::Realtime {
+        let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+        let per_s = a.speed / scenario.sample_period_s;
+        if let Some(w) = crate::launch::capacity::cpu_warning(agents, per_s, cores) {
+            say(&w);
+        }
+    }
     let chips = avr_ids(a, &scenario)?;
     let ros2_drive = ros2_drive_ids(a, &scenario, &chips)?;
     for v in &mut scenario.vehicles {
@@ -701,7 +743,13 @@ async fn watch(
             bar.set_message(progress.unwrap_or_else(|| progress_line(&state, total)));
         }
         for line in said {
-            bar.println(&line);
+            // Without a terminal the bar is hidden and so is what it prints
+            // above itself: the line goes to stderr as it is.
+            if bar.is_hidden() {
+                say(&line);
+            } else {
+                bar.println(&line);
+            }
             log_line(&supervisor_log, &line);
         }
     };

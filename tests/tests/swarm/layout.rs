@@ -314,6 +314,9 @@ fn the_world_s_and_the_agent_s_flags_are_spelled_in_one_place_each() {
         "deploy/src/bench/agent.rs",
         "deploy/src/live/view/mod.rs",
         "common/protocol/src/ros2/mod.rs",
+        // `up`'s own flags (`--run`, `--out`, `--clock` …, named as the
+        // world's), and the command line `bench scale` starts it with.
+        "deploy/src/launch/up.rs",
     ]);
     let mut problems = Vec::new();
     for (program, flags, _) in &programs {

@@ -17,6 +17,7 @@ mod layout;
 mod lifecycle;
 mod netns;
 mod paper;
+mod scale;
 mod security;
 mod soak;
 mod support;

@@ -172,8 +172,18 @@ impl ZenohBoundary {
             out
         };
         self.sense_late[i] = !out.on_time;
+        // Block, not Zenoh's default Drop: under Drop a Sense that finds its
+        // agent's queue busy for a millisecond is thrown away, and in a burst
+        // of thousands the last few hundred of a sample were (PROTOCOL.md §2).
+        // At one Sense a sample a queue never stays full; a hung agent's link
+        // is closed by its lease long before its socket fills.
         for p in out.publish {
-            if let Err(e) = self.session.put(&self.sense_keys[i], p).wait() {
+            if let Err(e) = self
+                .session
+                .put(&self.sense_keys[i], p)
+                .congestion_control(zenoh::qos::CongestionControl::Block)
+                .wait()
+            {
                 tracing::warn!("publish the Sense of {}: {e}", VehicleId(self.ids[i]));
             }
         }

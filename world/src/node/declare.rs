@@ -19,7 +19,7 @@ use zenoh::sample::{Sample, SampleKind};
 pub(crate) struct Declarations {
     _spawn: Queryable<()>,
     _state: Queryable<()>,
-    _commands: Subscriber<()>,
+    _commands: Vec<Subscriber<()>>,
     _fault_puts: Subscriber<()>,
     _fault_gets: Queryable<()>,
     _alive: Subscriber<()>,
@@ -50,7 +50,7 @@ pub(crate) async fn declare(
     Ok(Declarations {
         _spawn: spawn_records(session, run, s).await?,
         _state: state(session, run, shared).await?,
-        _commands: commands(session, run, s.sample_period_s, shared).await?,
+        _commands: commands(session, run, s, shared).await?,
         _fault_puts: fault_puts(session, run, s, shared).await?,
         _fault_gets: fault_gets(session, run, shared).await?,
         _alive: liveliness(session, run, shared).await?,
@@ -136,18 +136,46 @@ fn on_command(sh: &Shared, run: &RunName, period_s: f64, sample: &Sample) {
     }
 }
 
+/// The commands: one subscriber per vehicle on its own `cmd/{id}`, and one
+/// on `cmd/*` that takes only what is for no vehicle of the run (counted as
+/// unknown). A key the world subscribes to exactly is a resource of the
+/// router's with its route kept, so an agent's put on it is routed without a
+/// search; a put that only a wildcard matches is matched afresh against the
+/// router's key tree each time (at 2 000 agents that search was a third of
+/// the world's time on the CPU).
 async fn commands(
     session: &zenoh::Session,
     run: &RunName,
-    period_s: f64,
+    s: &Scenario,
     shared: &Arc<Shared>,
-) -> anyhow::Result<Subscriber<()>> {
+) -> anyhow::Result<Vec<Subscriber<()>>> {
+    let period_s = s.sample_period_s;
+    let mut subs = Vec::with_capacity(s.vehicles.len() + 1);
+    for v in &s.vehicles {
+        let (sh, r) = (Arc::clone(shared), run.clone());
+        subs.push(
+            session
+                .declare_subscriber(keys::cmd(run, v.id))
+                .callback(move |sample| on_command(&sh, &r, period_s, &sample))
+                .await
+                .map_err(failed("subscribe to commands".into()))?,
+        );
+    }
     let (sh, r) = (Arc::clone(shared), run.clone());
-    session
-        .declare_subscriber(keys::cmd_all(run))
-        .callback(move |sample| on_command(&sh, &r, period_s, &sample))
-        .await
-        .map_err(failed("subscribe to commands".into()))
+    subs.push(
+        session
+            .declare_subscriber(keys::cmd_all(run))
+            .callback(move |sample| {
+                let known = keys::id_of(sample.key_expr().as_str(), &r, "cmd")
+                    .is_some_and(|id| lock(&sh.intake).index(id.0).is_some());
+                if !known {
+                    on_command(&sh, &r, period_s, &sample);
+                }
+            })
+            .await
+            .map_err(failed("subscribe to commands".into()))?,
+    );
+    Ok(subs)
 }
 
 /// `ctl/faults`: a put sets the whole fault list (installed at the next

@@ -143,7 +143,8 @@ def run(controller: ControllerFactory | str, options: Options, stop: threading.E
         base = f"swarm/{o.run}"
         state_key = f"{base}/agent/{o.id}/state"
         queryable = session.declare_queryable(state_key, state)
-        publisher = session.declare_publisher(f"{base}/cmd/{o.id}")
+        # Block, not Zenoh's default Drop: a Cmd is never dropped at a full queue (PROTOCOL.md §2).
+        publisher = session.declare_publisher(f"{base}/cmd/{o.id}", congestion_control=zenoh.CongestionControl.BLOCK)
         inbox: queue.Queue = queue.Queue()
         subscriber = session.declare_subscriber(f"{base}/sense/{o.id}", lambda s: inbox.put(s.payload.to_bytes()))
         token = session.liveliness().declare_token(f"{base}/alive/{o.id}")  # last: PROTOCOL.md §2
