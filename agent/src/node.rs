@@ -95,11 +95,10 @@ struct Link {
 
 async fn declare_link(session: &zenoh::Session, o: &AgentOptions) -> anyhow::Result<Link> {
     // A key, neither a publisher nor a declared key expression: a publisher
-    // asks the router to tell it of every subscriber that matches it, and a
-    // declared key expression is a resource of the router's that matches
-    // nothing, so the router looks for its matches among every agent's keys
-    // at each put. A plain key is matched against the world's `cmd/*` alone
-    // (GUIDE.md, "Thousands of agents").
+    // asks the router to tell it of every subscriber that matches it, which
+    // makes every agent's joining cost the router more. The world subscribes
+    // to this very key, so the router keeps its route (GUIDE.md, "Thousands
+    // of agents").
     let cmd_key = keys::cmd(&o.run, o.id);
     let sense_key = keys::sense(&o.run, o.id);
     let subscriber = session

@@ -6,6 +6,7 @@ use super::shared::{Shared, lock};
 use scentswarm_model::scenario::Scenario;
 use scentswarm_protocol::keys::{self, RunName, StateVehicles};
 use scentswarm_protocol::{FaultList, FaultProfile, SpawnRecord};
+use std::collections::HashSet;
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use zenoh::Wait;
@@ -113,22 +114,24 @@ async fn state(
         .map_err(failed(format!("declare {key}")))
 }
 
-/// A command: through the faults (if any) into the intake; wakes the clock
-/// when every live agent has answered.
-fn on_command(sh: &Shared, run: &RunName, period_s: f64, sample: &Sample) {
+/// A command on vehicle `i`'s key (`None`: a key of no vehicle of the run):
+/// through the faults (if any) into the intake; wakes the clock when every
+/// live agent has answered.
+fn on_command(sh: &Shared, i: Option<usize>, period_s: f64, sample: &Sample) {
     let payload = sample.payload().to_bytes();
-    let key = sample.key_expr().as_str();
     let mut faults = lock(&sh.faults);
     let mut intake = lock(&sh.intake);
-    let target = keys::id_of(key, run, "cmd").and_then(|id| intake.index(id.0));
-    match (faults.as_mut(), target) {
+    match (faults.as_mut(), i) {
         (Some(links), Some(i)) => {
             let t = intake.tick() as f64 * period_s;
             intake.offer_through(links, i, t, &payload);
             intake.mark_answered(i);
         }
-        _ => {
-            intake.offer(key, &payload);
+        (None, Some(i)) => {
+            intake.offer_for(i, &payload);
+        }
+        (_, None) => {
+            intake.offer(sample.key_expr().as_str(), &payload);
         }
     }
     if intake.all_alive_answered() {
@@ -151,25 +154,28 @@ async fn commands(
 ) -> anyhow::Result<Vec<Subscriber<()>>> {
     let period_s = s.sample_period_s;
     let mut subs = Vec::with_capacity(s.vehicles.len() + 1);
-    for v in &s.vehicles {
-        let (sh, r) = (Arc::clone(shared), run.clone());
+    // Vehicle `i` of the scenario is lane `i` of the intake.
+    for (i, v) in s.vehicles.iter().enumerate() {
+        let sh = Arc::clone(shared);
         subs.push(
             session
                 .declare_subscriber(keys::cmd(run, v.id))
-                .callback(move |sample| on_command(&sh, &r, period_s, &sample))
+                .callback(move |sample| on_command(&sh, Some(i), period_s, &sample))
                 .await
                 .map_err(failed("subscribe to commands".into()))?,
         );
     }
+    // `cmd/*` hears every vehicle's commands too: it keeps only the others.
     let (sh, r) = (Arc::clone(shared), run.clone());
+    let ids: HashSet<u32> = s.vehicles.iter().map(|v| v.id.0).collect();
     subs.push(
         session
             .declare_subscriber(keys::cmd_all(run))
             .callback(move |sample| {
                 let known = keys::id_of(sample.key_expr().as_str(), &r, "cmd")
-                    .is_some_and(|id| lock(&sh.intake).index(id.0).is_some());
+                    .is_some_and(|id| ids.contains(&id.0));
                 if !known {
-                    on_command(&sh, &r, period_s, &sample);
+                    on_command(&sh, None, period_s, &sample);
                 }
             })
             .await

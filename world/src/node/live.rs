@@ -68,6 +68,9 @@ pub(crate) struct LivePublisher {
     /// keys, not declared ones: a declared key expression that nobody
     /// subscribes to is a resource of the router's that matches nothing, and
     /// the router looks for its matches among all its siblings at each put.
+    /// (A put that only a wildcard subscription matches, such as the
+    /// GUIDE's `curl` of `world/pose/*`, is searched for too: while they are
+    /// watched, the poses cost the router a search each.)
     pose_keys: Vec<String>,
     frame: Watched,
 }
