@@ -137,22 +137,19 @@ async fn run_one(n: u32, duration_s: u64, dir: &Path) -> anyhow::Result<Row> {
         if let Some(status) = up.try_wait()? {
             break status;
         }
-        let (world, agents) = processes_below(up.id());
         if last_memory.elapsed() >= Duration::from_secs(5) {
-            row.memory.sample(world, agents.iter().copied());
+            let (world, agents) = processes_below(up.id());
+            row.memory.sample(world, agents);
             last_memory = Instant::now();
         }
         if let Ok(Some(s)) = get_one::<WorldState>(&observer, &key, Duration::from_secs(2)).await {
             if s.phase != Phase::Waiting && row.joined_s.is_none() {
                 row.joined_s = Some(started.elapsed().as_secs_f64());
             }
-            settle(
-                &mut row,
-                &mut window,
-                &s,
-                duration_s,
-                cpu_now(world, &agents),
-            );
+            settle(&mut row, &mut window, &s, duration_s, || {
+                let (world, agents) = processes_below(up.id());
+                cpu_now(world, &agents)
+            });
         }
         tokio::time::sleep(Duration::from_secs(1)).await;
     };
@@ -170,24 +167,27 @@ async fn run_one(n: u32, duration_s: u64, dir: &Path) -> anyhow::Result<Row> {
 }
 
 /// Opens the CPU window once the run has settled, and moves its end along
-/// with each reading until near the run's end.
+/// with each reading over the run's last samples until near its end. The
+/// CPU (`cpu`, every agent's threads read: work on the machine measured) is
+/// read only for those readings.
 fn settle(
     row: &mut Row,
     window: &mut Option<(u64, (f64, f64))>,
     s: &WorldState,
     duration_s: u64,
-    cpu: (f64, f64),
+    cpu: impl FnOnce() -> (f64, f64),
 ) {
     if s.phase != Phase::Running || row.window_closed {
         return;
     }
     let settle = settle_samples(duration_s);
     match *window {
-        None if s.tick >= settle => *window = Some((s.tick, cpu)),
-        Some((k0, (w0, a0))) if s.tick > k0 => {
+        None if s.tick >= settle => *window = Some((s.tick, cpu())),
+        Some((k0, (w0, a0))) if s.tick > k0 && s.tick + settle >= duration_s => {
             let samples = s.tick - k0;
             let per = |x: f64| x * 1e3 / samples as f64;
-            row.cpu_ms = Some((per(cpu.0 - w0), per(cpu.1 - a0)));
+            let (w, a) = cpu();
+            row.cpu_ms = Some((per(w - w0), per(a - a0)));
             row.window_closed = s.tick + settle / 2 >= duration_s;
         }
         _ => {}
