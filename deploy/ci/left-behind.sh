@@ -2,7 +2,8 @@
 # Nothing left behind: lists every process still running from this
 # checkout's binaries (target/*: scentswarm, world, agent, bench-agent, test
 # binaries), any chip simulator (scentswarm-simavr, built into run
-# directories) and any Python agent (python -m scentswarm_agent), and exits 1
+# directories), any Python agent (python -m scentswarm_agent) and any Docker
+# engine of deploy/swarm/engines.sh, and exits 1
 # if there is one. .ci/run calls it last; run it yourself after a run or a
 # test: `bash deploy/ci/left-behind.sh`. Processes are read from /proc by
 # their executable's path; zombies (ended, waiting to be reaped) are not
@@ -16,6 +17,9 @@ for d in /proc/[0-9]*; do
   exe=$(readlink "$d/exe" 2>/dev/null) || continue
   cmd=$(tr '\0' ' ' <"$d/cmdline" 2>/dev/null) || continue
   case "$exe" in
+    # A Docker engine of deploy/swarm/engines.sh (its data root is in a
+    # state directory named *engines*), not the machine's own.
+    */dockerd) case "$cmd" in *--data-root*engines*) ;; *) continue ;; esac ;;
     "$root"/target/*|*/scentswarm-simavr|*/scentswarm-simavr" (deleted)") ;;
     *) case "$cmd" in *"-m scentswarm_agent"*) ;; *) continue ;; esac ;;
   esac

@@ -16,7 +16,7 @@ pub struct Cli {
 pub enum Command {
     /// Run a scenario as a world process and one agent process per vehicle, over Zenoh.
     Up(crate::launch::up::UpArgs),
-    /// Run one machine's share of a swarm over several: a router linked to the world's, and the agents of --ids.
+    /// Run one machine's share of a swarm over several: a router linked to the world's, and the agents of its vehicles (--ids, or --share of the run's).
     Host(crate::launch::host::HostArgs),
     /// Watch a live run, or replay a run directory, in the browser.
     View(crate::live::view::ViewArgs),

@@ -12,6 +12,7 @@
 use crate::bench::agent::BenchAgentArgs;
 use crate::launch::procs;
 use crate::launch::procs::Process;
+use crate::launch::supervise::START_WINDOW;
 use crate::live::view::ViewArgs;
 use anyhow::{Context, bail};
 use scentswarm_agent::cli::{AgentArgs, BuiltInArgs};
@@ -102,6 +103,7 @@ impl Agents {
     }
 }
 
+/// Starts every agent at once (the world's bench: a few thousand at most).
 fn spawn_agents(
     run: &RunName,
     n: u32,
@@ -109,35 +111,45 @@ fn spawn_agents(
     who: &Agents,
     ros2: Ros2Bench,
 ) -> anyhow::Result<Vec<Process>> {
+    let mut spawn = agent_spawner(run, port, who, ros2)?;
+    (0..n).map(&mut spawn).collect()
+}
+
+/// How to start the agent of vehicle `id` on the router at `port`.
+fn agent_spawner(
+    run: &RunName,
+    port: u16,
+    who: &Agents,
+    ros2: Ros2Bench,
+) -> anyhow::Result<impl FnMut(u32) -> anyhow::Result<Process>> {
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let program = match who {
         Agents::Python(python) => python.clone(),
         Agents::Echo => procs::beside("bench-agent")?,
         _ => procs::beside("agent")?,
     };
-    (0..n)
-        .map(|id| {
-            let mut agent = BuiltInArgs {
-                avr: match who {
-                    Agents::Chip(elf) => Some(elf.clone()),
-                    _ => None,
-                },
-                ..BuiltInArgs::new(AgentArgs::new(run.clone(), id, endpoint.clone()))
-            };
-            agent.agent.ros2.ros2 = ros2 != Ros2Bench::Off;
-            let args = match who {
-                Agents::Python(_) => agent.agent.python_args(ControllerKind::Fuzzy),
-                Agents::Echo => BenchAgentArgs::echo(agent).to_args(),
-                _ => agent.to_args(),
-            };
-            procs::spawn(
-                &program,
-                &args,
-                &[("ZENOH_RUNTIME", LEAN_ZENOH_RUNTIME)],
-                None,
-            )
-        })
-        .collect()
+    let (run, who) = (run.clone(), who.clone());
+    Ok(move |id: u32| {
+        let mut agent = BuiltInArgs {
+            avr: match &who {
+                Agents::Chip(elf) => Some(elf.clone()),
+                _ => None,
+            },
+            ..BuiltInArgs::new(AgentArgs::new(run.clone(), id, endpoint.clone()))
+        };
+        agent.agent.ros2.ros2 = ros2 != Ros2Bench::Off;
+        let args = match &who {
+            Agents::Python(_) => agent.agent.python_args(ControllerKind::Fuzzy),
+            Agents::Echo => BenchAgentArgs::echo(agent).to_args(),
+            _ => agent.to_args(),
+        };
+        procs::spawn(
+            &program,
+            &args,
+            &[("ZENOH_RUNTIME", LEAN_ZENOH_RUNTIME)],
+            None,
+        )
+    })
 }
 
 /// Fails, saying how to install it, unless `python` can import the Python agent.
@@ -191,18 +203,25 @@ pub async fn bare_echo(n: u32, ticks: u32) -> anyhow::Result<Figures> {
         );
     }
     let joined = Arc::new(AtomicUsize::new(0));
-    let j2 = Arc::clone(&joined);
+    let up: Arc<Vec<AtomicBool>> = Arc::new((0..n).map(|_| AtomicBool::new(false)).collect());
+    let (j2, up2, r3) = (Arc::clone(&joined), Arc::clone(&up), run.clone());
     let _alive = session
         .liveliness()
         .declare_subscriber(keys::alive_all(&run))
         .callback(move |s| {
             if s.kind() == zenoh::sample::SampleKind::Put {
                 j2.fetch_add(1, Ordering::AcqRel);
+                if let Some(id) = keys::id_of(s.key_expr().as_str(), &r3, "alive")
+                    && let Some(u) = up2.get(id.0 as usize)
+                {
+                    u.store(true, Ordering::Release);
+                }
             }
         })
         .await
         .map_err(|e| anyhow::anyhow!("liveliness: {e}"))?;
-    let mut agents = spawn_agents(&run, n, port, &Agents::Echo, Ros2Bench::Off)?;
+    let mut spawn = agent_spawner(&run, port, &Agents::Echo, Ros2Bench::Off)?;
+    let mut agents = Vec::with_capacity(n as usize);
     let result = async {
         let until = Instant::now() + Duration::from_secs(120);
         loop {
@@ -211,7 +230,15 @@ pub async fn bare_echo(n: u32, ticks: u32) -> anyhow::Result<Figures> {
                 break;
             }
             if Instant::now() > until {
-                bail!("only {alive} of {n} echo agents came up within 120 s");
+                bail!(
+                    "only {alive} of {n} echo agents came up within 120 s; {}",
+                    not_up(&up, &mut agents)
+                );
+            }
+            // In waves, as `up` starts them: at most START_WINDOW started
+            // and not yet come up.
+            while agents.len() < n as usize && agents.len() < alive + START_WINDOW {
+                agents.push(spawn(agents.len() as u32)?);
             }
             tokio::time::sleep(Duration::from_millis(100)).await;
         }
@@ -264,6 +291,29 @@ pub async fn bare_echo(n: u32, ticks: u32) -> anyhow::Result<Figures> {
     drop(session);
     ws.close().await;
     result
+}
+
+/// The agents whose liveliness token never came, the first ten, each with
+/// its process's state.
+fn not_up(up: &[AtomicBool], agents: &mut [Process]) -> String {
+    let missing: Vec<usize> = (0..up.len())
+        .filter(|&i| !up[i].load(Ordering::Acquire))
+        .collect();
+    let first: Vec<String> = missing
+        .iter()
+        .take(10)
+        .map(|&i| match agents.get_mut(i).map(|a| a.try_wait()) {
+            None => format!("{i} (not started)"),
+            Some(Ok(None)) => format!("{i} (running)"),
+            Some(Ok(Some(st))) => format!("{i} (ended: {st})"),
+            Some(Err(e)) => format!("{i} ({e})"),
+        })
+        .collect();
+    format!(
+        "not up: {}{}",
+        first.join(", "),
+        if missing.len() > 10 { ", …" } else { "" }
+    )
 }
 
 /// The echo hub's count of the answers to the tick it waits for.

@@ -11,6 +11,7 @@
 use crate::launch::children::Launch;
 use crate::launch::joined::AliveCount;
 use crate::launch::procs;
+use crate::launch::share::{IdSet, Share, Vehicles, parse_ids, span};
 use crate::launch::supervise::{RestartPolicy, Supervisor};
 use crate::ui::say;
 use anyhow::{Context, bail};
@@ -25,18 +26,27 @@ use scentswarm_net::shutdown::INTERRUPTED;
 use scentswarm_protocol::keys::{self, RunName};
 use scentswarm_protocol::{Phase, WorldState};
 use scentswarm_records::RunDir;
-use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 /// `scentswarm host`.
 #[derive(Debug, Clone, Args)]
+#[command(group(clap::ArgGroup::new("vehicles").required(true).args(["ids", "share", "share_index"])))]
 pub struct HostArgs {
     /// The vehicles whose agents run on this host: ids and ranges, e.g. 0-49
     /// or 0,3,8-11.
     #[arg(long, value_parser = parse_ids)]
-    pub ids: IdSet,
+    pub ids: Option<IdSet>,
+    /// This host's share of the run's vehicles, SLOT of K (from 1, as Docker
+    /// Swarm's {{.Task.Slot}}): every K-th vehicle in id order from the
+    /// SLOT-th. K hosts given 1/K to K/K take every vehicle once.
+    #[arg(long, env = "SCENTSWARM_HOST_SHARE", value_parser = Share::parse_slot)]
+    pub share: Option<Share>,
+    /// The same share counted from 0, INDEX of K (a Kubernetes StatefulSet's
+    /// pod index).
+    #[arg(long, value_parser = Share::parse_index)]
+    pub share_index: Option<Share>,
     /// The run (the `{run}` of every key).
     #[arg(long, default_value = "demo")]
     pub run: RunName,
@@ -69,35 +79,15 @@ pub struct HostArgs {
     pub zenoh_config: Option<PathBuf>,
 }
 
-/// Vehicle ids, each once, in order.
-pub type IdSet = BTreeSet<u32>;
-
-/// Parses `0-49` or `0,3,8-11` into ids; the error names the bad part.
-pub fn parse_ids(s: &str) -> Result<IdSet, String> {
-    let mut ids = IdSet::new();
-    for part in s.split(',').map(str::trim) {
-        let num = |x: &str| {
-            x.trim().parse::<u32>().map_err(|_| {
-                format!("'{part}' is not an id or a range of ids (say 0-49 or 0,3,8-11)")
-            })
-        };
-        let (lo, hi) = match part.split_once('-') {
-            Some((a, b)) => (num(a)?, num(b)?),
-            None => (num(part)?, num(part)?),
-        };
-        if lo > hi {
-            return Err(format!("'{part}': the range goes down"));
-        }
-        if hi - lo >= 100_000 {
-            return Err(format!("'{part}': more than 100000 vehicles"));
-        }
-        for id in lo..=hi {
-            if !ids.insert(id) {
-                return Err(format!("vehicle {id} is given twice"));
-            }
+impl HostArgs {
+    /// The vehicles this host is given (clap asks for exactly one of the three).
+    fn vehicles(&self) -> Vehicles {
+        match (&self.ids, self.share.or(self.share_index)) {
+            (Some(ids), _) => Vehicles::Ids(ids.clone()),
+            (None, Some(share)) => Vehicles::Share(share),
+            (None, None) => Vehicles::Ids(IdSet::new()),
         }
     }
-    Ok(ids)
 }
 
 /// This host's name: `--name`, else the machine's host name made into a run
@@ -148,42 +138,20 @@ async fn wait_world(
     }
 }
 
-/// Refuses ids that are no vehicle of the run.
-fn check_ids(a: &HostArgs, w: &WorldState) -> anyhow::Result<()> {
-    let run: BTreeSet<u32> = w.vehicles.iter().map(|v| v.pose.id).collect();
-    if let Some(bad) = a.ids.iter().find(|id| !run.contains(id)) {
-        bail!(
-            "--ids: run '{}' has no vehicle {bad} (its vehicles: {})",
-            a.run,
-            span(&run)
-        );
-    }
-    Ok(())
-}
-
-/// Ids as short ranges, `0-11, 14`.
-fn span(ids: &BTreeSet<u32>) -> String {
-    let mut parts: Vec<String> = Vec::new();
-    let mut it = ids.iter().copied().peekable();
-    while let Some(lo) = it.next() {
-        let mut hi = lo;
-        while it.peek() == Some(&(hi + 1)) {
-            hi += 1;
-            it.next();
-        }
-        parts.push(if lo == hi {
-            lo.to_string()
-        } else {
-            format!("{lo}-{hi}")
-        });
-    }
-    parts.join(", ")
+/// The ids this host runs: refused in one sentence if one is no vehicle of
+/// the run, or if its share has none.
+fn resolve_ids(a: &HostArgs, w: &WorldState) -> anyhow::Result<IdSet> {
+    let run: IdSet = w.vehicles.iter().map(|v| v.pose.id).collect();
+    a.vehicles()
+        .resolve(a.run.as_str(), &run)
+        .map_err(|e| anyhow::anyhow!(e))
 }
 
 /// The vehicles of ours that another host claims, and which host.
 async fn claimed_elsewhere(
     s: &zenoh::Session,
     a: &HostArgs,
+    ids: &IdSet,
     me: &RunName,
 ) -> anyhow::Result<Vec<(u32, String)>> {
     let key = keys::host_claim_all(&a.run);
@@ -198,7 +166,7 @@ async fn claimed_elsewhere(
         if let Ok(sample) = r.result()
             && let Some((id, host)) = keys::host_claim_of(sample.key_expr().as_str(), &a.run)
             && host != me.as_str()
-            && a.ids.contains(&id.0)
+            && ids.contains(&id.0)
         {
             clash.push((id.0, host));
         }
@@ -208,11 +176,16 @@ async fn claimed_elsewhere(
 }
 
 /// Fails with one sentence if another host runs one of these vehicles.
-async fn check_claims(s: &zenoh::Session, a: &HostArgs, me: &RunName) -> anyhow::Result<()> {
-    let clash = claimed_elsewhere(s, a, me).await?;
+async fn check_claims(
+    s: &zenoh::Session,
+    a: &HostArgs,
+    ids: &IdSet,
+    me: &RunName,
+) -> anyhow::Result<()> {
+    let clash = claimed_elsewhere(s, a, ids, me).await?;
     if let Some((id, host)) = clash.first() {
         bail!(
-            "--ids: vehicle {id} is claimed by host '{host}' already ({} of this host's vehicles are); give each host its own vehicles",
+            "vehicle {id} is claimed by host '{host}' already ({} of this host's vehicles are); give each host its own vehicles (--ids), or each its own slot of the same count (--share)",
             clash.len()
         );
     }
@@ -287,6 +260,7 @@ fn local_endpoint(a: &HostArgs) -> String {
 /// second covers a host that missed it while the world still answers.
 async fn keep(
     a: &HostArgs,
+    ids: &IdSet,
     s: &zenoh::Session,
     agents: &mut Supervisor,
     stop: &mut std::pin::Pin<&mut impl Future<Output = ()>>,
@@ -309,7 +283,7 @@ async fn keep(
         .map_err(|e| anyhow::anyhow!("cannot subscribe to {key}: {e}"))?;
     let mut asked = Instant::now();
     // This host's agents alive, for the start-up waves.
-    let alive = AliveCount::declare(s, &a.run, Some(a.ids.clone())).await?;
+    let alive = AliveCount::declare(s, &a.run, Some(ids.clone())).await?;
     loop {
         if agents.unstarted() > 0 {
             agents.start_more(alive.count())?;
@@ -350,7 +324,10 @@ async fn keep(
 /// then its agents are stopped, and the exit code is 0 for a finished run,
 /// 130 for a host stopped early.
 pub fn run(a: &HostArgs, shutdown: impl Future<Output = ()>) -> anyhow::Result<ExitCode> {
-    anyhow::ensure!(!a.ids.is_empty(), "--ids: no vehicles given");
+    anyhow::ensure!(
+        !a.ids.as_ref().is_some_and(IdSet::is_empty),
+        "--ids: no vehicles given"
+    );
     let me = host_name(a)?;
     let dir = a
         .dir
@@ -402,10 +379,10 @@ async fn serve(
     let Some(world) = wait_world(s, a, &mut stop).await? else {
         return Ok(ExitCode::from(INTERRUPTED));
     };
-    check_ids(a, &world)?;
-    check_claims(s, a, me).await?;
-    let mut tokens = Vec::with_capacity(a.ids.len());
-    for &id in &a.ids {
+    let mine = resolve_ids(a, &world)?;
+    check_claims(s, a, &mine, me).await?;
+    let mut tokens = Vec::with_capacity(mine.len());
+    for &id in &mine {
         let key = keys::host_claim(&a.run, VehicleId(id), me);
         tokens.push(
             s.liveliness()
@@ -416,8 +393,8 @@ async fn serve(
     }
     // Two hosts that started together each saw no claim: look again.
     tokio::time::sleep(Duration::from_millis(500)).await;
-    check_claims(s, a, me).await?;
-    let ids: Vec<VehicleId> = a.ids.iter().map(|&i| VehicleId(i)).collect();
+    check_claims(s, a, &mine, me).await?;
+    let ids: Vec<VehicleId> = mine.iter().map(|&i| VehicleId(i)).collect();
     // Owns the agents from here on: any return below stops them.
     let mut launch = Launch::default();
     let agents = launch
@@ -425,42 +402,16 @@ async fn serve(
         .insert(Supervisor::start(a.restart, &ids, spawn)?);
     eprintln!(
         "host '{me}': agents of vehicles {} of run '{}' on the router at {} (linked to {}); logs in {}",
-        span(&a.ids),
+        span(&mine),
         a.run,
         a.router_listen.join(", "),
         a.connect.join(", "),
         RunDir::new(dir).logs().display()
     );
-    let code = keep(a, s, agents, &mut stop).await;
+    let code = keep(a, &mine, s, agents, &mut stop).await;
     launch.stop_agents(Duration::from_secs(5));
     for t in tokens {
         let _ = t.undeclare().await;
     }
     code
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn ids_parse_as_ids_and_ranges_and_bad_ones_are_named() {
-        assert_eq!(
-            parse_ids("0-3,7").expect("ids"),
-            IdSet::from([0, 1, 2, 3, 7])
-        );
-        assert_eq!(parse_ids(" 5 ").expect("ids"), IdSet::from([5]));
-        for (bad, says) in [
-            ("x", "'x' is not an id"),
-            ("3-1", "'3-1': the range goes down"),
-            ("1,1", "vehicle 1 is given twice"),
-            ("0-4,2", "vehicle 2 is given twice"),
-            ("-1", "'-1' is not an id"),
-            ("0-200000", "more than 100000"),
-        ] {
-            let e = parse_ids(bad).expect_err(bad);
-            assert!(e.contains(says), "{bad}: {e}");
-        }
-        assert_eq!(span(&IdSet::from([0, 1, 2, 5, 7, 8])), "0-2, 5, 7-8");
-    }
 }

@@ -238,6 +238,41 @@ impl Joining {
         Ok(())
     }
 
+    /// What to say when the world did not answer for its state: while the
+    /// agents join (a busy world answers late), every ten seconds the count
+    /// of their liveliness tokens, which needs no answer from it.
+    pub fn unanswered(&mut self, unstarted: usize) -> Option<String> {
+        let alive = self.alive.as_ref()?.count();
+        if self.watch.said || self.last_line.elapsed() < JOIN_LINE_EVERY {
+            return None;
+        }
+        self.last_line = Instant::now();
+        Some(format!(
+            "joining: {alive} of {} agents in {:.0} s{} (the world did not answer for its state within 1 s)",
+            self.total,
+            self.watch.since.elapsed().as_secs_f64(),
+            if unstarted > 0 {
+                format!(", {unstarted} waiting for their wave")
+            } else {
+                String::new()
+            }
+        ))
+    }
+
+    /// The line for a run stopped before the world took its first sample:
+    /// how many agents had joined (none if it did sample).
+    pub fn stopped_while_joining(&self) -> Option<String> {
+        if self.watch.said {
+            return None;
+        }
+        let alive = self.alive.as_ref()?.count();
+        Some(format!(
+            "stopped while joining: {alive} of {} agents had joined in {:.0} s",
+            self.total,
+            self.watch.since.elapsed().as_secs_f64()
+        ))
+    }
+
     /// What to say of the world's `state` (without its vehicles): a line
     /// every ten seconds while the agents join, one when the world
     /// takes its first sample (asking `s` for its whole state once if some

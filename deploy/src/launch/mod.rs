@@ -13,6 +13,7 @@ pub mod nemesis;
 pub mod procs;
 pub mod router;
 pub mod secure;
+pub mod share;
 pub mod sim;
 pub mod supervise;
 pub mod up;

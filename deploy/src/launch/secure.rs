@@ -184,7 +184,7 @@ fn parse_host(s: &str) -> Result<Host, String> {
         .split_once('=')
         .ok_or_else(|| format!("'{s}': expected NAME=IDS, e.g. host-a=0-49"))?;
     let name: RunName = name.parse().map_err(|e| format!("'{s}': {e}"))?;
-    let ids = crate::launch::host::parse_ids(ids).map_err(|e| format!("'{s}': {e}"))?;
+    let ids = crate::launch::share::parse_ids(ids).map_err(|e| format!("'{s}': {e}"))?;
     Ok((name, ids.into_iter().map(VehicleId).collect()))
 }
 

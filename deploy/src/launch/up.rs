@@ -715,6 +715,10 @@ async fn watch(
         tokio::select! {
             _ = stopped.wait_for(|s| *s) => {
                 bar.set_message("stopping");
+                if let Some(line) = joining.stopped_while_joining() {
+                    say(&line);
+                    log_line(&supervisor_log, &line);
+                }
                 let status = world.stop(WORLD_GRACE).unwrap_or_default();
                 break Ended { status, interrupted: true, gave_up: None, memory, pace };
             }
@@ -726,13 +730,22 @@ async fn watch(
             said.extend(nemesis.tick(tick, world, agents, faults).await);
         }
         joining.pace(agents)?;
-        if let Ok(s) = &observer
-            && let Ok(Some(state)) = get_one::<WorldState>(
+        let state = match &observer {
+            Ok(s) => get_one::<WorldState>(
                 s,
                 &keys::world_state_without_vehicles(&a.run),
                 Duration::from_millis(1000),
             )
             .await
+            .ok()
+            .flatten(),
+            Err(_) => None,
+        };
+        if state.is_none() {
+            said.extend(joining.unanswered(agents.unstarted()));
+        }
+        if let Ok(s) = &observer
+            && let Some(state) = state
         {
             tick = state.tick;
             pace = Some(state.timing);

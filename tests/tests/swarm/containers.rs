@@ -10,7 +10,10 @@
 //! `deploy/container/build.sh`, named in `SCENTSWARM_IMAGE` (`.ci/run` makes
 //! it; without it every test here fails and says so).
 
-use crate::support::{Client, assert_checked, bin, events, free_port, run_name};
+use crate::support::{
+    Client, assert_checked, assert_stopped_and_resumed, bin, event_times, events, free_port, must,
+    run_name,
+};
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 use std::path::{Path, PathBuf};
@@ -19,21 +22,6 @@ use std::time::{Duration, Instant};
 
 fn compose_file() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/compose.yaml")
-}
-
-/// Runs a command to its end; its stdout, or a panic with what it printed.
-fn must(cmd: &mut Command) -> String {
-    let out = cmd
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run {cmd:?}: {e} (is Docker installed?)"));
-    assert!(
-        out.status.success(),
-        "{cmd:?} failed ({}):\n{}{}",
-        out.status,
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).trim().to_string()
 }
 
 fn docker(args: &[&str]) -> String {
@@ -265,14 +253,6 @@ fn the_world_killed_in_its_container_resumes_from_its_volume_byte_for_byte() {
     assert!(log.contains("resuming run"), "{log}");
 }
 
-/// Times (simulated s) of `kind` events of vehicle `id`.
-fn times(ev: &[serde_json::Value], kind: &str, id: u32) -> Vec<f64> {
-    ev.iter()
-        .filter(|e| e["event"] == kind && e["id"] == id)
-        .filter_map(|e| e["t"].as_f64())
-        .collect()
-}
-
 /// A realtime run (×2) where host-a goes away for 10 s of wall time and comes
 /// back (`away`, `back` do it): host-a's vehicles stop within their command
 /// timeout and move again after it is back; the others never stop; the run
@@ -327,29 +307,10 @@ fn host_away_and_back(
     let ev = events(&dir);
     let all: Vec<String> = ev.iter().map(ToString::to_string).collect();
     let all = all.join("\n");
-    for id in a {
-        let stop = times(&ev, "stale_stop", id)
-            .into_iter()
-            .find(|t| *t >= t_away)
-            .unwrap_or_else(|| panic!("vehicle {id} never stopped after {t_away} s:\n{all}"));
-        // Three samples of command timeout, and a sample or two of the
-        // world's own seeing: at ×2 a second of wall time is two samples.
-        assert!(
-            stop <= t_gone + 8.0,
-            "vehicle {id} stopped at {stop} s, the host went away at {t_away}–{t_gone} s:\n{all}"
-        );
-        let resumed = times(&ev, "resumed", id)
-            .into_iter()
-            .find(|t| *t > stop)
-            .unwrap_or_else(|| panic!("vehicle {id} never moved again:\n{all}"));
-        assert!(
-            resumed >= t_back,
-            "vehicle {id} resumed at {resumed} s, before {t_back} s:\n{all}"
-        );
-    }
+    assert_stopped_and_resumed(&ev, &a, (t_away, t_gone, t_back));
     for id in 4..12 {
         assert!(
-            times(&ev, "stale_stop", id).is_empty(),
+            event_times(&ev, "stale_stop", id).is_empty(),
             "vehicle {id} (another host's) stopped:\n{all}"
         );
     }

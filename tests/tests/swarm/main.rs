@@ -20,5 +20,6 @@ mod paper;
 mod scale;
 mod security;
 mod soak;
+mod stack;
 mod support;
 mod threads;

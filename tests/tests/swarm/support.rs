@@ -58,13 +58,22 @@ impl Client {
 
     /// A session with this Zenoh client configuration (credentials), or the error.
     pub fn open(port: u16, config: Option<&Path>, timeout: Duration) -> anyhow::Result<Client> {
+        Client::open_at(&format!("tcp/127.0.0.1:{port}"), config, timeout)
+    }
+
+    /// A session on the router at `endpoint` (another machine's, say).
+    pub fn open_at(
+        endpoint: &str,
+        config: Option<&Path>,
+        timeout: Duration,
+    ) -> anyhow::Result<Client> {
         let rt = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(1)
             .enable_all()
             .build()
             .expect("runtime");
         let opts = scentswarm_net::session::ClientOptions {
-            connect: vec![format!("tcp/127.0.0.1:{port}")],
+            connect: vec![endpoint.to_string()],
             config_file: config.map(Path::to_path_buf),
             open_timeout: Some(timeout),
         };
@@ -135,5 +144,60 @@ impl Client {
     pub fn put(&self, key: &str, bytes: Vec<u8>) {
         self.rt
             .block_on(async { self.session.put(key, bytes).await.expect("put") });
+    }
+}
+
+/// Runs a command to its end; its stdout, or a panic with what it printed.
+pub fn must(cmd: &mut std::process::Command) -> String {
+    let out = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {cmd:?}: {e} (is it installed?)"));
+    assert!(
+        out.status.success(),
+        "{cmd:?} failed ({}):\n{}{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).trim().to_string()
+}
+
+/// Times (simulated s) of `kind` events of vehicle `id`.
+pub fn event_times(ev: &[serde_json::Value], kind: &str, id: u32) -> Vec<f64> {
+    ev.iter()
+        .filter(|e| e["event"] == kind && e["id"] == id)
+        .filter_map(|e| e["t"].as_f64())
+        .collect()
+}
+
+/// Each of `ids`, whose link went away between simulated `t_away` and
+/// `t_gone` and came back at `t_back`, stopped stale within its command
+/// timeout and a sample or two of the world's own seeing (8 s: at ×2 a
+/// second of wall time is two samples), and moved again, not before
+/// `t_back`.
+pub fn assert_stopped_and_resumed(
+    ev: &[serde_json::Value],
+    ids: &[u32],
+    (t_away, t_gone, t_back): (f64, f64, f64),
+) {
+    let all: Vec<String> = ev.iter().map(ToString::to_string).collect();
+    let all = all.join("\n");
+    for &id in ids {
+        let stop = event_times(ev, "stale_stop", id)
+            .into_iter()
+            .find(|t| *t >= t_away)
+            .unwrap_or_else(|| panic!("vehicle {id} never stopped after {t_away} s:\n{all}"));
+        assert!(
+            stop <= t_gone + 8.0,
+            "vehicle {id} stopped at {stop} s, its link went away at {t_away}–{t_gone} s:\n{all}"
+        );
+        let resumed = event_times(ev, "resumed", id)
+            .into_iter()
+            .find(|t| *t > stop)
+            .unwrap_or_else(|| panic!("vehicle {id} never moved again:\n{all}"));
+        assert!(
+            resumed >= t_back,
+            "vehicle {id} resumed at {resumed} s, before {t_back} s:\n{all}"
+        );
     }
 }
