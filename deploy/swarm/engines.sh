@@ -18,7 +18,6 @@
 #   engines.sh addr I          engine I's address (its node is named ${P}n<I>)
 #   engines.sh cut I           cut engine I's link (its veth in the hub down)
 #   engines.sh heal I          link it again
-#   engines.sh kill I          SIGKILL engine I's dockerd (its containers go on under their shims)
 #   engines.sh down            every container, engine, mount, cgroup and namespace removed
 #
 # SS_ENGINES_STATE (default /tmp/scentswarm-engines), SS_ENGINES_PREFIX
@@ -113,7 +112,6 @@ up() {
 
 cut() { node_ok "$1"; ip -n "${P}hub" link set "${P}h$1" down; }
 heal() { node_ok "$1"; ip -n "${P}hub" link set "${P}h$1" up; }
-kill_engine() { node_ok "$1"; kill -KILL "$(cat "$STATE/n$1/dockerd.pid.started")"; }
 
 # Every process in a cgroup tree (v1 or v2) SIGKILLed, then the tree removed.
 cgroup_gone() {
@@ -165,7 +163,6 @@ case ${1:-} in
   addr) node_ok "${2:-}"; addr "$2" ;;
   cut) cut "${2:-}" ;;
   heal) heal "${2:-}" ;;
-  kill) kill_engine "${2:-}" ;;
   down) down_quiet ;;
-  *) die "usage: $0 up K IMAGE... | docker I ARGS... | addr I | cut I | heal I | kill I | down" ;;
+  *) die "usage: $0 up K IMAGE... | docker I ARGS... | addr I | cut I | heal I | down" ;;
 esac

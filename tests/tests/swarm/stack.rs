@@ -6,13 +6,14 @@
 //! the vehicles by its slot.
 //!
 //! 1. Lockstep: the host tasks on three different nodes, the world's
-//!    `trajectory.csv` is `sim`'s byte for byte, the router and REST reached
-//!    from this machine through a worker's address (the routing mesh), a
-//!    fourth task (scaled past its count) refused in one sentence.
-//! 2. Realtime: a worker cut off, its vehicles stop within their command
-//!    timeout and the others go on; linked again, its task is rescheduled
-//!    there and its vehicles move again; scaled to four hosts, every vehicle
-//!    moves; `check` passes.
+//!    `trajectory.csv` is `sim`'s byte for byte, every host task completes
+//!    on the world's last word, `check` passes.
+//! 2. Realtime: REST through the manager's address, `scentswarm status`
+//!    from a container on a worker over the overlay network; a worker cut
+//!    off, its vehicles stop within their command timeout and the others go
+//!    on; linked again (its old task goes on, or Swarm has replaced it
+//!    there: the same slot, the same share), its vehicles move again; scaled
+//!    to four hosts, every vehicle moves; `check` passes.
 //!
 //! Everything the tests start (engines, namespaces, the swarm, its networks,
 //! volumes and images) is removed at their end, pass or fail. Needs root,
