@@ -38,7 +38,8 @@ pub enum ExportFormat {
 pub enum CompressionArg {
     /// Uncompressed chunks.
     None,
-    /// LZ4: faster to write, about 40% larger.
+    /// LZ4: files about 40% larger than zstd's, and no faster to write here
+    /// (docs/measurements.md, "run.mcap").
     Lz4,
     /// Zstandard at level 1 (the default; what runs write).
     Zstd,

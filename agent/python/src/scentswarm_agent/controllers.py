@@ -1,5 +1,5 @@
-"""The exact potential-field controller (paper §3, SPEC §3) and the 75-rule
-Sugeno fuzzy controller built from it (paper §4), written from the spec: the
+"""The exact potential-field controller (paper §3, docs/model.md §3) and the 75-rule
+Sugeno fuzzy controller built from it (paper §4), written from the model: the
 same operations in the same order as the Rust ones, so they agree to the last
 bits or nearly (the sine and cosine come from the C library here, from a pure
 Rust libm there)."""
