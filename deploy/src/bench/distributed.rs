@@ -202,20 +202,18 @@ pub async fn bare_echo(n: u32, ticks: u32) -> anyhow::Result<Figures> {
                 .map_err(|e| anyhow::anyhow!("publisher: {e}"))?,
         );
     }
-    let joined = Arc::new(AtomicUsize::new(0));
+    // Each agent's liveliness token seen: how many came up, and which not.
     let up: Arc<Vec<AtomicBool>> = Arc::new((0..n).map(|_| AtomicBool::new(false)).collect());
-    let (j2, up2, r3) = (Arc::clone(&joined), Arc::clone(&up), run.clone());
+    let (up2, r3) = (Arc::clone(&up), run.clone());
     let _alive = session
         .liveliness()
         .declare_subscriber(keys::alive_all(&run))
         .callback(move |s| {
-            if s.kind() == zenoh::sample::SampleKind::Put {
-                j2.fetch_add(1, Ordering::AcqRel);
-                if let Some(id) = keys::id_of(s.key_expr().as_str(), &r3, "alive")
-                    && let Some(u) = up2.get(id.0 as usize)
-                {
-                    u.store(true, Ordering::Release);
-                }
+            if s.kind() == zenoh::sample::SampleKind::Put
+                && let Some(id) = keys::id_of(s.key_expr().as_str(), &r3, "alive")
+                && let Some(u) = up2.get(id.0 as usize)
+            {
+                u.store(true, Ordering::Release);
             }
         })
         .await
@@ -225,7 +223,7 @@ pub async fn bare_echo(n: u32, ticks: u32) -> anyhow::Result<Figures> {
     let result = async {
         let until = Instant::now() + Duration::from_secs(120);
         loop {
-            let alive = joined.load(Ordering::Acquire);
+            let alive = up.iter().filter(|u| u.load(Ordering::Acquire)).count();
             if alive >= n as usize {
                 break;
             }

@@ -177,17 +177,21 @@ impl StartWatch {
         total: usize,
         unstarted: usize,
     ) -> Option<String> {
-        (state.phase == Phase::Waiting).then(|| {
-            let waiting = if unstarted > 0 {
-                format!(", {unstarted} waiting for their wave")
-            } else {
-                String::new()
-            };
-            format!(
-                "joining: {alive} of {total} agents in {:.0} s{waiting}",
-                self.since.elapsed().as_secs_f64()
-            )
-        })
+        (state.phase == Phase::Waiting).then(|| self.join_line(alive, total, unstarted))
+    }
+
+    /// "joining: `alive` of `total` agents in so many seconds", and how many
+    /// wait for their wave.
+    fn join_line(&self, alive: usize, total: usize, unstarted: usize) -> String {
+        let waiting = if unstarted > 0 {
+            format!(", {unstarted} waiting for their wave")
+        } else {
+            String::new()
+        };
+        format!(
+            "joining: {alive} of {total} agents in {:.0} s{waiting}",
+            self.since.elapsed().as_secs_f64()
+        )
     }
 }
 
@@ -248,14 +252,8 @@ impl Joining {
         }
         self.last_line = Instant::now();
         Some(format!(
-            "joining: {alive} of {} agents in {:.0} s{} (the world did not answer for its state within 1 s)",
-            self.total,
-            self.watch.since.elapsed().as_secs_f64(),
-            if unstarted > 0 {
-                format!(", {unstarted} waiting for their wave")
-            } else {
-                String::new()
-            }
+            "{} (the world did not answer for its state within 1 s)",
+            self.watch.join_line(alive, self.total, unstarted)
         ))
     }
 
